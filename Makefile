@@ -1,0 +1,49 @@
+# MesoPack: every target works from a clean clone on Debian 12 as root (installs what is missing).
+PYTHON ?= /usr/bin/python3
+FREECADCMD ?= freecadcmd
+OUT ?= out
+DEBS = freecad python3-numpy python3-scipy python3-matplotlib python3-pytest gmsh xvfb xauth
+MODDIR ?= $(HOME)/.local/share/FreeCAD/Mod
+export PYTHONDONTWRITEBYTECODE = 1
+
+.PHONY: deps install demo test test-core test-app test-gui bench clean
+
+# Install the Debian packages that are missing (needs root or sudo; skipped when all are present).
+deps:
+	@missing=""; for p in $(DEBS); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  echo "installing:$$missing"; \
+	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
+	  $$SUDO apt-get update -q && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q $$missing; \
+	fi
+
+# Link this checkout into the user's FreeCAD Mod folder (FreeCAD 0.20 and 1.x look there).
+install:
+	@mkdir -p $(MODDIR)
+	@for d in $(MODDIR) $(HOME)/.FreeCAD/Mod; do mkdir -p $$d; ln -sfn $(CURDIR) $$d/MesoPack; done
+	@echo "linked $(CURDIR) into $(MODDIR)/MesoPack (and ~/.FreeCAD/Mod/MesoPack)"
+
+demo: deps install
+	@mkdir -p $(OUT)
+	$(PYTHON) -m freecad.mesopack pack examples/paper_5_1.toml -o $(OUT)/paper_5_1.json
+	$(PYTHON) -m freecad.mesopack report $(OUT)/paper_5_1.json --plot $(OUT)/paper_5_1_grading.png
+	@if [ -f examples/macro_paper_5_1.FCMacro ]; then \
+	  MESOPACK_OUT=$(CURDIR)/$(OUT) $(PYTHON) tests/fc_run.py examples/macro_paper_5_1.FCMacro; fi
+	@echo "results in $(CURDIR)/$(OUT)/"
+
+test: deps install test-core test-app test-gui
+
+test-core:
+	$(PYTHON) -m pytest -q tests/core
+
+test-app:
+	@if [ -d tests/app ]; then $(PYTHON) -m pytest -q tests/app; fi
+
+test-gui:
+	@if [ -x tests/gui/run.sh ]; then tests/gui/run.sh; fi
+
+bench: deps
+	$(PYTHON) bench/run_all.py
+
+clean:
+	rm -rf $(OUT) .pytest_cache

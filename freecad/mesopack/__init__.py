@@ -1,0 +1,6 @@
+"""MesoPack: mesoscale packings of ellipsoidal inclusions for FreeCAD.
+
+Kept trivial on purpose: FreeCAD imports this package at every start-up.
+"""
+
+__version__ = "0.1.0"

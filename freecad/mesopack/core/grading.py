@@ -1,0 +1,162 @@
+"""Grading curves: Fuller, Bolomey and measured sieve tables.
+
+All curves give the cumulative percentage passing, ``passing(d)`` in %, for sieve sizes ``d`` in mm.
+
+How a sieve table is read between sieves is part of the curve (``interpolation``):
+
+* ``"linear"``: passing is linear in the sieve size d between two table rows (the paper's reading);
+* ``"log"``: passing is linear in log(d) (the usual reading of a grading chart drawn on a log axis).
+
+Below the smallest sieve of a table the curve is undefined unless a ``tail`` model is given (Fuller or Bolomey),
+which is then scaled to meet the table at its smallest sieve: ``P(d) = P(d0) * M(d) / M(d0)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+__all__ = ["GradingError", "Grading", "Fuller", "Bolomey", "SieveTable"]
+
+
+class GradingError(ValueError):
+    """A grading curve that cannot be used (one line, naming the problem)."""
+
+
+class Grading:
+    """Base class: a cumulative passing curve in % against sieve size in mm."""
+
+    kind = "base"
+    interpolation = "linear"
+
+    def passing(self, d):
+        """Percentage passing at sieve sizes ``d`` (mm): float or array."""
+        raise NotImplementedError
+
+    def domain(self):
+        """(dlow, dhigh): the sieve sizes between which the curve is defined."""
+        raise NotImplementedError
+
+    def sample_points(self, dmin, dmax, extra=()):
+        """Sorted [[sieve, passing], ...] at dmin, dmax, ``extra`` and the curve's own nodes in between."""
+        pts = {float(dmin), float(dmax)}
+        pts.update(float(x) for x in extra)
+        pts.update(x for x in self.nodes() if dmin <= x <= dmax)
+        s = np.array(sorted(pts))
+        return [[float(a), float(b)] for a, b in zip(s, np.atleast_1d(self.passing(s)))]
+
+    def nodes(self):
+        return []
+
+
+def _check_positive(name, value):
+    if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+            and value > 0):
+        raise GradingError(f"{name} must be a positive number of mm, got {value!r}")
+    return float(value)
+
+
+class Fuller(Grading):
+    """Fuller's curve, Eq. (1): P = 100 sqrt(d / Dmax)."""
+
+    kind = "fuller"
+
+    def __init__(self, dmax):
+        self.dmax = _check_positive("grading.dmax", dmax)
+
+    def passing(self, d):
+        d = np.asarray(d, dtype=float)
+        return 100.0 * np.sqrt(np.clip(d, 0.0, self.dmax) / self.dmax)
+
+    def domain(self):
+        return 0.0, self.dmax
+
+
+class Bolomey(Grading):
+    """Bolomey's curve, Eq. (2): P = A + (100 - A) sqrt(d / Dmax)."""
+
+    kind = "bolomey"
+
+    def __init__(self, dmax, a):
+        self.dmax = _check_positive("grading.dmax", dmax)
+        if not (isinstance(a, (int, float)) and not isinstance(a, bool) and 0.0 <= a < 100.0):
+            raise GradingError(f"grading.a (Bolomey's A) must be in [0, 100), got {a!r}")
+        self.a = float(a)
+
+    def passing(self, d):
+        d = np.asarray(d, dtype=float)
+        return self.a + (100.0 - self.a) * np.sqrt(np.clip(d, 0.0, self.dmax) / self.dmax)
+
+    def domain(self):
+        return 0.0, self.dmax
+
+
+class SieveTable(Grading):
+    """A measured sieve table: rows [sieve mm, passing %] in any order.
+
+    Rows are sorted by sieve; the passing must then be non-decreasing, within [0, 100], and the sieves distinct.
+    """
+
+    kind = "sieve"
+
+    def __init__(self, rows, interpolation="linear", tail=None):
+        if interpolation not in ("linear", "log"):
+            raise GradingError(f"grading.interpolation must be 'linear' or 'log', got {interpolation!r}")
+        self.interpolation = interpolation
+        try:
+            arr = np.array(rows, dtype=float)
+        except (TypeError, ValueError):
+            raise GradingError("grading.sieves must be a list of [sieve mm, passing %] pairs") from None
+        if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 2:
+            raise GradingError("grading.sieves must hold at least two [sieve mm, passing %] pairs")
+        if not np.all(np.isfinite(arr)):
+            raise GradingError("grading.sieves holds a value that is not a finite number")
+        if np.any(arr[:, 0] <= 0):
+            bad = arr[arr[:, 0] <= 0][0, 0]
+            raise GradingError(f"grading.sieves: sieve sizes must be positive, got {bad:g} mm")
+        if np.any((arr[:, 1] < 0) | (arr[:, 1] > 100)):
+            bad = arr[(arr[:, 1] < 0) | (arr[:, 1] > 100)][0]
+            raise GradingError(f"grading.sieves: passing at {bad[0]:g} mm is {bad[1]:g} %, outside 0-100 %")
+        order = np.argsort(arr[:, 0], kind="stable")
+        arr = arr[order]
+        if np.any(np.diff(arr[:, 0]) == 0):
+            dup = arr[1:][np.diff(arr[:, 0]) == 0][0, 0]
+            raise GradingError(f"grading.sieves: sieve {dup:g} mm appears twice")
+        dec = np.diff(arr[:, 1]) < 0
+        if np.any(dec):
+            k = int(np.argmax(dec))
+            raise GradingError(
+                "grading.sieves is not monotonic: passing falls from "
+                f"{arr[k, 1]:g} % at {arr[k, 0]:g} mm to {arr[k + 1, 1]:g} % at {arr[k + 1, 0]:g} mm")
+        self.sieves = arr[:, 0].copy()
+        self.values = arr[:, 1].copy()
+        self.tail = tail
+
+    def nodes(self):
+        return [float(x) for x in self.sieves]
+
+    def domain(self):
+        low = 0.0 if self.tail is not None else float(self.sieves[0])
+        high = math.inf if self.values[-1] >= 100.0 else float(self.sieves[-1])
+        return low, high
+
+    def passing(self, d):
+        d = np.asarray(d, dtype=float)
+        scalar = d.ndim == 0
+        d = np.atleast_1d(d)
+        s, v = self.sieves, self.values
+        if self.interpolation == "log":
+            out = np.interp(np.log(np.maximum(d, 1e-300)), np.log(s), v)
+        else:
+            out = np.interp(d, s, v)
+        below = d < s[0]
+        if np.any(below):
+            if self.tail is None:
+                out[below] = np.nan
+            else:
+                out[below] = v[0] * self.tail.passing(d[below]) / self.tail.passing(s[0])
+        above = d > s[-1]
+        if np.any(above):
+            out[above] = 100.0 if v[-1] >= 100.0 else np.nan
+        return float(out[0]) if scalar else out

@@ -1,0 +1,241 @@
+"""The mesostructure: a packing of ellipsoidal inclusions in a box, and its file format (version 1).
+
+See docs/DESIGN.md and the README ("Mesostructure file") for the contract. Floats are written at full precision
+(Python's shortest round-trip repr), so a file reads back to the same numbers bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+
+import numpy as np
+
+__all__ = ["Mesostructure", "MesostructureError", "load_mesostructure", "FORMAT", "VERSION"]
+
+FORMAT = "mesopack.mesostructure"
+VERSION = 1
+_ORTHO_TOL = 1e-6
+
+
+class MesostructureError(ValueError):
+    """A mesostructure file or object that breaks the contract (one line, naming the problem)."""
+
+
+@dataclass
+class Mesostructure:
+    """Inclusions in a box. Arrays: ``sieve (n,)``, ``centers (n, 3)``, ``semi_axes (n, 3)`` (a >= b >= c),
+    ``axes (n, 3, 3)`` (row k: unit direction of semi-axis k; orthonormal, right-handed)."""
+
+    origin: np.ndarray
+    size: np.ndarray
+    boundary: str
+    min_gap: float
+    wall_gap: float
+    target: dict
+    sieve: np.ndarray
+    centers: np.ndarray
+    semi_axes: np.ndarray
+    axes: np.ndarray
+    extra: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.origin = np.asarray(self.origin, dtype=float).reshape(3)
+        self.size = np.asarray(self.size, dtype=float).reshape(3)
+        self.sieve = np.asarray(self.sieve, dtype=float).reshape(-1)
+        n = len(self.sieve)
+        self.centers = np.asarray(self.centers, dtype=float).reshape(n, 3)
+        self.semi_axes = np.asarray(self.semi_axes, dtype=float).reshape(n, 3)
+        self.axes = np.asarray(self.axes, dtype=float).reshape(n, 3, 3)
+        self.min_gap = float(self.min_gap)
+        self.wall_gap = float(self.wall_gap)
+
+    # ---------------------------------------------------------------- derived
+    def __len__(self):
+        return len(self.sieve)
+
+    def volumes(self):
+        return 4.0 / 3.0 * math.pi * np.prod(self.semi_axes, axis=1)
+
+    def box_volume(self):
+        return float(np.prod(self.size))
+
+    def volume_fraction(self):
+        return float(self.volumes().sum() / self.box_volume())
+
+    def classes(self):
+        return sorted({float(s) for s in self.sieve}, reverse=True)
+
+    def shape_matrices(self):
+        """Q_i = R_i^T diag(l_i^2) R_i, (n, 3, 3)."""
+        return np.einsum("nki,nk,nkj->nij", self.axes, self.semi_axes ** 2, self.axes)
+
+    # ---------------------------------------------------------------- validation
+    def validate(self):
+        """Check the contract; raise MesostructureError naming the first problem."""
+        if self.boundary not in ("inside", "periodic"):
+            raise MesostructureError(f"domain.boundary must be 'inside' or 'periodic', got {self.boundary!r}")
+        if not np.all(np.isfinite(self.origin)):
+            raise MesostructureError("domain.origin must be three finite numbers")
+        if not np.all(np.isfinite(self.size)) or np.any(self.size <= 0):
+            raise MesostructureError("domain.size must be three positive numbers (mm)")
+        if not (math.isfinite(self.min_gap) and self.min_gap >= 0):
+            raise MesostructureError("min_gap must be a non-negative number (mm)")
+        if not (math.isfinite(self.wall_gap) and self.wall_gap >= 0):
+            raise MesostructureError("wall_gap must be a non-negative number (mm)")
+        n = len(self)
+        for name, arr in (("sieve", self.sieve), ("center", self.centers), ("semi_axes", self.semi_axes),
+                          ("axes", self.axes)):
+            bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
+            if np.any(bad):
+                raise MesostructureError(f"inclusion {int(np.argmax(bad))}: '{name}' is not finite")
+        if np.any(self.sieve <= 0):
+            raise MesostructureError(f"inclusion {int(np.argmax(self.sieve <= 0))}: sieve must be positive")
+        if np.any(self.semi_axes <= 0):
+            i = int(np.argmax((self.semi_axes <= 0).any(axis=1)))
+            raise MesostructureError(f"inclusion {i}: semi_axes must be positive")
+        dec = (self.semi_axes[:, 0] < self.semi_axes[:, 1]) | (self.semi_axes[:, 1] < self.semi_axes[:, 2])
+        if np.any(dec):
+            raise MesostructureError(f"inclusion {int(np.argmax(dec))}: semi_axes must be sorted a >= b >= c")
+        if n:
+            gram = np.einsum("nik,njk->nij", self.axes, self.axes)
+            err = np.abs(gram - np.eye(3)).max(axis=(1, 2))
+            if np.any(err > _ORTHO_TOL):
+                raise MesostructureError(f"inclusion {int(np.argmax(err > _ORTHO_TOL))}: axes are not orthonormal")
+            det = np.linalg.det(self.axes)
+            if np.any(det < 0):
+                raise MesostructureError(f"inclusion {int(np.argmax(det < 0))}: axes are not right-handed")
+        if self.boundary == "inside" and n:
+            # exact extent of an ellipsoid along x_k: sqrt(Q_kk)
+            q = self.shape_matrices()
+            ext = np.sqrt(np.einsum("nkk->nk", q))
+            lo = self.centers - ext - self.origin
+            hi = self.origin + self.size - (self.centers + ext)
+            tol = 1e-9 * float(self.size.max())
+            out = (np.minimum(lo, hi) < -tol).any(axis=1)
+            if np.any(out):
+                raise MesostructureError(f"inclusion {int(np.argmax(out))} sticks out of the box "
+                                         "(boundary 'inside')")
+        return self
+
+    # ---------------------------------------------------------------- serialisation
+    def to_dict(self):
+        d = {
+            "format": FORMAT,
+            "version": VERSION,
+            "units": "mm",
+            "domain": {"origin": self.origin.tolist(), "size": self.size.tolist(), "boundary": self.boundary},
+            "min_gap": self.min_gap,
+            "wall_gap": self.wall_gap,
+            "target": self.target,
+            "inclusions": [
+                {"sieve": float(s), "center": c.tolist(), "semi_axes": l.tolist(), "axes": e.tolist()}
+                for s, c, l, e in zip(self.sieve, self.centers, self.semi_axes, self.axes)
+            ],
+        }
+        for k, v in self.extra.items():
+            if k not in d:
+                d[k] = v
+        return d
+
+    def to_json(self, indent=None):
+        return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
+
+    def save(self, path):
+        """Write atomically (a temporary file renamed into place): a failed write leaves no partial file."""
+        text = self.to_json()
+        folder = os.path.dirname(os.path.abspath(path))
+        fd, tmp = tempfile.mkstemp(prefix=".mesopack-", suffix=".json", dir=folder)
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(text)
+                f.write("\n")
+            os.replace(tmp, path)
+        except BaseException:
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+            raise
+
+    @classmethod
+    def from_dict(cls, d):
+        """Build and validate from a dict; raise MesostructureError naming the problem."""
+        if not isinstance(d, dict):
+            raise MesostructureError("a mesostructure must be a JSON object")
+        if d.get("format") != FORMAT:
+            raise MesostructureError(f"not a mesostructure file: format is {d.get('format')!r}, expected {FORMAT!r}")
+        if d.get("version") != VERSION:
+            raise MesostructureError(f"unsupported mesostructure version {d.get('version')!r} (this reads {VERSION})")
+        if d.get("units") != "mm":
+            raise MesostructureError(f"units must be 'mm', got {d.get('units')!r}")
+        for k in ("domain", "min_gap", "wall_gap", "target", "inclusions"):
+            if k not in d:
+                raise MesostructureError(f"missing key '{k}'")
+        dom = d["domain"]
+        if not isinstance(dom, dict):
+            raise MesostructureError("'domain' must be an object")
+        for k in ("origin", "size", "boundary"):
+            if k not in dom:
+                raise MesostructureError(f"missing key 'domain.{k}'")
+        inc = d["inclusions"]
+        if not isinstance(inc, list):
+            raise MesostructureError("'inclusions' must be a list")
+        try:
+            origin = np.array(dom["origin"], dtype=float)
+            size = np.array(dom["size"], dtype=float)
+            if origin.shape != (3,) or size.shape != (3,):
+                raise MesostructureError("domain.origin and domain.size must be lists of three numbers")
+        except (TypeError, ValueError):
+            raise MesostructureError("domain.origin and domain.size must be lists of three numbers") from None
+        n = len(inc)
+        sieve = np.empty(n)
+        centers = np.empty((n, 3))
+        semi = np.empty((n, 3))
+        axes = np.empty((n, 3, 3))
+        for i, e in enumerate(inc):
+            if not isinstance(e, dict):
+                raise MesostructureError(f"inclusion {i} must be an object")
+            for k in ("sieve", "center", "semi_axes", "axes"):
+                if k not in e:
+                    raise MesostructureError(f"inclusion {i}: missing key '{k}'")
+            try:
+                sieve[i] = float(e["sieve"])
+                centers[i] = np.array(e["center"], dtype=float).reshape(3)
+                semi[i] = np.array(e["semi_axes"], dtype=float).reshape(3)
+                axes[i] = np.array(e["axes"], dtype=float).reshape(3, 3)
+            except (TypeError, ValueError):
+                raise MesostructureError(f"inclusion {i}: sieve, center (3), semi_axes (3) and axes (3x3) must "
+                                         "be numbers") from None
+        try:
+            min_gap, wall_gap = float(d["min_gap"]), float(d["wall_gap"])
+        except (TypeError, ValueError):
+            raise MesostructureError("min_gap and wall_gap must be numbers") from None
+        target = d["target"]
+        if not isinstance(target, dict):
+            raise MesostructureError("'target' must be an object")
+        std = {"format", "version", "units", "domain", "min_gap", "wall_gap", "target", "inclusions"}
+        extra = {k: v for k, v in d.items() if k not in std}
+        m = cls(origin, size, dom["boundary"], min_gap, wall_gap, target, sieve, centers, semi, axes, extra)
+        return m.validate()
+
+    @classmethod
+    def from_json(cls, text):
+        try:
+            d = json.loads(text)
+        except (json.JSONDecodeError, UnicodeDecodeError) as e:
+            raise MesostructureError(f"not a JSON mesostructure: {e}") from None
+        return cls.from_dict(d)
+
+
+def load_mesostructure(path):
+    """Read and validate a mesostructure file (raises MesostructureError, also for unreadable files)."""
+    try:
+        with open(path, "rb") as f:
+            text = f.read().decode("utf-8")
+    except FileNotFoundError:
+        raise MesostructureError(f"mesostructure file not found: {path}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise MesostructureError(f"cannot read {path}: {e}") from None
+    return Mesostructure.from_json(text)

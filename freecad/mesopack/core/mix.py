@@ -1,0 +1,477 @@
+"""Mix files: the specimen, the grading curve, the size classes and the shapes of a packing job.
+
+A mix is read from TOML (``load_mix``) or from the equivalent dict (``mix_from_dict``); every key is checked and
+unknown keys are errors naming the key. ``Mix.to_dict()`` gives the canonical dict (every key present) that
+``mix_from_dict`` accepts again; it is what the document objects and the mesostructure files store.
+
+Units: lengths in mm, fractions as numbers in [0, 1], passing in %.
+See the README ("Mix file") for every key.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+import warnings
+
+import numpy as np
+
+from .grading import Bolomey, Fuller, GradingError, SieveTable
+
+__all__ = ["MixError", "Mix", "Prototype", "load_mix", "mix_from_dict", "MAX_FRACTION", "ShapeWarning"]
+
+#: No random packing of these inclusions holds more: the densest known ellipsoid packings reach 0.7707
+#: (Donev et al., PRL 92, 2004); a target above this is refused as impossible rather than left to fail slowly.
+MAX_FRACTION = 0.77
+
+#: EN 933-4: particles with L/E above 3 are "non-cubic"; the ellipsoidal idealisation is then doubtful.
+NON_CUBIC_LE = 3.0
+
+_TOL_SHARE = 1e-6
+
+
+class MixError(ValueError):
+    """A mix that cannot be packed; ``str(err)`` is one line naming the problem."""
+
+
+class ShapeWarning(UserWarning):
+    """A shape outside the range the ellipsoidal idealisation is meant for (L/E > 3)."""
+
+
+class Prototype:
+    """An inclusion prototype of a class: axis ratios L:I:E (each >= 1, E the smallest) and its volume share."""
+
+    def __init__(self, ratios, share):
+        self.ratios = tuple(float(x) for x in sorted(ratios, reverse=True))
+        self.share = float(share)
+
+    def semi_axes(self, diameter):
+        """Semi-axes (a >= b >= c) for a class of nominal diameter D: 2a = D (the paper's 2 l_x = D_i)."""
+        r = np.array(self.ratios)
+        return 0.5 * diameter * r / r[0]
+
+    def volume(self, diameter):
+        a, b, c = self.semi_axes(diameter)
+        return 4.0 / 3.0 * math.pi * a * b * c
+
+    @property
+    def le(self):
+        return self.ratios[0] / self.ratios[2]
+
+    def to_dict(self):
+        return {"ratios": list(self.ratios), "share": self.share}
+
+
+# --------------------------------------------------------------------------------------------------------------
+# schema helpers
+
+_SCHEMA = {
+    "specimen": {"size", "origin", "boundary"},
+    "packing": {"volume_fraction", "min_gap", "wall_gap", "n_max", "dislocation", "densify", "seed",
+                "max_time"},
+    "grading": {"type", "dmax", "a", "sieves", "interpolation", "size_range", "classes", "class_step", "tail"},
+    "shapes": None,  # array of tables, checked separately
+    "name": None,
+    "description": None,
+}
+_SHAPE_KEYS = {"classes", "prototypes"}
+_PROTO_KEYS = {"ratios", "share"}
+_TAIL_KEYS = {"type", "dmax", "a"}
+
+
+def _unknown(where, d, allowed):
+    for k in d:
+        if k not in allowed:
+            path = f"{where}.{k}" if where else k
+            raise MixError(f"unknown key '{path}' (allowed here: {', '.join(sorted(allowed))})")
+
+
+def _table(d, key, required=True):
+    if key not in d:
+        if required:
+            raise MixError(f"missing table [{key}]")
+        return {}
+    v = d[key]
+    if not isinstance(v, dict):
+        raise MixError(f"'{key}' must be a table")
+    return v
+
+
+def _num(d, where, key, default=None, positive=False, nonneg=False, integer=False, lo=None, hi=None):
+    path = f"{where}.{key}"
+    if key not in d or d[key] is None:
+        if default is None:
+            raise MixError(f"missing key '{path}'")
+        return default
+    v = d[key]
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise MixError(f"'{path}' must be a number, got {v!r}")
+    if integer and (not float(v).is_integer()):
+        raise MixError(f"'{path}' must be a whole number, got {v!r}")
+    v = int(v) if integer else float(v)
+    if not math.isfinite(v):
+        raise MixError(f"'{path}' must be finite, got {v!r}")
+    if positive and v <= 0:
+        raise MixError(f"'{path}' must be positive, got {v!r}")
+    if nonneg and v < 0:
+        raise MixError(f"'{path}' must not be negative, got {v!r}")
+    if lo is not None and v < lo:
+        raise MixError(f"'{path}' must be at least {lo}, got {v!r}")
+    if hi is not None and v > hi:
+        raise MixError(f"'{path}' must be at most {hi}, got {v!r}")
+    return v
+
+
+def _vec(d, where, key, n, default=None, positive=False):
+    path = f"{where}.{key}"
+    if key not in d:
+        if default is None:
+            raise MixError(f"missing key '{path}'")
+        return np.array(default, dtype=float)
+    v = d[key]
+    if isinstance(v, (int, float)) and not isinstance(v, bool) and n == 3 and positive:
+        v = [v, v, v]
+    if not isinstance(v, (list, tuple)) or len(v) != n or any(
+            isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
+        raise MixError(f"'{path}' must be a list of {n} numbers, got {v!r}")
+    arr = np.array(v, dtype=float)
+    if not np.all(np.isfinite(arr)):
+        raise MixError(f"'{path}' must hold finite numbers, got {v!r}")
+    if positive and np.any(arr <= 0):
+        raise MixError(f"'{path}' must hold positive sizes in mm, got {v!r}")
+    return arr
+
+
+def _model(g, where):
+    t = g.get("type")
+    if t == "fuller":
+        return Fuller(_num(g, where, "dmax", positive=True))
+    if t == "bolomey":
+        return Bolomey(_num(g, where, "dmax", positive=True), _num(g, where, "a", lo=0.0, hi=99.999))
+    raise MixError(f"'{where}.type' must be 'fuller' or 'bolomey'" + ("" if where != "grading" else " or 'sieve'")
+                   + f", got {t!r}")
+
+
+# --------------------------------------------------------------------------------------------------------------
+
+
+class Mix:
+    """A validated mix. Build it with :func:`mix_from_dict` or :func:`load_mix`."""
+
+    def __init__(self, d):
+        if not isinstance(d, dict):
+            raise MixError("a mix must be a table of tables ([specimen], [packing], [grading], [[shapes]])")
+        _unknown("", d, set(_SCHEMA))
+        self.name = str(d.get("name", ""))
+        self.description = str(d.get("description", ""))
+
+        sp = _table(d, "specimen")
+        _unknown("specimen", sp, _SCHEMA["specimen"])
+        self.size = _vec(sp, "specimen", "size", 3, positive=True)
+        self.origin = _vec(sp, "specimen", "origin", 3, default=[0.0, 0.0, 0.0])
+        self.boundary = sp.get("boundary", "inside")
+        if self.boundary not in ("inside", "periodic"):
+            raise MixError(f"'specimen.boundary' must be 'inside' or 'periodic', got {self.boundary!r}")
+
+        pk = _table(d, "packing")
+        _unknown("packing", pk, _SCHEMA["packing"])
+        self.volume_fraction = _num(pk, "packing", "volume_fraction", positive=True)
+        if self.volume_fraction > MAX_FRACTION:
+            raise MixError(
+                f"'packing.volume_fraction' = {self.volume_fraction:g} is above what any packing of ellipsoids "
+                f"can hold (at most {MAX_FRACTION}, the densest known ellipsoid packings)")
+        self.min_gap = _num(pk, "packing", "min_gap", default=0.0, nonneg=True)
+        self.wall_gap = _num(pk, "packing", "wall_gap", default=0.0, nonneg=True)
+        self.n_max = _num(pk, "packing", "n_max", default=100, integer=True, lo=1)
+        self.seed = _num(pk, "packing", "seed", default=1, integer=True, lo=0)
+        self.max_time = _num(pk, "packing", "max_time", default=0.0, nonneg=True)
+        for key in ("dislocation", "densify"):
+            v = pk.get(key, True)
+            if not isinstance(v, bool):
+                raise MixError(f"'packing.{key}' must be true or false, got {v!r}")
+            setattr(self, key, v)
+
+        g = _table(d, "grading")
+        _unknown("grading", g, _SCHEMA["grading"])
+        self._grading_dict = copy.deepcopy(g)
+        gtype = g.get("type")
+        interp = g.get("interpolation", "linear")
+        try:
+            if gtype == "sieve":
+                if "sieves" not in g:
+                    raise MixError("missing key 'grading.sieves' (a list of [sieve mm, passing %])")
+                tail = None
+                if "tail" in g:
+                    t = g["tail"]
+                    if not isinstance(t, dict):
+                        raise MixError("'grading.tail' must be a table (type, dmax, a)")
+                    _unknown("grading.tail", t, _TAIL_KEYS)
+                    tail = _model(t, "grading.tail")
+                self.grading = SieveTable(g["sieves"], interp, tail)
+            elif gtype in ("fuller", "bolomey"):
+                for k in ("sieves", "tail"):
+                    if k in g:
+                        raise MixError(f"'grading.{k}' is only for type = 'sieve'")
+                if interp not in ("linear", "log"):
+                    raise MixError(f"'grading.interpolation' must be 'linear' or 'log', got {interp!r}")
+                self.grading = _model(g, "grading")
+                self.grading.interpolation = interp
+            else:
+                raise MixError(f"'grading.type' must be 'fuller', 'bolomey' or 'sieve', got {gtype!r}")
+        except GradingError as e:
+            raise MixError(str(e)) from None
+        self.interpolation = interp
+
+        # simulated size range
+        low, high = self.grading.domain()
+        if "size_range" in g:
+            rng = _vec(g, "grading", "size_range", 2)
+        else:
+            top = getattr(self.grading, "dmax", None)
+            if top is None:
+                top = float(self.grading.sieves[-1])
+            if "classes" in g and isinstance(g["classes"], list) and g["classes"]:
+                try:
+                    lo_c = float(min(g["classes"]))
+                except (TypeError, ValueError):
+                    raise MixError("'grading.classes' must be a list of diameters in mm") from None
+            else:
+                raise MixError("missing key 'grading.size_range' ([dmin, dmax] in mm)")
+            rng = np.array([lo_c, top])
+        self.dmin, self.dmax = float(rng[0]), float(rng[1])
+        if not (self.dmin > 0):
+            raise MixError(f"'grading.size_range': dmin must be positive, got {self.dmin:g} mm")
+        if self.dmin >= self.dmax:
+            raise MixError(f"'grading.size_range': dmin ({self.dmin:g} mm) must be below dmax ({self.dmax:g} mm)")
+        if self.dmin < low - 1e-12 or self.dmax > high + 1e-12:
+            hi_txt = "inf" if math.isinf(high) else f"{high:g}"
+            raise MixError(f"'grading.size_range' [{self.dmin:g}, {self.dmax:g}] mm lies outside the curve "
+                           f"(defined on [{low:g}, {hi_txt}] mm)")
+        p_lo, p_hi = float(self.grading.passing(self.dmin)), float(self.grading.passing(self.dmax))
+        if not (p_hi - p_lo > 1e-9):
+            raise MixError(f"the curve holds no volume in the size range [{self.dmin:g}, {self.dmax:g}] mm "
+                           f"(passing {p_lo:g} % to {p_hi:g} %)")
+
+        # class diameters
+        if "classes" in g and "class_step" in g:
+            raise MixError("give either 'grading.classes' or 'grading.class_step', not both")
+        if "classes" in g:
+            cl = g["classes"]
+            if not isinstance(cl, list) or not cl or any(
+                    isinstance(x, bool) or not isinstance(x, (int, float)) for x in cl):
+                raise MixError("'grading.classes' must be a non-empty list of diameters in mm")
+            cls = np.array(cl, dtype=float)
+            if np.any(~np.isfinite(cls)) or np.any(cls <= 0):
+                raise MixError(f"'grading.classes' must hold positive diameters in mm, got {cl!r}")
+            if len(np.unique(cls)) != len(cls):
+                raise MixError("'grading.classes' holds a diameter twice")
+        elif "class_step" in g:
+            step = _num(g, "grading", "class_step", positive=True)
+            n = int(math.floor((self.dmax - self.dmin) / step + 1e-9))
+            cls = self.dmin + step * np.arange(n + 1)
+            cls = cls[cls < self.dmax - 1e-9]
+        else:
+            raise MixError("missing key 'grading.classes' (nominal diameters D_i in mm) or 'grading.class_step'")
+        cls = np.sort(cls)[::-1]
+        for c in cls:
+            if c < self.dmin - 1e-9 or c >= self.dmax - 1e-9:
+                raise MixError(f"class {c:g} mm lies outside the size range [{self.dmin:g}, {self.dmax:g}) mm")
+        if abs(cls[-1] - self.dmin) > 1e-9:
+            raise MixError(f"the smallest class ({cls[-1]:g} mm) must equal dmin ({self.dmin:g} mm): "
+                           "class D_i holds the volume between D_i and the next larger sieve")
+        self.classes = [float(c) for c in cls]
+
+        # shapes
+        shapes = d.get("shapes")
+        if shapes is None:
+            raise MixError("missing [[shapes]]: give at least one set of prototypes (ratios and shares)")
+        if isinstance(shapes, dict):
+            shapes = [shapes]
+        if not isinstance(shapes, list) or not all(isinstance(s, dict) for s in shapes):
+            raise MixError("'shapes' must be an array of tables ([[shapes]])")
+        self.shapes = {}
+        default = None
+        for k, s in enumerate(shapes):
+            where = f"shapes[{k}]"
+            _unknown(where, s, _SHAPE_KEYS)
+            protos = self._prototypes(s, where)
+            if "classes" in s:
+                cl = s["classes"]
+                if not isinstance(cl, list) or not cl:
+                    raise MixError(f"'{where}.classes' must be a non-empty list of class diameters")
+                for c in cl:
+                    match = [x for x in self.classes if isinstance(c, (int, float)) and abs(x - c) < 1e-9]
+                    if not match:
+                        raise MixError(f"'{where}.classes': {c!r} mm is not one of the classes "
+                                       f"{', '.join(f'{x:g}' for x in self.classes)}")
+                    if match[0] in self.shapes:
+                        raise MixError(f"'{where}.classes': class {c:g} mm has shapes twice")
+                    self.shapes[match[0]] = protos
+            else:
+                if default is not None:
+                    raise MixError(f"'{where}': only one [[shapes]] table may omit 'classes' (the default)")
+                default = protos
+        for c in self.classes:
+            if c not in self.shapes:
+                if default is None:
+                    raise MixError(f"class {c:g} mm has no shapes (add it to a [[shapes]] table or give a default)")
+                self.shapes[c] = default
+
+    @staticmethod
+    def _prototypes(s, where):
+        pl = s.get("prototypes")
+        if not isinstance(pl, list) or not pl:
+            raise MixError(f"'{where}.prototypes' must be a non-empty list of {{ratios = [L, I, E], share = ...}}")
+        protos = []
+        for j, p in enumerate(pl):
+            pw = f"{where}.prototypes[{j}]"
+            if not isinstance(p, dict):
+                raise MixError(f"'{pw}' must be a table {{ratios = [L, I, E], share = ...}}")
+            _unknown(pw, p, _PROTO_KEYS)
+            r = p.get("ratios")
+            if not isinstance(r, list) or len(r) != 3 or any(
+                    isinstance(x, bool) or not isinstance(x, (int, float)) for x in r):
+                raise MixError(f"'{pw}.ratios' must be three numbers L:I:E, got {r!r}")
+            if any(not math.isfinite(x) or x < 1.0 for x in r):
+                raise MixError(f"'{pw}.ratios' must each be >= 1 (axis lengths relative to the smallest, E = 1), "
+                               f"got {r!r}")
+            share = _num(p, pw, "share", default=None if len(pl) > 1 else 1.0, nonneg=True)
+            proto = Prototype(r, share)
+            if proto.le > NON_CUBIC_LE + 1e-12:
+                warnings.warn(f"{pw}: L/E = {proto.le:.3g} is above 3 (non-cubic per EN 933-4); the ellipsoidal "
+                              "idealisation is meant for 1 <= L/E <= 3", ShapeWarning, stacklevel=3)
+            protos.append(proto)
+        total = sum(p.share for p in protos)
+        if abs(total - 1.0) > _TOL_SHARE:
+            raise MixError(f"'{where}': prototype shares (gamma) sum to {total:.6g}, not 1")
+        return protos
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def size_range(self):
+        return (self.dmin, self.dmax)
+
+    @property
+    def box_volume(self):
+        return float(np.prod(self.size))
+
+    def class_bounds(self):
+        """[(D_i, upper_i)] with upper_i the next larger class sieve (dmax for the largest class)."""
+        ups = [self.dmax] + self.classes[:-1]
+        return list(zip(self.classes, ups))
+
+    def class_volume_shares(self):
+        """Share of the simulated aggregate volume per class (descending classes), sums to 1."""
+        p = self.grading.passing
+        p0, p1 = float(p(self.dmin)), float(p(self.dmax))
+        return [(float(p(u)) - float(p(c))) / (p1 - p0) for c, u in self.class_bounds()]
+
+    def target_passing(self, sieves):
+        """Target passing (%) at ``sieves``, renormalised to the simulated range."""
+        p = self.grading.passing
+        p0, p1 = float(p(self.dmin)), float(p(self.dmax))
+        s = np.clip(np.asarray(sieves, dtype=float), self.dmin, self.dmax)
+        return 100.0 * (np.asarray(p(s)) - p0) / (p1 - p0)
+
+    def class_targets(self, fraction=None):
+        """Per class and prototype: target volumes (mm^3) and whole inclusion counts.
+
+        Counts are rounded with the remainder carried to the next (smaller) item, largest first, so that the
+        cumulative volume above any sieve is off by at most half an inclusion.
+        """
+        phi = self.volume_fraction if fraction is None else float(fraction)
+        vtot = phi * self.box_volume
+        carry = 0.0
+        out = []
+        for (c, up), share in zip(self.class_bounds(), self.class_volume_shares()):
+            vc = vtot * share
+            protos = []
+            for p in self.shapes[c]:
+                v1 = p.volume(c)
+                want = vc * p.share + carry
+                n = max(0, int(math.floor(want / v1 + 0.5)))
+                carry = want - n * v1
+                protos.append({"ratios": list(p.ratios), "share": p.share, "semi_axes": list(p.semi_axes(c)),
+                               "volume": v1, "target_volume": vc * p.share, "count": n})
+            out.append({"sieve": c, "upper": up, "share": share, "target_volume": vc, "prototypes": protos})
+        return out
+
+    def check_box(self):
+        """Raise MixError when the specimen cannot hold the largest inclusion with its gaps."""
+        dmax_incl = max(self.classes)  # the longest axis of the largest class is D_i
+        need = dmax_incl + 2.0 * self.wall_gap if self.boundary == "inside" else 2.0 * (dmax_incl + self.min_gap)
+        if float(np.min(self.size)) < need:
+            what = ("the largest inclusion plus the wall gaps" if self.boundary == "inside"
+                    else "twice the largest inclusion plus the gap (periodic images)")
+            raise MixError(f"specimen size {float(np.min(self.size)):g} mm is smaller than {what} "
+                           f"({need:g} mm)")
+
+    def target_grading_points(self):
+        return self.grading.sample_points(self.dmin, self.dmax, self.classes)
+
+    def to_dict(self):
+        g = copy.deepcopy(self._grading_dict)
+        g.setdefault("interpolation", self.interpolation)
+        g["size_range"] = [self.dmin, self.dmax]
+        g.pop("class_step", None)
+        g["classes"] = list(self.classes)
+        shapes = []
+        seen = {}
+        for c in self.classes:
+            key = id(self.shapes[c])
+            if key not in seen:
+                seen[key] = {"classes": [], "prototypes": [p.to_dict() for p in self.shapes[c]]}
+                shapes.append(seen[key])
+            seen[key]["classes"].append(c)
+        out = {
+            "specimen": {"size": [float(x) for x in self.size], "origin": [float(x) for x in self.origin],
+                         "boundary": self.boundary},
+            "packing": {"volume_fraction": self.volume_fraction, "min_gap": self.min_gap, "wall_gap": self.wall_gap,
+                        "n_max": self.n_max, "dislocation": self.dislocation, "densify": self.densify,
+                        "seed": self.seed, "max_time": self.max_time},
+            "grading": g,
+            "shapes": shapes,
+        }
+        if self.name:
+            out["name"] = self.name
+        if self.description:
+            out["description"] = self.description
+        return out
+
+    def replace(self, **packing):
+        """A copy with some [packing]/[specimen] values changed, e.g. ``mix.replace(volume_fraction=0.4)``."""
+        d = self.to_dict()
+        for k, v in packing.items():
+            if k in _SCHEMA["packing"]:
+                d["packing"][k] = v
+            elif k in _SCHEMA["specimen"]:
+                d["specimen"][k] = v
+            else:
+                raise MixError(f"unknown key '{k}'")
+        return mix_from_dict(d)
+
+
+def mix_from_dict(d):
+    """Validate a mix dict (as TOML gives it) and return a :class:`Mix`. Raises :class:`MixError`."""
+    m = Mix(d)
+    m.check_box()
+    return m
+
+
+def load_mix(path):
+    """Read and validate a TOML mix file. Raises :class:`MixError` (also for unreadable or non-TOML files)."""
+    try:
+        import tomllib
+    except ImportError:  # Python < 3.11 (some FreeCAD 1.x bundles)
+        import tomli as tomllib
+
+    try:
+        with open(path, "rb") as f:
+            d = tomllib.load(f)
+    except FileNotFoundError:
+        raise MixError(f"mix file not found: {path}") from None
+    except tomllib.TOMLDecodeError as e:
+        raise MixError(f"{path} is not a valid TOML file: {e}") from None
+    except (OSError, UnicodeDecodeError) as e:
+        raise MixError(f"cannot read mix file {path}: {e}") from None
+    return mix_from_dict(d)

@@ -1,0 +1,789 @@
+"""The packer: from a mix to a dense, exact, non-overlapping packing of ellipsoids.
+
+Stages (see the README, "How MesoPack packs"):
+
+1. **Population.** The grading curve and the target fraction give the volume of each class and prototype, and
+   whole inclusion counts (remainders carried down the classes, so cumulative volumes are off by at most half
+   an inclusion).
+2. **Take-and-place (the paper's method, batched).** Largest class first. Each round gives every inclusion of the
+   class that is still waiting one trial: a random orientation (uniform over SO(3)) and a random centre. Centres
+   are drawn from *free space* only: a voxel map marks the voxels whose centre lies inside an already placed
+   inclusion grown by the new one's smallest semi-axis plus the gap (no centre there can be feasible), and trial
+   centres are drawn uniformly in the remaining voxels. Every trial is checked exactly (walls by the ellipsoid's
+   exact extents, neighbours found through a uniform grid, then the exact overlap test with the minimum gap).
+   Trials of one round are accepted in order, also against each other. An inclusion gets at most N_max trials.
+3. **Dislocation (the paper's step).** An inclusion still not placed after N_max trials keeps its last trial;
+   the neighbours it overlaps are shifted away from it along the centre line until the circumscribed spheres
+   touch (plus the gap); the move is kept only when no shifted neighbour overlaps anything or leaves the box.
+4. **Compaction (beyond the paper), when inclusions are still waiting.** All inclusions are shrunk about their
+   centres by a common factor s < 1 (which keeps them disjoint), the waiting ones are placed at that scale by
+   take-and-place, and then the factor is raised step by step back to 1 while a collective rearrangement removes
+   the overlaps after each step: each overlapping pair is pushed apart along its centre line by the exact amount
+   given by the Perram-Wertheim contact function (F(k r) = k^2 F(r): moving to k = sqrt(F_t / F) |r| makes the
+   pair just separate), shared in inverse proportion to the volumes, with the walls as hard constraints.
+   The growth step adapts; a step that cannot be relaxed is halved.
+5. **Check.** Every output is checked exactly (all pairs within reach, minimum gap, walls); anything left that
+   could not be placed is reported as a shortfall.
+
+Everything is driven by one ``numpy.random.Generator`` seeded from the mix (or ``seed``): the same input and
+seed give the same output, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .mesostructure import Mesostructure
+from .mix import MAX_FRACTION, Mix, MixError
+from .overlap import contact_function, overlap_kernel, separation
+from .rotations import box_extents, random_axes, shape_matrices
+
+__all__ = ["pack", "PackCancelled", "PackResult", "population", "FRACTION_TOL"]
+
+#: The target counts as reached when the achieved fraction is within this of it.
+FRACTION_TOL = 0.005
+
+
+class PackCancelled(Exception):
+    """The caller's cancel hook asked the packer to stop; nothing is returned."""
+
+
+@dataclass
+class PackResult:
+    meso: Mesostructure
+    stats: dict
+    ok: bool
+    log: list = field(default_factory=list)
+
+
+# ------------------------------------------------------------------------------------------------ population
+def population(mix: Mix, fraction=None):
+    """Arrays describing every inclusion to place, largest class first: sieve (n,), semi_axes (n, 3)."""
+    targets = mix.class_targets(fraction)
+    sieve, semi = [], []
+    for c in targets:
+        for p in c["prototypes"]:
+            sieve += [c["sieve"]] * p["count"]
+            semi += [p["semi_axes"]] * p["count"]
+    return np.array(sieve, dtype=float), np.array(semi, dtype=float).reshape(-1, 3), targets
+
+
+# ------------------------------------------------------------------------------------------------ grid
+class _Grid:
+    """Uniform grid over the box; each inclusion is registered in every cell its bounding box touches."""
+
+    def __init__(self, origin, size, h, periodic, cap=16):
+        self.origin = np.asarray(origin, float)
+        self.size = np.asarray(size, float)
+        self.n = np.maximum(1, np.floor(self.size / h)).astype(np.int64)
+        self.h = self.size / self.n
+        self.periodic = periodic
+        self.ncell = int(np.prod(self.n))
+        self.cells = np.full((self.ncell, cap), -1, dtype=np.int32)
+        self.cnt = np.zeros(self.ncell, dtype=np.int32)
+
+    def cells_of(self, centers, radius):
+        """(m, S) flat cell indices touched by spheres (centre, radius); -1 where unused."""
+        centers = np.atleast_2d(centers)
+        radius = np.broadcast_to(np.asarray(radius, float), (len(centers),))
+        rel = centers - self.origin
+        lo = np.floor((rel - radius[:, None]) / self.h).astype(np.int64)
+        hi = np.floor((rel + radius[:, None]) / self.h).astype(np.int64)
+        span = np.minimum((hi - lo).max(axis=0) + 1, self.n) if len(centers) else np.ones(3, np.int64)
+        off = np.stack(np.meshgrid(*[np.arange(s) for s in span], indexing="ij"), -1).reshape(-1, 3)
+        idx = lo[:, None, :] + off[None, :, :]  # (m, S, 3)
+        valid = np.all(idx <= np.maximum(hi, lo + 0)[:, None, :], axis=2)
+        if self.periodic:
+            idx %= self.n
+            # a span clipped to n already covers every cell once
+        else:
+            valid &= np.all((idx >= 0) & (idx < self.n), axis=2)
+        flat = (idx[..., 0] * self.n[1] + idx[..., 1]) * self.n[2] + idx[..., 2]
+        return np.where(valid, flat, -1)
+
+    def insert(self, ids, centers, radius):
+        if len(ids) == 0:
+            return
+        cells = self.cells_of(centers, radius)
+        owner = np.repeat(np.asarray(ids, np.int32), cells.shape[1])
+        flat = cells.reshape(-1)
+        keep = flat >= 0
+        flat, owner = flat[keep], owner[keep]
+        order = np.argsort(flat, kind="stable")
+        flat, owner = flat[order], owner[order]
+        start = np.r_[0, np.flatnonzero(np.diff(flat)) + 1]
+        counts = np.diff(np.r_[start, len(flat)])
+        rank = np.arange(len(flat)) - np.repeat(start, counts)
+        pos = self.cnt[flat] + rank
+        need = int(pos.max()) + 1 if len(pos) else 0
+        if need > self.cells.shape[1]:
+            grow = np.full((self.ncell, max(need, 2 * self.cells.shape[1])), -1, dtype=np.int32)
+            grow[:, : self.cells.shape[1]] = self.cells
+            self.cells = grow
+        self.cells[flat, pos] = owner
+        self.cnt[flat[start]] += counts.astype(np.int32)
+
+    def remove(self, ids, centers, radius):
+        """Remove inclusions ``ids`` registered at ``centers`` with ``radius`` (their cells are recomputed)."""
+        ids = np.asarray(ids, np.int32)
+        if len(ids) == 0:
+            return
+        rows = np.unique(self.cells_of(centers, radius))
+        rows = rows[rows >= 0]
+        for r in rows:
+            row = self.cells[r]
+            keep = row[(row >= 0) & ~np.isin(row, ids)]
+            row[:] = -1
+            row[: len(keep)] = keep
+            self.cnt[r] = len(keep)
+
+    def candidates(self, centers, radius):
+        """Pairs (k, j): query k's cells hold inclusion j. Unique pairs, sorted."""
+        cells = self.cells_of(centers, radius)
+        m, s = cells.shape
+        safe = np.where(cells >= 0, cells, 0)
+        ids = self.cells[safe]  # (m, S, K)
+        ids = np.where((cells >= 0)[..., None], ids, -1)
+        k = np.broadcast_to(np.arange(m)[:, None, None], ids.shape)
+        mask = ids >= 0
+        key = k[mask].astype(np.int64) * (1 << 31) + ids[mask]
+        key = np.unique(key)
+        return (key >> 31).astype(np.int64), (key & ((1 << 31) - 1)).astype(np.int64)
+
+
+# ------------------------------------------------------------------------------------------------ packer
+class _Packer:
+    def __init__(self, mix, sieve, semi, rng, progress, cancel, n_max, max_time):
+        self.mix = mix
+        self.rng = rng
+        self.progress = progress
+        self.cancel = cancel
+        self.n_max = n_max
+        self.max_time = max_time
+        self.t0 = time.perf_counter()
+        self.periodic = mix.boundary == "periodic"
+        self.origin = np.asarray(mix.origin, float)
+        self.size = np.asarray(mix.size, float)
+        self.gap = float(mix.min_gap)
+        self.wall = float(mix.wall_gap) if not self.periodic else 0.0
+        n = len(sieve)
+        self.N = n
+        self.eps_len = 1e-9 * float(self.size.max())  # clamps land this far inside, clear of rounding
+        self.sieve = sieve
+        self.L0 = semi  # (n, 3) a >= b >= c, full size
+        self.L = semi.copy()  # current size (scaled while compacting)
+        self.scale = 1.0
+        self.vol = 4.0 / 3.0 * math.pi * np.prod(semi, axis=1)
+        self.vtarget = float(self.vol.sum())
+        self.C = np.zeros((n, 3))
+        self.R = np.zeros((n, 3, 3))
+        self.Q = np.zeros((n, 3, 3))
+        self.placed = np.zeros(n, bool)
+        self.attempts = np.zeros(n, np.int64)
+        self.counters = {"trials": 0, "exact_tests": 0, "dislocation_tries": 0, "dislocation_ok": 0,
+                         "compaction_steps": 0, "relax_iterations": 0, "fixup_moves": 0}
+        self.log = []
+        rmin_all = semi[:, 0].min() if n else 1.0
+        h = max(2.0 * rmin_all + self.gap, float(self.size.max()) / 160.0)
+        self.grid = _Grid(self.origin, self.size, h, self.periodic)
+
+    # ------------------------------------------------------------------ helpers
+    def _say(self, msg):
+        self.log.append(msg)
+
+    def _poll(self, done, msg):
+        if self.cancel is not None and self.cancel():
+            raise PackCancelled("packing cancelled")
+        if self.progress is not None:
+            self.progress(float(min(max(done, 0.0), 1.0)), msg)
+
+    def _placed_volume(self):
+        return float(self.vol[self.placed].sum())
+
+    def _min_image(self, r):
+        if self.periodic:
+            r = r - self.size * np.round(r / self.size)
+        return r
+
+    def _wrap(self, c):
+        if self.periodic:
+            c = self.origin + np.mod(c - self.origin, self.size)
+        return c
+
+    def _wall_ok(self, c, q):
+        if self.periodic:
+            return np.ones(len(c), bool)
+        ext = box_extents(q)
+        lo = c - ext - self.origin
+        hi = self.origin + self.size - c - ext
+        return np.all((lo >= self.wall) & (hi >= self.wall), axis=1)
+
+    def _conflicts_with_placed(self, cc, qc, lc, ids_exclude=None):
+        """(m,) bool: candidate k conflicts with a placed inclusion (exact, with gap)."""
+        m = len(cc)
+        bad = np.zeros(m, bool)
+        if m == 0 or not self.placed.any():
+            return bad
+        rad = lc[:, 0] + self.gap / 2.0
+        k, j = self.grid.candidates(cc, rad)
+        if ids_exclude is not None and len(k):
+            keep = ~np.isin(j, ids_exclude)
+            k, j = k[keep], j[keep]
+        if len(k) == 0:
+            return bad
+        r = self._min_image(self.C[j] - cc[k])
+        d = np.sqrt(np.einsum("ij,ij->i", r, r))
+        near = d < lc[k, 0] + self.L[j, 0] + self.gap
+        k, j, r, d = k[near], j[near], r[near], d[near]
+        sure = d < lc[k, 2] + self.L[j, 2]  # inscribed spheres overlap
+        bad[np.unique(k[sure])] = True
+        test = ~sure & ~bad[k]
+        if np.any(test):
+            k2, j2 = k[test], j[test]
+            self.counters["exact_tests"] += len(k2)
+            hit = overlap_kernel(r[test], qc[k2], self.Q[j2], lc[k2], self.L[j2], self.gap)
+            bad[np.unique(k2[hit])] = True
+        return bad
+
+    def _mutual_conflicts(self, cc, qc, lc):
+        """Pairs (a, b), a < b, among candidates that conflict (exact)."""
+        m = len(cc)
+        if m < 2:
+            return np.zeros((0, 2), np.int64)
+        reach = 2.0 * lc[:, 0].max() + self.gap
+        if self.periodic:
+            pts = np.mod(cc - self.origin, self.size)
+            pts = np.minimum(pts, np.nextafter(self.size, 0))
+            tree = cKDTree(pts, boxsize=self.size)
+        else:
+            tree = cKDTree(cc)
+        pairs = tree.query_pairs(reach, output_type="ndarray")
+        if len(pairs) == 0:
+            return pairs
+        a, b = pairs[:, 0], pairs[:, 1]
+        r = self._min_image(cc[b] - cc[a])
+        d = np.sqrt(np.einsum("ij,ij->i", r, r))
+        near = d < lc[a, 0] + lc[b, 0] + self.gap
+        a, b, r, d = a[near], b[near], r[near], d[near]
+        sure = d < lc[a, 2] + lc[b, 2]
+        hit = sure.copy()
+        t = ~sure
+        if np.any(t):
+            hit[t] = overlap_kernel(r[t], qc[a[t]], qc[b[t]], lc[a[t]], lc[b[t]], self.gap)
+        out = np.stack([a[hit], b[hit]], 1)
+        return out[np.lexsort((out[:, 1], out[:, 0]))] if len(out) else out
+
+    def _accept(self, ids, cc, rc, qc):
+        self.C[ids] = cc
+        self.R[ids] = rc
+        self.Q[ids] = qc
+        self.placed[ids] = True
+        self.grid.insert(ids, cc, self.L[ids, 0] + self.gap / 2.0)
+
+    # ------------------------------------------------------------------ free-space sampling
+    def _free_map(self, c_new):
+        """Voxel map for free-space sampling of centres for inclusions whose smallest semi-axis is c_new.
+
+        A voxel is blocked when its centre lies inside a placed inclusion grown by c_new + gap (semi-axes
+        inflated, which stays inside the parallel body): no feasible centre can be there.
+        """
+        vox = max(float(c_new), float(self.size.max()) / 100.0)
+        nv = np.maximum(1, np.floor(self.size / vox)).astype(np.int64)
+        fm = {"nv": nv, "hv": self.size / nv, "grow": float(c_new) + self.gap,
+              "blocked": np.zeros(tuple(nv), bool)}
+        self._mark(fm, np.flatnonzero(self.placed))
+        fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+        fm["stale"] = 0
+        return fm
+
+    def _mark(self, fm, ids):
+        nv, hv, blocked = fm["nv"], fm["hv"], fm["blocked"]
+        for chunk in np.array_split(ids, max(1, len(ids) // 256)):
+            if len(chunk) == 0:
+                continue
+            lg = self.L[chunk] + fm["grow"]
+            qi = shape_matrices(self.R[chunk], 1.0 / lg)  # inverse of the grown shape matrix
+            rad = lg[:, 0]
+            rel = self.C[chunk] - self.origin
+            lo = np.floor((rel - rad[:, None]) / hv - 0.5).astype(np.int64)
+            hi = np.floor((rel + rad[:, None]) / hv - 0.5).astype(np.int64) + 1
+            span = (hi - lo).max(axis=0) + 1
+            off = np.stack(np.meshgrid(*[np.arange(k) for k in span], indexing="ij"), -1).reshape(-1, 3)
+            idx = lo[:, None, :] + off[None]
+            valid = np.all(idx <= hi[:, None, :], axis=2)
+            d = (idx + 0.5) * hv - rel[:, None, :]
+            if self.periodic:
+                d -= self.size * np.round(d / self.size)
+                idx = idx % nv
+            else:
+                valid &= np.all((idx >= 0) & (idx < nv), axis=2)
+            inside = np.einsum("msi,mij,msj->ms", d, qi, d) < 1.0
+            sel = idx[valid & inside]
+            blocked[sel[:, 0], sel[:, 1], sel[:, 2]] = True
+
+    def _sample_centers(self, m, fm):
+        if fm is None:
+            return self.origin + self.rng.random((m, 3)) * self.size
+        free = fm["free"]
+        pick = free[self.rng.integers(0, len(free), m)]
+        ijk = np.stack(np.unravel_index(pick, tuple(fm["nv"])), 1)
+        return self.origin + (ijk + self.rng.random((m, 3))) * fm["hv"]
+
+    # ------------------------------------------------------------------ stage 2: take-and-place
+    def take_and_place(self, ids, n_max, stage="take-and-place"):
+        """Place inclusions ``ids`` at their current size ``self.L``, up to n_max trials each.
+
+        Returns the ids not placed.
+        """
+        waiting = np.asarray(ids, np.int64)
+        if len(waiting) == 0:
+            return waiting
+        batch_cap = 4096
+        fm = self._free_map(self.L[waiting, 2].min()) if self.placed.any() else None
+        while len(waiting):
+            if fm is not None:
+                if fm["stale"]:
+                    fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+                    fm["stale"] = 0
+                if len(fm["free"]) == 0:
+                    break
+            now = waiting[:batch_cap]
+            m = len(now)
+            rc = random_axes(self.rng, m)
+            cc = self._sample_centers(m, fm)
+            lc = self.L[now]
+            qc = shape_matrices(rc, lc)
+            self.attempts[now] += 1
+            self.counters["trials"] += m
+            ok = self._wall_ok(cc, qc)
+            cand = np.flatnonzero(ok)
+            bad = self._conflicts_with_placed(cc[cand], qc[cand], lc[cand])
+            cand = cand[~bad]
+            if len(cand) > 1:
+                pairs = self._mutual_conflicts(cc[cand], qc[cand], lc[cand])
+                if len(pairs):
+                    take = np.ones(len(cand), bool)
+                    later = {}
+                    for x, y in pairs.tolist():
+                        later.setdefault(y, []).append(x)
+                    for y in sorted(later):
+                        if any(take[x] for x in later[y]):
+                            take[y] = False
+                    cand = cand[take]
+            acc = now[cand]
+            if len(acc):
+                self._accept(acc, cc[cand], rc[cand], qc[cand])
+                if fm is not None:
+                    self._mark(fm, acc)
+                    fm["stale"] = 1
+            waiting = waiting[~(self.placed[waiting] | (self.attempts[waiting] >= n_max))]
+            self._poll(self._placed_volume() / self.vtarget,
+                       f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
+        left = np.asarray(ids, np.int64)
+        return left[~self.placed[left]]
+
+    # ------------------------------------------------------------------ stage 3: dislocation
+    def dislocate(self, i):
+        """The paper's dislocation step for inclusion i (one try). True when it was placed."""
+        self.counters["dislocation_tries"] += 1
+        rc = random_axes(self.rng, 1)
+        lc = self.L[i:i + 1]
+        qc = shape_matrices(rc, lc)
+        # a random centre that satisfies the walls (the last of the trials)
+        ext = box_extents(qc)[0]
+        lo = self.origin + (0 if self.periodic else self.wall + ext)
+        hi = self.origin + self.size - (0 if self.periodic else self.wall + ext)
+        if np.any(hi < lo):
+            return False
+        c = lo + self.rng.random(3) * (hi - lo)
+        k, j = self.grid.candidates(c[None], lc[:, 0] + self.gap / 2.0)
+        if len(j) == 0:
+            self._accept(np.array([i]), c[None], rc, qc)
+            return True
+        r = self._min_image(self.C[j] - c)
+        hit = overlap_kernel(r, np.repeat(qc, len(j), 0), self.Q[j], np.repeat(lc, len(j), 0), self.L[j], self.gap)
+        nb = j[hit]
+        if len(nb) == 0:
+            self._accept(np.array([i]), c[None], rc, qc)
+            return True
+        rn = r[hit]
+        dn = np.linalg.norm(rn, axis=1)
+        if np.any(dn == 0):
+            return False
+        newc = c + rn / dn[:, None] * (lc[0, 0] + self.L[nb, 0] + self.gap)[:, None]
+        newc = self._wrap(newc)
+        if not np.all(self._wall_ok(newc, self.Q[nb])):
+            return False
+        # shifted neighbours against everyone else (not themselves), the trial and each other
+        bad = self._conflicts_with_placed(newc, self.Q[nb], self.L[nb], ids_exclude=nb)
+        if np.any(bad):
+            return False
+        rr = self._min_image(newc - c)
+        if np.any(overlap_kernel(rr, np.repeat(qc, len(nb), 0), self.Q[nb], np.repeat(lc, len(nb), 0),
+                                 self.L[nb], self.gap)):
+            return False
+        if len(nb) > 1 and len(self._mutual_conflicts(newc, self.Q[nb], self.L[nb])):
+            return False
+        self.grid.remove(nb, self.C[nb], self.L[nb, 0] + self.gap / 2.0)
+        self.C[nb] = newc
+        self.grid.insert(nb, newc, self.L[nb, 0] + self.gap / 2.0)
+        self._accept(np.array([i]), c[None], rc, qc)
+        self.counters["dislocation_ok"] += 1
+        return True
+
+    # ------------------------------------------------------------------ stage 4: compaction
+    def _set_scale(self, scale):
+        """All inclusions at ``scale`` times their size (grid and exact tests follow)."""
+        self.scale = float(scale)
+        self.L = self.L0 * self.scale
+        ids = np.flatnonzero(self.placed)
+        self.Q[ids] = shape_matrices(self.R[ids], self.L[ids])
+        self.grid = _Grid(self.origin, self.size, self.grid.h.min(), self.periodic, cap=self.grid.cells.shape[1])
+        self.grid.insert(ids, self.C[ids], self.L[ids, 0] + self.gap / 2.0)
+
+    def _neighbour_pairs(self, ids, semi, skin):
+        """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin."""
+        c = self.C[ids]
+        rad = semi[:, 0] + self.gap / 2.0 + skin / 2.0
+        h = max(2.0 * float(np.median(rad)), float(self.size.max()) / 100.0)
+        g = _Grid(self.origin, self.size, h, self.periodic)
+        g.insert(np.arange(len(ids)), c, rad)
+        a, b = g.candidates(c, rad)
+        keep = a < b
+        a, b = a[keep], b[keep]
+        r = self._min_image(c[b] - c[a])
+        d = np.sqrt(np.einsum("ij,ij->i", r, r))
+        keep = d < rad[a] + rad[b]
+        return a[keep], b[keep]
+
+    def _relax(self, ids, scale, iters, ftarget, cache):
+        """Collective rearrangement at a fixed scale: (True, 0) when no working-shape overlap is left, else
+        (False, number of overlapping pairs at the last sweep).
+
+        Working shapes: semi-axes scale * l + gap / 2, which lie inside the gap/2 parallel body (so a pair whose
+        working shapes overlap is certainly closer than the gap). Pairs whose outer shapes l (1 + gap / (2 c))
+        (which contain the parallel body) overlap while the inner ones do not get the exact distance; those
+        closer than the gap are pushed as their outer shapes. The gap is thus settled exactly.
+        """
+        lw = scale * self.L0[ids] + self.gap / 2.0
+        qw = shape_matrices(self.R[ids], lw)
+        if self.gap > 0:
+            ls = scale * self.L0[ids]
+            qs = shape_matrices(self.R[ids], ls)
+            qo = shape_matrices(self.R[ids], ls * (1.0 + 0.5 * self.gap / ls[:, 2:3]))
+            lw = np.maximum(lw, ls * (1.0 + 0.5 * self.gap / ls[:, 2:3]))  # bounding radii for the search
+        m = self.L0[ids, 0]  # moves shared in inverse proportion to size (volumes would pin the large ones)
+        ext = box_extents(shape_matrices(self.R[ids], scale * self.L0[ids])) + self.eps_len
+        lo = self.origin + self.wall + ext
+        hi = self.origin + self.size - self.wall - ext
+        skin = 0.25 * float(np.median(lw[:, 0]))
+        fpush = ftarget * (1.0 + 1e-3) ** 2
+        for _ in range(iters):
+            self.counters["relax_iterations"] += 1
+            c = self.C[ids]
+            if cache.get("scale") != scale or \
+                    np.max(np.abs(self._min_image(c - cache["c0"]))) > skin / 4.0:
+                cache["pairs"] = self._neighbour_pairs(ids, lw - self.gap / 2.0, skin)
+                cache["c0"] = c.copy()
+                cache["scale"] = scale
+            a, b = cache["pairs"]
+            r = self._min_image(c[b] - c[a])
+            d = np.sqrt(np.einsum("ij,ij->i", r, r))
+            near = d < lw[a, 0] + lw[b, 0]
+            a, b, r, d = a[near], b[near], r[near], d[near]
+            F, _ = contact_function(r, qw[a], qw[b])
+            if self.gap > 0:
+                # inner shapes separated but outer shapes not: settle with the exact distance; a pair that is
+                # closer than the gap is pushed as its outer shapes (which contain the gap/2 parallel bodies)
+                Fo, _ = contact_function(r, qo[a], qo[b])
+                amb = (F >= ftarget) & (Fo < ftarget)
+                if np.any(amb):
+                    dist, _u = separation(r[amb], qs[a[amb]], qs[b[amb]])
+                    close = dist < self.gap * (1.0 + 1e-7)
+                    k = np.flatnonzero(amb)[close]
+                    F[k] = Fo[k]
+            over = F < ftarget
+            n_over = int(over.sum())
+            if n_over == 0:
+                return True, 0
+            a, b, r, d, F = a[over], b[over], r[over], d[over], F[over]
+            dz = np.maximum(d, 1e-12)
+            # aim past the acceptance threshold so that the under-relaxed iteration lands above it
+            push = dz * (np.sqrt(fpush / np.maximum(F, 1e-12)) - 1.0) + 1e-9
+            u = r / dz[:, None]
+            wa = m[b] / (m[a] + m[b])  # share of the move taken by a: the smaller moves more
+            disp = np.zeros_like(c)
+            np.add.at(disp, a, -(push * wa)[:, None] * u)
+            np.add.at(disp, b, (push * (1.0 - wa))[:, None] * u)
+            moved = np.abs(disp).sum(1) > 0
+            c = c + 0.8 * disp
+            c[moved] += 1e-4 * skin * self.rng.standard_normal((int(moved.sum()), 3))
+            if self.periodic:
+                c = self._wrap(c)
+            else:
+                c = np.minimum(np.maximum(c, lo), hi)
+            self.C[ids] = c
+        return False, n_over
+
+    def compaction(self, waiting):
+        """Shrink, insert the waiting inclusions, then rearrange collectively at full size."""
+        t_budget = self.max_time if self.max_time > 0 else math.inf
+        waiting = np.asarray(waiting, np.int64)
+        s = 1.0
+        for s_try in (0.95, 0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.5):
+            s = s_try
+            self._set_scale(s)
+            self.attempts[waiting] = 0
+            waiting = self.take_and_place(waiting, max(50, self.n_max), stage=f"compaction (scale {s:.2f})")
+            if len(waiting) == 0:
+                break
+        self._say(f"compaction: all inclusions in at scale {s:.2f}" if len(waiting) == 0 else
+                  f"compaction: {len(waiting)} inclusions did not fit even at scale {s:.2f}")
+        ids = np.flatnonzero(self.placed)
+        self._set_scale(1.0)
+        ftarget = (1.0 + 2e-4) ** 2
+        cache = {}
+        ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
+        n0 = best = max(1, n_over)
+        since_best = 0
+        sweeps = 0
+        while not ok:
+            if time.perf_counter() - self.t0 > t_budget:
+                self._say(f"compaction: time budget of {t_budget:g} s reached")
+                break
+            ok, n_over = self._relax(ids, 1.0, 25, ftarget, cache)
+            sweeps += 25
+            self.counters["compaction_steps"] += 1
+            if n_over < 0.95 * best:
+                best, since_best = n_over, 0
+            else:
+                since_best += 25
+            if not ok and since_best >= 400:
+                # stalled: the smaller inclusion of each pair still overlapping tries a place elsewhere
+                if self._relocate(ids, 1.0):
+                    ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
+                cache.clear()
+                if since_best >= 2000 or sweeps >= 30000:
+                    self._say(f"compaction: stalled with {n_over} overlapping pairs after {sweeps} sweeps")
+                    break
+            self._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
+                       f"compaction: {n_over} overlapping pairs left ({len(ids)} inclusions)")
+        self._say(f"compaction: {'resolved' if ok else 'NOT resolved'} after {sweeps} rearrangement sweeps")
+        if not ok:
+            # full size does not fit: keep what fits, take out the smaller offenders, retry them at full size
+            waiting = np.r_[waiting, self._evict_overlaps(ids)]
+            self._set_scale(1.0)
+            self.attempts[waiting] = 0
+            waiting = self.take_and_place(np.sort(waiting), self.n_max, stage="final insertion")
+        return waiting
+
+    def _relocate(self, ids, scale):
+        """Take the smaller inclusion of every pair still overlapping at ``scale`` out and place it again
+        elsewhere (free-space take-and-place at that scale). True when all found a place; else undo."""
+        lw = scale * self.L0[ids] + self.gap / 2.0
+        qw = shape_matrices(self.R[ids], lw)
+        a, b = self._neighbour_pairs(ids, lw - self.gap / 2.0, 0.0)
+        r = self._min_image(self.C[ids][b] - self.C[ids][a])
+        F, _ = contact_function(r, qw[a], qw[b])
+        over = F < 1.0
+        a, b = a[over], b[over]
+        if len(a) == 0:
+            return True
+        vol = self.vol[ids]
+        movers = np.unique(np.where(vol[a] <= vol[b], a, b))
+        if len(movers) > max(8, len(ids) // 20):
+            return False
+        movers = ids[movers]
+        keep_c, keep_r = self.C[movers].copy(), self.R[movers].copy()
+        self.placed[movers] = False
+        self._set_scale(scale)
+        self.attempts[movers] = 0
+        back = self.take_and_place(movers, 100, stage=f"compaction (scale {scale:.4f})")
+        self.counters["relocations"] = self.counters.get("relocations", 0) + len(movers)
+        if len(back):
+            self.placed[movers] = True
+            self.C[movers], self.R[movers] = keep_c, keep_r
+            self._set_scale(scale)
+            return False
+        return True
+
+    def _evict_overlaps(self, ids):
+        """At full size, take out inclusions until no working-shape overlap is left (smaller ones first)."""
+        ids = np.asarray(ids)
+        lw = self.L0[ids] + self.gap / 2.0
+        qw = shape_matrices(self.R[ids], lw)
+        a, b = self._neighbour_pairs(ids, self.L0[ids], 0.0)
+        r = self._min_image(self.C[ids][b] - self.C[ids][a])
+        F, _ = contact_function(r, qw[a], qw[b])
+        over = F < 1.0
+        a, b = a[over], b[over]
+        out = ~self._wall_ok(self.C[ids], shape_matrices(self.R[ids], self.L0[ids]))
+        vol = self.vol[ids]
+        for x, y in sorted(zip(a.tolist(), b.tolist())):
+            if out[x] or out[y]:
+                continue
+            out[x if (vol[x], x) < (vol[y], y) else y] = True
+        ev = ids[out]
+        self.placed[ev] = False
+        return ev
+
+    # ------------------------------------------------------------------ stage 5: exact check and fix-up
+    def violations(self, ids=None):
+        """Pairs (i, j) violating the exact gap condition, and inclusions violating the walls."""
+        ids = np.flatnonzero(self.placed) if ids is None else np.asarray(ids)
+        if len(ids) < 2:
+            return np.zeros((0, 2), np.int64), ids[~self._wall_ok(self.C[ids], self.Q[ids])]
+        a, b = self._neighbour_pairs(ids, self.L[ids], 0.0)
+        r = self._min_image(self.C[ids][b] - self.C[ids][a])
+        hit = overlap_kernel(r, self.Q[ids][a], self.Q[ids][b], self.L[ids][a], self.L[ids][b], self.gap)
+        walls = ids[~self._wall_ok(self.C[ids], self.Q[ids])]
+        return np.stack([ids[a[hit]], ids[b[hit]]], 1), walls
+
+    def fixup(self, rounds=50):
+        """Push apart the (few, tiny) exact-gap violations left by compaction; evict what cannot be fixed."""
+        for _ in range(rounds):
+            pairs, walls = self.violations()
+            if len(pairs) == 0 and len(walls) == 0:
+                return np.zeros(0, np.int64)
+            if len(walls):
+                # clamp into the box
+                q = self.Q[walls]
+                ext = box_extents(q) + self.eps_len
+                lo = self.origin + self.wall + ext
+                hi = self.origin + self.size - self.wall - ext
+                self.C[walls] = np.minimum(np.maximum(self.C[walls], lo), hi)
+            if len(pairs):
+                a, b = pairs[:, 0], pairs[:, 1]
+                r = self._min_image(self.C[b] - self.C[a])
+                dist, u = separation(r, self.Q[a], self.Q[b])
+                d = np.linalg.norm(r, axis=1)
+                need = (self.gap - dist) * 1.05 + 1e-9 * (1.0 + d)
+                dirn = np.where((dist > 0)[:, None], u, r / np.maximum(d, 1e-12)[:, None])
+                wa = self.vol[b] / (self.vol[a] + self.vol[b])
+                disp = np.zeros_like(self.C)
+                np.add.at(disp, a, -(need * wa)[:, None] * dirn)
+                np.add.at(disp, b, (need * (1 - wa))[:, None] * dirn)
+                self.C = self._wrap(self.C + disp)
+                self.counters["fixup_moves"] += len(pairs)
+        pairs, walls = self.violations()
+        ev = set(walls.tolist())
+        for x, y in pairs.tolist():
+            if x not in ev and y not in ev:
+                ev.add(x if self.vol[x] < self.vol[y] else y)
+        ev = np.array(sorted(ev), np.int64)
+        self.placed[ev] = False
+        return ev
+
+
+# ------------------------------------------------------------------------------------------------ public
+def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False):
+    """Pack ``mix`` (a :class:`Mix`, a mix dict or a TOML path) into a :class:`PackResult`.
+
+    Parameters
+    ----------
+    mix : Mix or dict or str
+    seed : int, optional
+        Overrides the mix's seed. The same mix and seed give a bit-identical result.
+    fraction : float, optional
+        Overrides the mix's target volume fraction.
+    progress : callable(done: float, message: str), optional
+    cancel : callable() -> bool, optional
+        Polled often; when it returns True, :class:`PackCancelled` is raised.
+    strict : bool
+        Raise :class:`MixError` when the target fraction is not reached (within FRACTION_TOL).
+
+    Returns
+    -------
+    PackResult
+        ``meso`` (the packing), ``stats`` (achieved vs target, per-class counts and volumes, per-sieve passing
+        errors, timings), ``ok`` (target reached).
+    """
+    from .mix import load_mix, mix_from_dict
+    from .report import grading_errors
+
+    if isinstance(mix, str):
+        mix = load_mix(mix)
+    elif isinstance(mix, dict):
+        mix = mix_from_dict(mix)
+    if seed is not None:
+        mix = mix.replace(seed=int(seed))
+    if fraction is not None:
+        fraction = float(fraction)
+        if not (0.0 < fraction <= MAX_FRACTION):
+            raise MixError(f"fraction {fraction:g} must be in (0, {MAX_FRACTION}]")
+        mix = mix.replace(volume_fraction=fraction)
+    t0 = time.perf_counter()
+    rng = np.random.default_rng(mix.seed)
+    sieve, semi, targets = population(mix)
+    pk = _Packer(mix, sieve, semi, rng, progress, cancel, mix.n_max, mix.max_time)
+    pk._poll(0.0, f"packing {len(sieve)} inclusions")
+    timings = {}
+
+    waiting = []
+    t = time.perf_counter()
+    for c in mix.classes:
+        ids = np.flatnonzero(sieve == c)
+        left = pk.take_and_place(ids, mix.n_max)
+        if mix.dislocation:
+            for i in left:
+                pk.dislocate(int(i))
+                pk._poll(pk._placed_volume() / pk.vtarget, f"dislocation: class {c:g} mm")
+            left = left[~pk.placed[left]]
+        waiting.extend(left.tolist())
+    timings["take_and_place"] = time.perf_counter() - t
+    rsa_fraction = pk._placed_volume() / mix.box_volume
+    waiting = np.array(waiting, np.int64)
+    pk._say(f"take-and-place{' + dislocation' if mix.dislocation else ''}: fraction {rsa_fraction:.4f}, "
+            f"{len(waiting)} inclusions waiting")
+
+    t = time.perf_counter()
+    if len(waiting) and mix.densify:
+        waiting = pk.compaction(waiting)
+    timings["compaction"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    evicted = pk.fixup()
+    if len(evicted):
+        pk._say(f"check: {len(evicted)} inclusions could not be freed of gap violations and were removed")
+    pairs, walls = pk.violations()
+    if len(pairs) or len(walls):  # cannot happen after fixup's eviction; never write a bad packing
+        raise RuntimeError("internal error: the packing still has overlaps after the final check")
+    timings["check"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+
+    ids = np.flatnonzero(pk.placed)
+    # deterministic output order: class (descending), then index
+    meso = Mesostructure(
+        origin=mix.origin, size=mix.size, boundary=mix.boundary, min_gap=mix.min_gap, wall_gap=mix.wall_gap,
+        target={"volume_fraction": mix.volume_fraction, "size_range": [mix.dmin, mix.dmax],
+                "grading": mix.target_grading_points(), "interpolation": mix.interpolation},
+        sieve=sieve[ids], centers=pk._wrap(pk.C[ids]), semi_axes=semi[ids], axes=pk.R[ids],
+    )
+    achieved = meso.volume_fraction()
+    ge = grading_errors(meso)
+    per_class = []
+    for c in targets:
+        sel = meso.sieve == c["sieve"]
+        per_class.append({"sieve": c["sieve"], "target_count": int(sum(p["count"] for p in c["prototypes"])),
+                          "count": int(sel.sum()), "target_volume": c["target_volume"],
+                          "volume": float(meso.volumes()[sel].sum())})
+    shortfall = max(0.0, mix.volume_fraction - achieved)
+    ok = shortfall <= FRACTION_TOL
+    stats = {
+        "target_fraction": mix.volume_fraction, "achieved_fraction": achieved, "shortfall": shortfall,
+        "reached": ok, "take_and_place_fraction": rsa_fraction, "n_target": int(len(sieve)),
+        "n_placed": int(len(ids)), "seed": int(mix.seed), "classes": per_class, "grading": ge,
+        "counters": pk.counters, "timings": timings, "log": pk.log,
+    }
+    meso.extra["mix"] = mix.to_dict()
+    meso.extra["stats"] = {k: v for k, v in stats.items() if k != "timings"}
+    pk._poll(1.0, f"done: fraction {achieved:.4f} of {mix.volume_fraction:.4f}")
+    if strict and not ok:
+        raise MixError(f"target fraction {mix.volume_fraction:.4f} not reached: {achieved:.4f} "
+                       f"(short by {shortfall:.4f})")
+    return PackResult(meso=meso, stats=stats, ok=ok, log=pk.log)
