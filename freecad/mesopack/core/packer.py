@@ -286,24 +286,33 @@ class _Packer:
         self.grid.insert(ids, cc, self.L[ids, 0] + self.gap / 2.0)
 
     # ------------------------------------------------------------------ free-space sampling
-    def _free_map(self, c_new):
-        """Voxel map for free-space sampling of centres for inclusions whose smallest semi-axis is c_new.
+    def _free_map(self):
+        """Voxel map for free-space sampling of trial centres (one per scale, updated as inclusions are placed).
 
-        A voxel is blocked when its centre lies inside a placed inclusion grown by c_new + gap (semi-axes
-        inflated, which stays inside the parallel body): no feasible centre can be there.
+        A voxel is blocked when its centre lies inside a placed inclusion grown by the smallest semi-axis of all
+        inclusions plus the gap (semi-axes inflated, which stays inside the parallel body): no trial centre can be
+        feasible there, so trials are drawn uniformly in the voxels left.
         """
-        vox = max(float(c_new), float(self.size.max()) / 100.0)
+        fm = getattr(self, "_fm", None)
+        if fm is not None:
+            if fm["stale"]:
+                fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+                fm["stale"] = 0
+            return fm
+        c_new = float(self.L[:, 2].min())
+        vox = max(c_new, float(self.size.max()) / 100.0)
         nv = np.maximum(1, np.floor(self.size / vox)).astype(np.int64)
-        fm = {"nv": nv, "hv": self.size / nv, "grow": float(c_new) + self.gap,
-              "blocked": np.zeros(tuple(nv), bool)}
+        fm = {"nv": nv, "hv": self.size / nv, "grow": c_new + self.gap, "blocked": np.zeros(tuple(nv), bool)}
         self._mark(fm, np.flatnonzero(self.placed))
         fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
         fm["stale"] = 0
+        self._fm = fm
         return fm
 
     def _mark(self, fm, ids):
         nv, hv, blocked = fm["nv"], fm["hv"], fm["blocked"]
-        for chunk in np.array_split(ids, max(1, len(ids) // 256)):
+        ids = ids[np.argsort(self.L[ids, 0], kind="stable")]  # chunks of like sizes: like voxel spans
+        for chunk in np.array_split(ids, max(1, len(ids) // 128)):
             if len(chunk) == 0:
                 continue
             lg = self.L[chunk] + fm["grow"]
@@ -311,20 +320,27 @@ class _Packer:
             rad = lg[:, 0]
             rel = self.C[chunk] - self.origin
             lo = np.floor((rel - rad[:, None]) / hv - 0.5).astype(np.int64)
-            hi = np.floor((rel + rad[:, None]) / hv - 0.5).astype(np.int64) + 1
-            span = (hi - lo).max(axis=0) + 1
-            off = np.stack(np.meshgrid(*[np.arange(k) for k in span], indexing="ij"), -1).reshape(-1, 3)
-            idx = lo[:, None, :] + off[None]
-            valid = np.all(idx <= hi[:, None, :], axis=2)
-            d = (idx + 0.5) * hv - rel[:, None, :]
+            span = int(np.ceil(2.0 * rad.max() / hv.min())) + 2
+            k = np.arange(span)
+            # voxel-centre offsets per axis, (m, span); the quadratic form is separable in x, y, z
+            dx = [((lo[:, i:i + 1] + k) + 0.5) * hv[i] - rel[:, i:i + 1] for i in range(3)]
             if self.periodic:
-                d -= self.size * np.round(d / self.size)
-                idx = idx % nv
+                dx = [d - self.size[i] * np.round(d / self.size[i]) for i, d in enumerate(dx)]
+            x = dx[0][:, :, None, None]
+            y = dx[1][:, None, :, None]
+            z = dx[2][:, None, None, :]
+            q = (qi[:, 0, 0, None, None, None] * x * x + qi[:, 1, 1, None, None, None] * y * y
+                 + qi[:, 2, 2, None, None, None] * z * z + 2.0 * qi[:, 0, 1, None, None, None] * x * y
+                 + 2.0 * qi[:, 0, 2, None, None, None] * x * z + 2.0 * qi[:, 1, 2, None, None, None] * y * z)
+            p, i, j, l = np.nonzero(q < 1.0)
+            ix, iy, iz = lo[p, 0] + i, lo[p, 1] + j, lo[p, 2] + l
+            if self.periodic:
+                ix, iy, iz = ix % nv[0], iy % nv[1], iz % nv[2]
             else:
-                valid &= np.all((idx >= 0) & (idx < nv), axis=2)
-            inside = np.einsum("msi,mij,msj->ms", d, qi, d) < 1.0
-            sel = idx[valid & inside]
-            blocked[sel[:, 0], sel[:, 1], sel[:, 2]] = True
+                ok = (ix >= 0) & (ix < nv[0]) & (iy >= 0) & (iy < nv[1]) & (iz >= 0) & (iz < nv[2])
+                ix, iy, iz = ix[ok], iy[ok], iz[ok]
+            blocked[ix, iy, iz] = True
+        fm["stale"] = 1
 
     def _sample_centers(self, m, fm):
         if fm is None:
@@ -335,7 +351,7 @@ class _Packer:
         return self.origin + (ijk + self.rng.random((m, 3))) * fm["hv"]
 
     # ------------------------------------------------------------------ stage 2: take-and-place
-    def take_and_place(self, ids, n_max, stage="take-and-place"):
+    def take_and_place(self, ids, n_max, stage="take-and-place", free_space=False):
         """Place inclusions ``ids`` at their current size ``self.L``, up to n_max trials each.
 
         Returns the ids not placed.
@@ -344,26 +360,33 @@ class _Packer:
         if len(waiting) == 0:
             return waiting
         batch_cap = 4096
-        fm = self._free_map(self.L[waiting, 2].min()) if self.placed.any() else None
+        fm = None  # free-space sampling starts once plain uniform trials begin to fail
+        if (free_space or getattr(self, "_fm", None) is not None) and self.placed.any():
+            fm = self._free_map()
         while len(waiting):
             if fm is not None:
-                if fm["stale"]:
-                    fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
-                    fm["stale"] = 0
+                fm = self._free_map()
                 if len(fm["free"]) == 0:
                     break
             now = waiting[:batch_cap]
+            # few left: several trials each in one round (vectorised), at most one accepted per inclusion
+            rep = int(max(1, min(64, 1024 // len(now), n_max - self.attempts[now].max())))
+            self.attempts[now] += rep - 1
+            now = np.repeat(now, rep)
             m = len(now)
             rc = random_axes(self.rng, m)
             cc = self._sample_centers(m, fm)
             lc = self.L[now]
             qc = shape_matrices(rc, lc)
-            self.attempts[now] += 1
+            self.attempts[now[::rep]] += 1
             self.counters["trials"] += m
             ok = self._wall_ok(cc, qc)
             cand = np.flatnonzero(ok)
             bad = self._conflicts_with_placed(cc[cand], qc[cand], lc[cand])
             cand = cand[~bad]
+            if rep > 1 and len(cand):
+                _, first = np.unique(now[cand], return_index=True)
+                cand = cand[np.sort(first)]
             if len(cand) > 1:
                 pairs = self._mutual_conflicts(cc[cand], qc[cand], lc[cand])
                 if len(pairs):
@@ -380,7 +403,8 @@ class _Packer:
                 self._accept(acc, cc[cand], rc[cand], qc[cand])
                 if fm is not None:
                     self._mark(fm, acc)
-                    fm["stale"] = 1
+            if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any():
+                fm = self._free_map()
             waiting = waiting[~(self.placed[waiting] | (self.attempts[waiting] >= n_max))]
             self._poll(self._placed_volume() / self.vtarget,
                        f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
@@ -431,6 +455,7 @@ class _Packer:
             return False
         self.grid.remove(nb, self.C[nb], self.L[nb, 0] + self.gap / 2.0)
         self.C[nb] = newc
+        self._fm = None  # neighbours moved: the free-space map is rebuilt when next needed
         self.grid.insert(nb, newc, self.L[nb, 0] + self.gap / 2.0)
         self._accept(np.array([i]), c[None], rc, qc)
         self.counters["dislocation_ok"] += 1
@@ -441,6 +466,7 @@ class _Packer:
         """All inclusions at ``scale`` times their size (grid and exact tests follow)."""
         self.scale = float(scale)
         self.L = self.L0 * self.scale
+        self._fm = None
         ids = np.flatnonzero(self.placed)
         self.Q[ids] = shape_matrices(self.R[ids], self.L[ids])
         self.grid = _Grid(self.origin, self.size, self.grid.h.min(), self.periodic, cap=self.grid.cells.shape[1])
@@ -535,11 +561,11 @@ class _Packer:
         t_budget = self.max_time if self.max_time > 0 else math.inf
         waiting = np.asarray(waiting, np.int64)
         s = 1.0
-        for s_try in (0.95, 0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.5):
+        for s_try in (0.95, 0.9, 0.85, 0.8, 0.75, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2):
             s = s_try
             self._set_scale(s)
             self.attempts[waiting] = 0
-            waiting = self.take_and_place(waiting, max(50, self.n_max), stage=f"compaction (scale {s:.2f})")
+            waiting = self._place_by_class(waiting, max(50, self.n_max), f"compaction (scale {s:.2f})")
             if len(waiting) == 0:
                 break
         self._say(f"compaction: all inclusions in at scale {s:.2f}" if len(waiting) == 0 else
@@ -579,8 +605,18 @@ class _Packer:
             waiting = np.r_[waiting, self._evict_overlaps(ids)]
             self._set_scale(1.0)
             self.attempts[waiting] = 0
-            waiting = self.take_and_place(np.sort(waiting), self.n_max, stage="final insertion")
+            waiting = self._place_by_class(waiting, self.n_max, "final insertion")
         return waiting
+
+    def _place_by_class(self, ids, n_max, stage, free_space=False):
+        """take_and_place class by class, largest first (small ones placed first would shut the large out)."""
+        left = []
+        ids = np.asarray(ids, np.int64)
+        for c in np.unique(self.sieve[ids])[::-1]:
+            sel = np.sort(ids[self.sieve[ids] == c])
+            self.attempts[sel] = 0
+            left.append(self.take_and_place(sel, n_max, stage=stage, free_space=free_space))
+        return np.concatenate(left) if left else ids
 
     def _relocate(self, ids, scale):
         """Take the smaller inclusion of every pair still overlapping at ``scale`` out and place it again
@@ -603,7 +639,7 @@ class _Packer:
         self.placed[movers] = False
         self._set_scale(scale)
         self.attempts[movers] = 0
-        back = self.take_and_place(movers, 100, stage=f"compaction (scale {scale:.4f})")
+        back = self._place_by_class(movers, 100, "compaction: relocating")
         self.counters["relocations"] = self.counters.get("relocations", 0) + len(movers)
         if len(back):
             self.placed[movers] = True
@@ -742,6 +778,9 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
             f"{len(waiting)} inclusions waiting")
 
     t = time.perf_counter()
+    if len(waiting) and mix.densify and len(waiting) <= max(10, len(sieve) // 50):
+        # a few left: more trials, in free space only, before rearranging everything
+        waiting = pk._place_by_class(waiting, 10 * mix.n_max, "take-and-place (free space)", free_space=True)
     if len(waiting) and mix.densify:
         waiting = pk.compaction(waiting)
     timings["compaction"] = time.perf_counter() - t

@@ -1,0 +1,179 @@
+"""The packer: exact non-overlap (checked independently), walls, periodic images, determinism, hooks."""
+
+import json
+import os
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy import stats
+
+from freecad.mesopack.core import MixError, PackCancelled, load_mix, mix_from_dict, pack
+from freecad.mesopack.core.rotations import random_axes
+from freecad.mesopack.core.verify import check_mesostructure
+
+from conftest import ROOT
+from test_grading_mix import base_mix
+
+EX = os.path.join(ROOT, "examples")
+
+
+def surface_points(meso, k=200, seed=0):
+    """Points on each inclusion's surface: (n, k, 3)."""
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((k, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    local = u[None] * meso.semi_axes[:, None, :]
+    return meso.centers[:, None, :] + np.einsum("nkj,nji->nki", local, meso.axes)
+
+
+def brute_force_gap_violations(meso):
+    """All pairs (no spatial index at all), with periodic images, by the public exact test."""
+    from freecad.mesopack.core import ellipsoids_overlap
+
+    n = len(meso)
+    i, j = np.triu_indices(n, 1)
+    ci, cj = meso.centers[i], meso.centers[j]
+    bad = np.zeros(len(i), bool)
+    shifts = [np.zeros(3)]
+    if meso.boundary == "periodic":
+        g = np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T
+        shifts = list(g * meso.size)
+    for s in shifts:
+        d = np.linalg.norm(cj + s - ci, axis=1)
+        near = d < meso.semi_axes[i, 0] + meso.semi_axes[j, 0] + meso.min_gap
+        if np.any(near):
+            bad[near] |= ellipsoids_overlap(ci[near], meso.axes[i[near]], meso.semi_axes[i[near]],
+                                            cj[near] + s, meso.axes[j[near]], meso.semi_axes[j[near]],
+                                            gap=meso.min_gap)
+    return int(bad.sum())
+
+
+def test_rotations_uniform_over_so3():
+    rng = np.random.default_rng(5)
+    r = random_axes(rng, 20000)
+    assert_allclose(np.einsum("nij,nkj->nik", r, r), np.broadcast_to(np.eye(3), r.shape), atol=1e-12)
+    assert_allclose(np.linalg.det(r), 1.0, atol=1e-12)
+    # a fixed axis maps to a uniform direction: its z component is uniform on [-1, 1]
+    assert stats.kstest(r[:, 0, 2], "uniform", args=(-1, 2)).pvalue > 1e-3
+    # Haar measure: rotation angle density (1 - cos t) / pi on [0, pi]
+    ang = np.arccos(np.clip((np.trace(r, axis1=1, axis2=2) - 1) / 2, -1, 1))
+    cdf = lambda t: (t - np.sin(t)) / np.pi  # noqa: E731
+    assert stats.kstest(ang, cdf).pvalue > 1e-3
+    # uniform Euler angles would fail the same test
+    e = rng.random((20000, 3)) * [2 * np.pi, np.pi, 2 * np.pi]
+    tr = np.cos(e[:, 1]) + (1 + np.cos(e[:, 1])) * np.cos(e[:, 0] + e[:, 2])
+    ang_e = np.arccos(np.clip((tr - 1) / 2, -1, 1))
+    assert stats.kstest(ang_e, cdf).pvalue < 1e-6
+
+
+def test_take_and_place_exact_and_inside():
+    res = pack(mix_from_dict(base_mix()))
+    m = res.meso
+    assert res.ok and len(m) == res.stats["n_target"]
+    assert brute_force_gap_violations(m) == 0
+    chk = check_mesostructure(m)
+    assert len(chk["pairs"]) == 0 and len(chk["walls"]) == 0 and chk["pairs_tested"] > 0
+    # independent wall check from surface points
+    p = surface_points(m)
+    assert p.min() >= m.origin.min() + m.wall_gap - 1e-9
+    assert p.max() <= (m.origin + m.size).max() - m.wall_gap + 1e-9
+
+
+def test_compaction_reaches_a_fraction_beyond_take_and_place():
+    d = base_mix(packing__volume_fraction=0.5, packing__n_max=30)
+    res = pack(mix_from_dict(d))
+    st = res.stats
+    assert st["take_and_place_fraction"] < 0.48  # the random trials alone saturate
+    assert res.ok and abs(st["achieved_fraction"] - 0.5) < 0.005
+    assert st["grading"]["max_error"] <= 1.0
+    assert brute_force_gap_violations(res.meso) == 0
+    assert len(check_mesostructure(res.meso)["walls"]) == 0
+
+
+def test_periodic_images():
+    d = base_mix(specimen__boundary="periodic", packing__volume_fraction=0.45)
+    res = pack(mix_from_dict(d))
+    m = res.meso
+    assert res.ok
+    assert np.all(m.centers >= m.origin) and np.all(m.centers < m.origin + m.size)
+    # some inclusions cross a face (otherwise the test proves nothing about images)
+    ext = np.sqrt(np.einsum("nkk->nk", m.shape_matrices()))
+    crossing = np.any((m.centers - ext < m.origin) | (m.centers + ext > m.origin + m.size), axis=1)
+    assert crossing.sum() > 5
+    assert brute_force_gap_violations(m) == 0
+    assert len(check_mesostructure(m)["pairs"]) == 0
+
+
+def test_deterministic_bytes_and_seed():
+    mix = mix_from_dict(base_mix(packing__volume_fraction=0.4))
+    a = pack(mix, seed=7).meso.to_json()
+    b = pack(mix, seed=7).meso.to_json()
+    c = pack(mix, seed=8).meso.to_json()
+    assert a == b
+    assert a != c
+
+
+def test_progress_and_cancel():
+    mix = mix_from_dict(base_mix(packing__volume_fraction=0.4))
+    seen = []
+    pack(mix, progress=lambda f, msg: seen.append((f, msg)))
+    assert seen and all(0.0 <= f <= 1.0 for f, _ in seen) and seen[-1][0] == 1.0
+    calls = []
+
+    def cancel():
+        calls.append(1)
+        return len(calls) > 3
+
+    with pytest.raises(PackCancelled):
+        pack(mix, cancel=cancel)
+
+
+def test_shortfall_is_reported_and_strict_raises():
+    # no compaction, big inclusions: take-and-place alone cannot reach 0.6
+    d = base_mix(packing__volume_fraction=0.6, packing__n_max=5)
+    d["packing"]["densify"] = False
+    d["packing"]["dislocation"] = False
+    res = pack(mix_from_dict(d))
+    assert not res.ok
+    assert res.stats["shortfall"] > 0.05
+    assert_allclose(res.stats["achieved_fraction"] + res.stats["shortfall"], 0.6)
+    assert brute_force_gap_violations(res.meso) == 0
+    with pytest.raises(MixError, match="not reached"):
+        pack(mix_from_dict(d), strict=True)
+
+
+def test_dislocation_step_is_exact():
+    d = base_mix(packing__volume_fraction=0.45, packing__n_max=3)
+    d["packing"]["densify"] = False
+    res = pack(mix_from_dict(d))
+    c = res.stats["counters"]
+    assert c["dislocation_tries"] > 0 and c["dislocation_ok"] > 0
+    assert brute_force_gap_violations(res.meso) == 0
+
+
+def test_output_reads_back_bit_for_bit(tmp_path):
+    from freecad.mesopack.core import load_mesostructure
+
+    res = pack(mix_from_dict(base_mix()))
+    p = tmp_path / "out.json"
+    res.meso.save(str(p))
+    m = load_mesostructure(str(p))
+    assert np.array_equal(m.centers, res.meso.centers) and np.array_equal(m.axes, res.meso.axes)
+    d = json.loads(p.read_text())
+    assert d["format"] == "mesopack.mesostructure" and d["version"] == 1 and d["units"] == "mm"
+    inc = d["inclusions"][0]
+    assert set(inc) >= {"sieve", "center", "semi_axes", "axes"}
+    assert d["target"]["interpolation"] == "linear"
+    a, b, cc = inc["semi_axes"]
+    assert a >= b >= cc
+
+
+@pytest.mark.parametrize("name, phi", [("paper_5_1", 0.55), ("paper_5_2", 0.263)])
+def test_paper_examples_reach_target(name, phi):
+    res = pack(load_mix(os.path.join(EX, name + ".toml")))
+    st = res.stats
+    assert abs(st["achieved_fraction"] - phi) <= 0.005
+    assert st["grading"]["max_error"] <= 1.0
+    chk = check_mesostructure(res.meso)
+    assert len(chk["pairs"]) == 0 and len(chk["walls"]) == 0
