@@ -106,8 +106,25 @@ class _Grid:
         flat = (idx[..., 0] * self.n[1] + idx[..., 1]) * self.n[2] + idx[..., 2]
         return np.where(valid, flat, -1)
 
+    def _groups(self, radius):
+        """Index groups of like reach (cells_of pads every row to the largest span of its batch)."""
+        radius = np.asarray(radius, float)
+        span = np.ceil(2.0 * radius / self.h.min()).astype(np.int64)
+        if len(span) == 0 or span.min() == span.max():
+            return [np.arange(len(span))]
+        order = np.argsort(span, kind="stable")
+        cuts = np.flatnonzero(np.diff(span[order])) + 1
+        return np.split(order, cuts)
+
     def insert(self, ids, centers, radius):
         if len(ids) == 0:
+            return
+        radius = np.broadcast_to(np.asarray(radius, float), (len(ids),))
+        groups = self._groups(radius)
+        if len(groups) > 1:
+            ids = np.asarray(ids)
+            for g in groups:
+                self.insert(ids[g], centers[g], radius[g])
             return
         cells = self.cells_of(centers, radius)
         owner = np.repeat(np.asarray(ids, np.int32), cells.shape[1])
@@ -143,7 +160,19 @@ class _Grid:
             self.cnt[r] = len(keep)
 
     def candidates(self, centers, radius):
-        """Pairs (k, j): query k's cells hold inclusion j. Unique pairs, sorted."""
+        """Pairs (k, j): query k's cells hold inclusion j. Unique pairs, sorted by k then j."""
+        centers = np.atleast_2d(centers)
+        radius = np.broadcast_to(np.asarray(radius, float), (len(centers),))
+        groups = self._groups(radius)
+        if len(groups) > 1:
+            ks, js = [], []
+            for g in groups:
+                k, j = self.candidates(centers[g], radius[g])
+                ks.append(g[k])
+                js.append(j)
+            k, j = np.concatenate(ks), np.concatenate(js)
+            o = np.lexsort((j, k))
+            return k[o], j[o]
         cells = self.cells_of(centers, radius)
         m, s = cells.shape
         safe = np.where(cells >= 0, cells, 0)
