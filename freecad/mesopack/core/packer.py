@@ -538,6 +538,28 @@ class _Packer:
         hi = self.origin + self.size - self.wall - ext
         skin = 0.25 * float(np.median(lw[:, 0]))
         fpush = ftarget * (1.0 + 1e-3) ** 2
+        def pair_f(c, pa, pb):
+            """Effective F of pairs (inf when the bounding spheres are apart), with the exact gap settled."""
+            r = self._min_image(c[pb] - c[pa])
+            d = np.sqrt(np.einsum("ij,ij->i", r, r))
+            out = np.full(len(pa), np.inf)
+            near = np.flatnonzero(d < lw[pa, 0] + lw[pb, 0])
+            if len(near) == 0:
+                return out
+            a, b, rn = pa[near], pb[near], r[near]
+            F, _ = contact_function(rn, qw[a], qw[b])
+            if self.gap > 0:
+                # inner shapes apart but outer shapes not: settle with the exact distance; a pair closer than
+                # the gap is pushed as its outer shapes (which contain the gap/2 parallel bodies)
+                Fo, _ = contact_function(rn, qo[a], qo[b])
+                amb = np.flatnonzero((F >= ftarget) & (Fo < ftarget))
+                if len(amb):
+                    dist, _u = separation(rn[amb], qs[a[amb]], qs[b[amb]])
+                    k = amb[dist < self.gap * (1.0 + 1e-7)]
+                    F[k] = Fo[k]
+            out[near] = F
+            return out
+
         for _ in range(iters):
             self.counters["relax_iterations"] += 1
             c = self.C[ids]
@@ -546,28 +568,24 @@ class _Packer:
                 cache["pairs"] = self._neighbour_pairs(ids, lw - self.gap / 2.0, skin)
                 cache["c0"] = c.copy()
                 cache["scale"] = scale
-            a, b = cache["pairs"]
-            r = self._min_image(c[b] - c[a])
-            d = np.sqrt(np.einsum("ij,ij->i", r, r))
-            near = d < lw[a, 0] + lw[b, 0]
-            a, b, r, d = a[near], b[near], r[near], d[near]
-            F, _ = contact_function(r, qw[a], qw[b])
-            if self.gap > 0:
-                # inner shapes separated but outer shapes not: settle with the exact distance; a pair that is
-                # closer than the gap is pushed as its outer shapes (which contain the gap/2 parallel bodies)
-                Fo, _ = contact_function(r, qo[a], qo[b])
-                amb = (F >= ftarget) & (Fo < ftarget)
-                if np.any(amb):
-                    dist, _u = separation(r[amb], qs[a[amb]], qs[b[amb]])
-                    close = dist < self.gap * (1.0 + 1e-7)
-                    k = np.flatnonzero(amb)[close]
-                    F[k] = Fo[k]
-            over = F < ftarget
-            n_over = int(over.sum())
+                cache["F"] = pair_f(c, *cache["pairs"])
+            else:
+                # only pairs with a member that moved since the last sweep change
+                pa, pb = cache["pairs"]
+                mv = cache["moved"]
+                idx = np.flatnonzero(mv[pa] | mv[pb])
+                if len(idx):
+                    cache["F"][idx] = pair_f(c, pa[idx], pb[idx])
+            pa, pb = cache["pairs"]
+            Fall = cache["F"]
+            over = np.flatnonzero(Fall < ftarget)
+            n_over = len(over)
             if n_over == 0:
+                cache["moved"] = np.zeros(len(ids), bool)
                 return True, 0
-            a, b, r, d, F = a[over], b[over], r[over], d[over], F[over]
-            dz = np.maximum(d, 1e-12)
+            a, b, F = pa[over], pb[over], Fall[over]
+            r = self._min_image(c[b] - c[a])
+            dz = np.maximum(np.sqrt(np.einsum("ij,ij->i", r, r)), 1e-12)
             # aim past the acceptance threshold so that the under-relaxed iteration lands above it
             push = dz * (np.sqrt(fpush / np.maximum(F, 1e-12)) - 1.0) + 1e-9
             u = r / dz[:, None]
@@ -576,13 +594,14 @@ class _Packer:
             np.add.at(disp, a, -(push * wa)[:, None] * u)
             np.add.at(disp, b, (push * (1.0 - wa))[:, None] * u)
             moved = np.abs(disp).sum(1) > 0
-            c = c + 0.8 * disp
-            c[moved] += 1e-4 * skin * self.rng.standard_normal((int(moved.sum()), 3))
+            c_new = c + 0.8 * disp
+            c_new[moved] += 1e-4 * skin * self.rng.standard_normal((int(moved.sum()), 3))
             if self.periodic:
-                c = self._wrap(c)
+                c_new = self._wrap(c_new)
             else:
-                c = np.minimum(np.maximum(c, lo), hi)
-            self.C[ids] = c
+                c_new = np.minimum(np.maximum(c_new, lo), hi)
+            cache["moved"] = np.any(c_new != c, axis=1)
+            self.C[ids] = c_new
         return False, n_over
 
     def compaction(self, waiting):

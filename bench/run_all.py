@@ -1,0 +1,27 @@
+"""Run every benchmark: /usr/bin/python3 bench/run_all.py [--quick]. FreeCAD ones run under freecadcmd."""
+
+import os
+import subprocess
+import sys
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+
+
+def run(cmd):
+    print(f"\n$ {' '.join(cmd)}", flush=True)
+    return subprocess.call(cmd, cwd=ROOT, env=dict(os.environ, PYTHONPATH=ROOT))
+
+
+def main():
+    quick = [a for a in sys.argv[1:] if a == "--quick"]
+    rc = run([sys.executable, os.path.join(HERE, "bench_overlap.py")])
+    rc |= run([sys.executable, os.path.join(HERE, "bench_packing.py"), *quick])
+    geo = os.path.join(HERE, "bench_geometry.py")
+    if os.path.exists(geo):
+        rc |= run([sys.executable, geo, *quick])
+    return rc
+
+
+if __name__ == "__main__":
+    sys.exit(main())
