@@ -16,6 +16,12 @@ deps:
 	  SUDO=""; [ "$$(id -u)" = 0 ] || SUDO=sudo; \
 	  $$SUDO apt-get update -q && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -q $$missing; \
 	fi
+	@# convenience: a python3 earlier on PATH than Debian's (pyenv, venv) gets numpy/scipy too, so that
+	@# `python3 -m freecad.mesopack` works with it; the tests themselves use $(PYTHON)
+	@if command -v python3 >/dev/null && ! python3 -c "import numpy, scipy" 2>/dev/null; then \
+	  echo "python3 on PATH ($$(command -v python3)) lacks numpy/scipy: pip install"; \
+	  python3 -m pip install -q numpy scipy matplotlib || echo "pip failed: use $(PYTHON) -m freecad.mesopack"; \
+	fi
 
 # Link this checkout into the user's FreeCAD Mod folder (FreeCAD 0.20 and 1.x look there).
 install:
