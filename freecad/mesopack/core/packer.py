@@ -536,7 +536,7 @@ class _Packer:
         ext = box_extents(shape_matrices(self.R[ids], scale * self.L0[ids])) + self.eps_len
         lo = self.origin + self.wall + ext
         hi = self.origin + self.size - self.wall - ext
-        skin = 0.25 * float(np.median(lw[:, 0]))
+        skin = 0.5 * float(np.median(lw[:, 0]))  # Verlet skin: lists hold until some inclusion moved skin / 2
         fpush = ftarget * (1.0 + 1e-3) ** 2
         def pair_f(c, pa, pb):
             """Effective F of pairs (inf when the bounding spheres are apart), with the exact gap settled."""
@@ -564,7 +564,7 @@ class _Packer:
             self.counters["relax_iterations"] += 1
             c = self.C[ids]
             if cache.get("scale") != scale or \
-                    np.max(np.abs(self._min_image(c - cache["c0"]))) > skin / 4.0:
+                    np.max(np.abs(self._min_image(c - cache["c0"]))) > skin / 2.0 / math.sqrt(3.0):
                 cache["pairs"] = self._neighbour_pairs(ids, lw - self.gap / 2.0, skin)
                 cache["c0"] = c.copy()
                 cache["scale"] = scale
