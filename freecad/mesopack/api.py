@@ -1,0 +1,171 @@
+"""MesoPack's short public API for the Python console and headless macros.
+
+>>> import FreeCAD
+>>> from freecad.mesopack import api
+>>> doc = FreeCAD.newDocument("Concrete")
+>>> meso = api.generate(doc, "examples/paper_5_1.toml", seed=1)   # pack and build
+>>> s = api.shapes(meso)            # {"matrix": solid, "aggregates": compound, "fem": compound}
+>>> analysis = api.make_fem_analysis(meso)
+>>> api.export(meso, "out/concrete.step")   # .step/.stp, .brep/.brp: the FEM compound
+>>> api.export(meso, "out/concrete.inp")    # .inp/.unv: the FEM mesh (meshed with Gmsh first if needed)
+
+``meso = api.build(doc, "out.json")`` builds a saved packing (a mesostructure file) without packing.
+Every function that changes the document runs in one transaction; on an error the document is left as it was.
+``progress(done in [0, 1], message)`` and ``cancel() -> bool`` are passed on to the long operations.
+"""
+
+from __future__ import annotations
+
+import os
+
+__all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "export", "load_mix"]
+
+
+def load_mix(mix):
+    """A ``Mix`` from a TOML path, a mix dict or a Mix (raises ``MixError``)."""
+    from .core import Mix, load_mix as _load, mix_from_dict
+    if isinstance(mix, Mix):
+        return mix
+    if isinstance(mix, dict):
+        return mix_from_dict(mix)
+    return _load(os.fspath(mix))
+
+
+def generate(doc, mix, seed=None, name="Mesostructure", fraction=None, progress=None, cancel=None):
+    """Add a Mesostructure for ``mix`` (TOML path, mix dict or Mix), pack it and build its solids.
+
+    ``seed`` overrides the mix's seed, ``fraction`` its volume fraction. Returns the Mesostructure object.
+    Raises ``MixError`` for a bad mix and ``PackCancelled`` on cancel (the document is then unchanged)."""
+    from .objects.mesostructure import make_mesostructure
+    m = load_mix(mix)
+    if fraction is not None:
+        m = m.replace(volume_fraction=float(fraction))
+    obj = make_mesostructure(doc, m, name=name, seed=seed)
+    try:
+        obj.Proxy.run(obj, progress=progress, cancel=cancel)
+    except BaseException:
+        try:
+            doc.removeObject(obj.Name)
+        except Exception:  # noqa: BLE001
+            pass
+        raise
+    return obj
+
+
+def build(doc, path, name="Mesostructure", progress=None, cancel=None):
+    """Add a Mesostructure from a saved packing (mesostructure JSON file) and build its solids (no packing).
+
+    The mix is the one stored in the file (``"mix"`` key); without it, a mix is derived from the file's domain
+    and target. Raises ``MesostructureError`` for a corrupt or contract-violating file."""
+    from .core import load_mesostructure
+    from .objects.mesostructure import make_mesostructure
+    meso = load_mesostructure(os.fspath(path))
+    mix = meso.extra.get("mix") or _mix_from_meso(meso)
+    obj = make_mesostructure(doc, mix, name=name)
+    try:
+        obj.Proxy.run(obj, progress=progress, cancel=cancel, meso=meso)
+    except BaseException:
+        try:
+            doc.removeObject(obj.Name)
+        except Exception:  # noqa: BLE001
+            pass
+        raise
+    return obj
+
+
+def _mix_from_meso(meso):
+    """A mix dict describing a mesostructure file that carries no mix (target curve as a sieve table)."""
+    from .core import MesostructureError, mix_from_dict
+    t = meso.target or {}
+    classes = meso.classes()
+    try:
+        dmin, dmax = [float(x) for x in t.get("size_range", [min(classes), max(classes)])]
+        dmin = min(dmin, min(classes))
+        dmax = max(dmax, max(classes) * 1.000001)
+        sieves = [[float(a), float(b)] for a, b in t.get("grading", [])]
+        if len(sieves) < 2 or min(a for a, _ in sieves) > dmin or max(a for a, _ in sieves) < dmax:
+            sieves = [[dmin, 0.0], [dmax, 100.0]]
+        d = {"specimen": {"size": meso.size.tolist(), "origin": meso.origin.tolist(), "boundary": meso.boundary},
+             "packing": {"volume_fraction": float(t.get("volume_fraction", max(meso.volume_fraction(), 1e-3))),
+                         "min_gap": meso.min_gap, "wall_gap": meso.wall_gap},
+             "grading": {"type": "sieve", "sieves": sieves, "interpolation": t.get("interpolation", "linear"),
+                         "size_range": [dmin, dmax], "classes": classes},
+             "shapes": [{"prototypes": [{"ratios": [1.0, 1.0, 1.0], "share": 1.0}]}]}
+        return mix_from_dict(d).to_dict()
+    except Exception as e:  # noqa: BLE001
+        raise MesostructureError(f"the file has no 'mix' and its target does not describe one: {e}") from None
+
+
+def _meso_obj(meso):
+    from .objects.mesostructure import is_mesostructure
+    if not is_mesostructure(meso):
+        raise TypeError(f"{getattr(meso, 'Name', meso)!r} is not a MesoPack Mesostructure object")
+    return meso
+
+
+def shapes(meso):
+    """``{"matrix": solid, "aggregates": compound, "fem": compound}`` of a built Mesostructure."""
+    from .objects.mesostructure import outputs
+    import Part
+    obj = _meso_obj(meso)
+    out = outputs(obj)
+    if out["fem"] is None or out["matrix"] is None:
+        raise ValueError(f"{obj.Label} has not been built yet (obj.Proxy.run(obj))")
+    fem = out["fem"].Shape
+    return {"matrix": out["matrix"].Shape, "aggregates": Part.makeCompound(fem.Solids[1:]), "fem": fem}
+
+
+def make_fem_analysis(meso, **kw):
+    """A FEM Analysis with a Gmsh mesh on the FEM compound, mesh groups ``Matrix``/``Aggregates`` and two
+    materials (mortar, aggregate). Keywords: see :func:`freecad.mesopack.fem.analysis.make_fem_analysis`."""
+    from .fem.analysis import make_fem_analysis as _make
+    return _make(_meso_obj(meso), **kw)
+
+
+def mesh(meso_or_analysis, characteristic_length=None):
+    """Mesh with Gmsh (makes the analysis first when ``meso_or_analysis`` is a Mesostructure without one).
+    Returns the statistics dict of :func:`freecad.mesopack.fem.gmsh.mesh`."""
+    from .fem.analysis import find_analysis
+    from .fem.gmsh import mesh as _mesh
+    from .objects.mesostructure import is_mesostructure
+    target = meso_or_analysis
+    if is_mesostructure(target):
+        found = find_analysis(target)
+        target = found[-1] if found else make_fem_analysis(target)
+    return _mesh(target, characteristic_length=characteristic_length)
+
+
+def export(meso, path):
+    """Write ``path`` by its extension: ``.step``/``.stp`` and ``.brep``/``.brp`` (the FEM compound: matrix
+    and aggregates), ``.inp`` (Abaqus/CalculiX) and ``.unv`` (the FEM mesh; meshed first if it is empty),
+    ``.json`` (the mesostructure file). Returns the path."""
+    obj = _meso_obj(meso)
+    path = os.fspath(path)
+    ext = os.path.splitext(path)[1].lower()
+    folder = os.path.dirname(os.path.abspath(path))
+    os.makedirs(folder, exist_ok=True)
+    if ext in (".step", ".stp"):
+        shapes(obj)["fem"].exportStep(path)
+    elif ext in (".brep", ".brp"):
+        shapes(obj)["fem"].exportBrep(path)
+    elif ext == ".json":
+        obj.Proxy.mesostructure(obj).save(path)
+    elif ext in (".inp", ".unv"):
+        from .fem.analysis import _gmsh_mesh_of, find_analysis
+        found = find_analysis(obj)
+        analysis = found[-1] if found else make_fem_analysis(obj)
+        mesh_obj = _gmsh_mesh_of(analysis)
+        if mesh_obj.FemMesh.VolumeCount == 0:
+            from .fem.gmsh import mesh as _mesh
+            _mesh(analysis)
+        fm = mesh_obj.FemMesh
+        if ext == ".inp" and hasattr(fm, "writeABAQUS"):
+            fm.writeABAQUS(path, 1, True)  # all elements, with the groups
+        else:
+            fm.write(path)
+    else:
+        raise ValueError(f"cannot export {ext or 'files without extension'}: use .step, .stp, .brep, .brp, "
+                         ".inp, .unv or .json")
+    if not os.path.exists(path):
+        raise RuntimeError(f"export to {path} produced no file")
+    return path

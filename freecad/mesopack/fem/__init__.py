@@ -1,0 +1,13 @@
+"""FEM helpers: ``make_fem_analysis`` (Analysis, Gmsh mesh, groups, materials) and Gmsh meshing."""
+
+
+def make_fem_analysis(meso_obj, **kw):
+    """See :func:`freecad.mesopack.fem.analysis.make_fem_analysis`."""
+    from .analysis import make_fem_analysis as _make
+    return _make(meso_obj, **kw)
+
+
+def mesh(analysis_or_mesh, **kw):
+    """See :func:`freecad.mesopack.fem.gmsh.mesh`."""
+    from .gmsh import mesh as _mesh
+    return _mesh(analysis_or_mesh, **kw)

@@ -1,0 +1,380 @@
+"""Part solids of a mesostructure: inclusions, the specimen box, the matrix and the conforming FEM compound.
+
+FreeCAD + Part only (no GUI). The construction avoids Booleans wherever it can:
+
+* An inclusion is a unit sphere scaled along its three semi-axes, rotated and placed with one ``FreeCAD.Matrix``
+  through ``transformGeometry``. The unit sphere is built from eight patches (four in longitude, two in latitude)
+  sewn into one closed shell: no closed face with a seam, and the volume integration of the resulting rational
+  B-spline patches is exact to ~1e-10 (a one-face sphere gives ~4e-4).
+* The matrix is one solid whose shells are the box shell plus the *reversed* shells of the aggregates: it has
+  voids exactly where the aggregates are, and it shares the very same faces (same ``TShape``) with them, so the
+  compound ``matrix + aggregates`` is conforming without any Boolean (Gmsh binds each shared face once).
+* Only the inclusions that cross a box face (``periodic`` boundary, or any inclusion sticking out) need a
+  Boolean: one General Fuse of the box with those few, which trims them and splits the box faces, and whose
+  result shares the cut faces between the trimmed aggregates and the matrix.
+
+Public entry point: :func:`build_geometry` (returns a :class:`MesoGeometry`).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+import FreeCAD
+import Part
+
+__all__ = [
+    "GeometryError", "MesoGeometry", "build_geometry", "unit_sphere", "inclusion_matrix", "make_inclusion",
+    "make_box", "periodic_copies", "shared_face_count",
+]
+
+#: absolute length tolerance (mm) below which an inclusion is taken as not crossing a box face
+_CROSS_TOL = 1e-7
+
+
+class GeometryError(RuntimeError):
+    """Building the solids failed (one line naming the stage)."""
+
+
+# ------------------------------------------------------------------------------------------------ inclusions
+_SPHERES = {}
+
+
+def unit_sphere(fine=False):
+    """The unit sphere at the origin as a closed solid of sewn patches (cached; do not modify).
+
+    ``fine=False``: 8 patches (4 in longitude x 2 in latitude), used for inclusions wholly inside the box; the
+    volume of a scaled copy integrates to ~1e-10. ``fine=True``: 32 patches (8 x 4), used for inclusions that
+    are trimmed by the box: trimmed patches integrate less accurately, smaller ones keep the volume balance
+    (matrix + aggregates = box) near 1e-7."""
+    key = bool(fine)
+    solid = _SPHERES.get(key)
+    if solid is None or solid.isNull():
+        surf = Part.Sphere()
+        nu, nv = (8, 4) if fine else (4, 2)
+        faces = [surf.toShape(2 * math.pi * i / nu, 2 * math.pi * (i + 1) / nu,
+                              -0.5 * math.pi + math.pi * j / nv, -0.5 * math.pi + math.pi * (j + 1) / nv)
+                 for i in range(nu) for j in range(nv)]
+        shell = Part.Shell(faces)
+        shell.sewShape()
+        if shell.ShapeType != "Shell":
+            shell = Part.Shell(shell.Faces)
+        solid = Part.Solid(shell)
+        if solid.Volume < 0:
+            solid.reverse()
+        if abs(solid.Volume / (4.0 / 3.0 * math.pi) - 1.0) > 1e-9 or not solid.isValid():
+            raise GeometryError("could not build the unit sphere")
+        _SPHERES[key] = solid
+    return solid
+
+
+def _orthonormal(axes):
+    """Nearest proper rotation (rows = principal directions) to a (3, 3) array of nearly orthonormal rows."""
+    u, _, vt = np.linalg.svd(np.asarray(axes, dtype=float))
+    r = u @ vt
+    if np.linalg.det(r) < 0:
+        u[:, -1] *= -1.0
+        r = u @ vt
+    return r
+
+
+def _fc_matrix(m3, t):
+    m3 = np.asarray(m3, dtype=float)
+    return FreeCAD.Matrix(m3[0, 0], m3[0, 1], m3[0, 2], float(t[0]),
+                          m3[1, 0], m3[1, 1], m3[1, 2], float(t[1]),
+                          m3[2, 0], m3[2, 1], m3[2, 2], float(t[2]),
+                          0.0, 0.0, 0.0, 1.0)
+
+
+def inclusion_matrix(center, semi_axes, axes):
+    """The ``FreeCAD.Matrix`` mapping the unit sphere onto the ellipsoid: ``x -> R^T diag(l) x + c``
+    (``axes`` rows = unit principal directions, ``semi_axes`` (3,) the lengths along them)."""
+    r = _orthonormal(axes)
+    return _fc_matrix(r.T @ np.diag(np.asarray(semi_axes, dtype=float)), center)
+
+
+def make_inclusion(center, semi_axes, axes, fine=False):
+    """One ellipsoidal inclusion as a Part solid: the unit sphere through ``transformGeometry`` of
+    :func:`inclusion_matrix` (scale along the semi-axes, rotate, place)."""
+    return unit_sphere(fine).transformGeometry(inclusion_matrix(center, semi_axes, axes)).Solids[0]
+
+
+class _InclusionFactory:
+    """Makes many inclusions fast: the scaled sphere (``transformGeometry`` of the diagonal scale matrix) is
+    made once per distinct semi-axes triple, then rotated and placed rigidly (a location, no new geometry).
+    The result is the same solid as :func:`make_inclusion` gives."""
+
+    def __init__(self):
+        self._scaled = {}
+
+    def __call__(self, center, semi_axes, axes, fine=False):
+        key = tuple(float(x) for x in semi_axes) + (bool(fine),)
+        base = self._scaled.get(key)
+        if base is None:
+            base = unit_sphere(fine).transformGeometry(_fc_matrix(np.diag(key[:3]), (0.0, 0.0, 0.0)))
+            self._scaled[key] = base
+        r = _orthonormal(axes)
+        return base.transformed(_fc_matrix(r.T, center), False).Solids[0]
+
+    @property
+    def n_scaled(self):
+        return len(self._scaled)
+
+
+def make_box(origin, size):
+    """The specimen box as a Part solid."""
+    o, s = [float(x) for x in origin], [float(x) for x in size]
+    return Part.makeBox(s[0], s[1], s[2], FreeCAD.Vector(*o))
+
+
+# ------------------------------------------------------------------------------------------------ periodic images
+def _extents(semi_axes, axes):
+    """Exact half-extents along x, y, z of each ellipsoid: sqrt(Q_kk), (n, 3)."""
+    q = np.einsum("nki,nk,nkj->nij", axes, semi_axes ** 2, axes)
+    return np.sqrt(np.einsum("nkk->nk", q))
+
+
+def periodic_copies(meso):
+    """(index, shift (3,)) of every copy of an inclusion whose bounding box meets the box.
+
+    ``inside``: each inclusion once with zero shift. ``periodic``: also the images shifted by +-size along
+    each axis that reach into the box (an inclusion crossing a face re-enters through the opposite face)."""
+    n = len(meso)
+    if n == 0:
+        return []
+    if meso.boundary != "periodic":
+        return [(i, np.zeros(3)) for i in range(n)]
+    ext = _extents(meso.semi_axes, meso.axes)
+    lo_box, hi_box = meso.origin, meso.origin + meso.size
+    out = []
+    shifts = [np.array([i, j, k], dtype=float) for i in (0, -1, 1) for j in (0, -1, 1) for k in (0, -1, 1)]
+    for i in range(n):
+        for s in shifts:
+            c = meso.centers[i] + s * meso.size
+            lo, hi = c - ext[i], c + ext[i]
+            if np.all(hi > lo_box + _CROSS_TOL) and np.all(lo < hi_box - _CROSS_TOL):
+                out.append((i, s * meso.size))
+    return out
+
+
+# ------------------------------------------------------------------------------------------------ the build
+@dataclass
+class MesoGeometry:
+    """The solids of a mesostructure.
+
+    ``aggregates`` (list of Part solids, the FEM compound's solids 2..n+1 in the same order), ``source`` (index
+    of the inclusion each comes from), ``sieve`` (its class), ``trimmed`` (bool, cut by the box), ``matrix``
+    (one solid: box minus the aggregates), ``box``, ``fem`` (compound: matrix first, then the aggregates),
+    ``timings`` (s per stage)."""
+
+    box: object
+    matrix: object
+    aggregates: list
+    source: np.ndarray
+    sieve: np.ndarray
+    trimmed: np.ndarray
+    fem: object
+    timings: dict = field(default_factory=dict)
+    method: str = ""  #: how the matrix was assembled: "brep" (one pass) or "makeSolid" (fallback)
+
+    def classes(self):
+        return sorted({float(s) for s in self.sieve}, reverse=True)
+
+    def class_compound(self, sieve):
+        return Part.makeCompound([a for a, s in zip(self.aggregates, self.sieve) if float(s) == float(sieve)])
+
+    def aggregates_compound(self):
+        return Part.makeCompound(self.aggregates)
+
+    def fem_solid_names(self):
+        """{'matrix': ('Solid1',), 'aggregates': ('Solid2', ...)} for FEM references on :attr:`fem`."""
+        return {"matrix": ("Solid1",),
+                "aggregates": tuple("Solid%d" % (k + 2) for k in range(len(self.aggregates)))}
+
+
+def _report(progress, done, msg):
+    if progress is not None:
+        progress(float(done), msg)
+
+
+def _check_cancel(cancel):
+    if cancel is not None and cancel():
+        from ..core import PackCancelled
+        raise PackCancelled("geometry build cancelled")
+
+
+def _trim(box, solids):
+    """General Fuse of the box with the crossing inclusions: (matrix core solid, [trimmed solids])."""
+    result, pieces = box.generalFuse(solids)
+    box_pieces = pieces[0]
+    trimmed = []
+    in_any = []
+    for k in range(len(solids)):
+        # an input that the fuse left unmodified has an empty list: the result holds the input itself
+        images = pieces[k + 1] if len(pieces[k + 1]) else [solids[k]]
+        inside = [p for p in images if any(p.isSame(b) for b in box_pieces)]
+        if not inside:
+            trimmed.append(None)
+            continue
+        in_any.extend(inside)
+        trimmed.append(inside[0] if len(inside) == 1 else Part.makeCompound(inside))
+    core = [b for b in box_pieces if not any(b.isSame(p) for p in in_any)]
+    if len(core) != 1:
+        raise GeometryError(f"trimming the crossing inclusions split the matrix into {len(core)} pieces")
+    return core[0], trimmed
+
+
+def build_geometry(meso, progress=None, cancel=None):
+    """Build the solids of a :class:`~freecad.mesopack.core.Mesostructure`.
+
+    Parameters
+    ----------
+    meso : Mesostructure
+    progress : callable(done: float in [0, 1], message: str), optional
+    cancel : callable() -> bool, optional; when it returns True, raises ``PackCancelled``.
+
+    Returns
+    -------
+    MesoGeometry
+
+    Raises
+    ------
+    GeometryError
+        A stage failed (e.g. the General Fuse of crossing inclusions).
+    """
+    t0 = time.perf_counter()
+    timings = {}
+    box = make_box(meso.origin, meso.size)
+    copies = periodic_copies(meso)
+    lo_box, hi_box = meso.origin, meso.origin + meso.size
+    ext = _extents(meso.semi_axes, meso.axes) if len(meso) else np.zeros((0, 3))
+    factory = _InclusionFactory()
+    order = sorted(range(len(copies)), key=lambda k: (-float(meso.sieve[copies[k][0]]), k))
+    inner, inner_src, crossing, crossing_src = [], [], [], []
+    n = max(1, len(order))
+    for j, k in enumerate(order):
+        i, shift = copies[k]
+        c = meso.centers[i] + shift
+        lo, hi = c - ext[i], c + ext[i]
+        if np.all(lo >= lo_box - _CROSS_TOL) and np.all(hi <= hi_box + _CROSS_TOL):
+            inner.append(factory(c, meso.semi_axes[i], meso.axes[i]))
+            inner_src.append(i)
+        else:
+            crossing.append(factory(c, meso.semi_axes[i], meso.axes[i], fine=True))
+            crossing_src.append(i)
+        if j % 200 == 0:
+            _check_cancel(cancel)
+            _report(progress, 0.6 * j / n, f"inclusion solids {j}/{len(order)}")
+    timings["inclusions"] = time.perf_counter() - t0
+    timings["distinct_shapes"] = factory.n_scaled
+
+    t1 = time.perf_counter()
+    trimmed = []
+    if crossing:
+        _check_cancel(cancel)
+        _report(progress, 0.6, f"trimming {len(crossing)} inclusions that cross the box faces")
+        try:
+            core, trimmed = _trim(box, crossing)
+        except GeometryError:
+            raise
+        except Exception as e:  # OCC failures come as generic exceptions
+            raise GeometryError(f"trimming the inclusions that cross the box failed: {e}") from None
+        outer = core.Shells
+    else:
+        outer = box.Shells
+    timings["trim"] = time.perf_counter() - t1
+
+    t2 = time.perf_counter()
+    _check_cancel(cancel)
+    _report(progress, 0.8, "matrix solid")
+    kept_trim = [(s, src) for s, src in zip(trimmed, crossing_src) if s is not None]
+    aggregates = inner + [s for s, _ in kept_trim]
+    source = np.array(inner_src + [src for _, src in kept_trim], dtype=int)
+    flags = np.array([False] * len(inner) + [True] * len(kept_trim), dtype=bool)
+    # keep the FEM order by class (descending), then by input order
+    perm = sorted(range(len(aggregates)), key=lambda k: (-float(meso.sieve[source[k]]), k))
+    aggregates = [aggregates[k] for k in perm]
+    source, flags = source[perm], flags[perm]
+    void_shells = []  # the trimmed ones are already cut out of the core by the General Fuse
+    for a in inner:
+        for sh in a.Shells:
+            void_shells.append(sh.reversed())
+    shells = list(outer) + void_shells
+    fem = _assemble_brep(shells, aggregates)
+    method = "brep"
+    if fem is None:  # fall back to OCCT's solid maker (correct as well, but it classifies: ~1.5 ms per void)
+        method = "makeSolid"
+        matrix = Part.makeSolid(Part.makeCompound(shells))
+        if matrix.ShapeType != "Solid":
+            raise GeometryError(f"the matrix came out as a {matrix.ShapeType}, not a Solid")
+        if len(matrix.Shells) != len(shells):
+            raise GeometryError(f"the matrix has {len(matrix.Shells)} shells, expected {len(shells)}")
+        fem = Part.makeCompound([matrix] + aggregates)
+    else:
+        solids = fem.Solids
+        matrix, aggregates = solids[0], solids[1:]
+    timings["matrix"] = time.perf_counter() - t2
+
+    t3 = time.perf_counter()
+    _report(progress, 0.9, "FEM compound")
+    timings["fem_compound"] = time.perf_counter() - t3
+    timings["total"] = time.perf_counter() - t0
+    _report(progress, 1.0, f"{len(aggregates)} aggregates ({len(kept_trim)} trimmed), matrix and FEM compound")
+    sieve = meso.sieve[source] if len(source) else np.zeros(0)
+    return MesoGeometry(box, matrix, aggregates, source, np.asarray(sieve, dtype=float), flags, fem, timings,
+                        method)
+
+
+def _assemble_brep(shells, aggregates):
+    """The FEM compound ``[matrix, *aggregates]`` with the matrix a solid made of ``shells`` (outer first, then the
+    reversed aggregate shells), built in one pass through OCCT's BREP text format.
+
+    ``Part.makeSolid`` would do the same but calls ``BRepLib::OrientClosedSolid``, which classifies a point
+    against every face (seconds for 2,000 ellipsoids); the shells are oriented already. So the compound
+    ``[compound(shells), *aggregates]`` is written as BREP, the inner compound's record type ``Co`` is changed to
+    ``So`` (a solid and a compound are written alike: type, flags, oriented children) and the text is read back.
+    One file keeps every shared face shared. Returns None when anything does not check out (the caller then
+    falls back to ``makeSolid``)."""
+    try:
+        outer = Part.makeCompound([Part.makeCompound(shells)] + list(aggregates))
+        text = outer.exportBrepToString()
+        records = [m for m in _CO_RECORD.finditer(text)]
+        if len(records) != 2:  # the inner compound and the outer one (written last)
+            return None
+        inner = records[0]
+        text = text[:inner.start(1)] + "So" + text[inner.end(1):]
+        fem = Part.Shape()
+        fem.importBrepFromString(text)
+        if fem.ShapeType != "Compound":
+            return None
+        kids = fem.childShapes(False, False)
+        if len(kids) != 1 + len(aggregates) or kids[0].ShapeType != "Solid":
+            return None
+        if len(kids[0].Shells) != len(shells) or len(fem.Solids) != 1 + len(aggregates):
+            return None
+        if len(fem.Faces) != len(outer.Faces):
+            return None
+        return Part.makeCompound([kids[0]] + kids[1:])
+    except Exception:  # noqa: BLE001 - any surprise: use the slow, safe path
+        return None
+
+
+_CO_RECORD = re.compile(r"^(Co)\n", re.M)
+
+
+# ------------------------------------------------------------------------------------------------ checks
+def shared_face_count(a, b):
+    """Number of faces of shape ``a`` that are the same face (same TShape and location) as a face of ``b``."""
+    buckets = {}
+    for f in b.Faces:
+        buckets.setdefault(f.hashCode(), []).append(f)
+    count = 0
+    for f in a.Faces:
+        if any(f.isSame(g) for g in buckets.get(f.hashCode(), ())):
+            count += 1
+    return count

@@ -1,0 +1,588 @@
+"""The parametric ``Mesostructure`` document object and its outputs.
+
+``make_mesostructure(doc, mix, name="Mesostructure", seed=None)`` adds a ``Part::FeaturePython`` that holds the mix
+as properties with units (specimen, packing, grading and shapes) and, once run, the packing result
+(``Packing``: the mesostructure JSON text, stored with the document). Its outputs are document objects, kept in
+its ``Group`` (and shown below it in the tree):
+
+* ``<Name>_Matrix``: the matrix solid (box minus the aggregates), ``Role = "matrix"``;
+* ``<Name>_D<d>``: one compound of aggregates per size class, ``Role = "aggregate"``, ``Sieve`` = D_i;
+* ``<Name>_FEM``: the conforming FEM-ready compound (Solid1 = matrix, Solid2.. = aggregates), ``Role = "fem"``.
+
+The Mesostructure's own ``Shape`` stays empty (each output is saved once with the document).
+
+``obj.Proxy.run(obj, progress=None, cancel=None)`` packs and builds in one transaction. All heavy work (packing,
+solids) is done before the document is touched; an error or a cancel there leaves the document as it was, and
+the step that writes the results is undone (transaction aborted, new objects removed) if it fails.
+A recompute (``execute``) re-packs only when the mix differs from the one the stored packing was made with
+(``PackedMix``); otherwise it rebuilds the solids from ``Packing``, so a reopened document never re-packs.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+
+import FreeCAD
+
+__all__ = ["make_mesostructure", "MesostructureProxy", "OutputProxy", "is_mesostructure", "outputs", "source_of",
+           "TYPE", "OUTPUT_TYPE", "PROXY_VERSION"]
+
+TYPE = "Mesostructure"
+OUTPUT_TYPE = "MesostructureOutput"
+PROXY_VERSION = 1
+_BOUNDARIES = ["inside", "periodic"]
+
+
+def _add(obj, ptype, name, group, doc, mode=0):
+    """addProperty without keyword arguments (FreeCAD 0.20); mode 1 = read-only, 2 = hidden (setEditorMode)."""
+    if name not in obj.PropertiesList:
+        obj.addProperty(ptype, name, group, doc)
+    if mode:
+        obj.setEditorMode(name, mode)
+
+
+def _q(v):
+    """A length property (Quantity) or a float -> float mm."""
+    return float(getattr(v, "Value", v))
+
+
+def _icon(name="MesoPack"):
+    import freecad.mesopack as pkg
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(pkg.__file__))))
+    return os.path.join(root, "resources", "icons", name + ".svg")
+
+
+# ================================================================================================= the proxy
+class MesostructureProxy:
+    """Proxy of the Mesostructure object (no references to Qt or the document in its state)."""
+
+    Type = TYPE
+
+    def __init__(self, obj=None):
+        self.Type = TYPE
+        self.Version = PROXY_VERSION
+        if obj is not None:
+            obj.Proxy = self
+            self._add_properties(obj)
+
+    # ------------------------------------------------------------------ state (0.20: __getstate__, 1.x: dumps)
+    def dumps(self):
+        return {"Type": TYPE, "Version": PROXY_VERSION}
+
+    def loads(self, state):
+        self.Type = TYPE
+        self.Version = (state or {}).get("Version", PROXY_VERSION) if isinstance(state, dict) else PROXY_VERSION
+        return None
+
+    __getstate__ = dumps
+    __setstate__ = loads
+
+    # ------------------------------------------------------------------ properties
+    @staticmethod
+    def _add_properties(obj):
+        _add(obj, "App::PropertyString", "MixName", "Mix", "Name of the mix")
+        _add(obj, "App::PropertyString", "Description", "Mix", "Description of the mix")
+        _add(obj, "App::PropertyLength", "Length", "Specimen", "Specimen size along x")
+        _add(obj, "App::PropertyLength", "Width", "Specimen", "Specimen size along y")
+        _add(obj, "App::PropertyLength", "Height", "Specimen", "Specimen size along z")
+        _add(obj, "App::PropertyVectorDistance", "Origin", "Specimen", "Lower corner of the specimen box")
+        _add(obj, "App::PropertyEnumeration", "Boundary", "Specimen",
+             "inside: inclusions wholly inside the box; periodic: inclusions wrap around (trimmed by the box)")
+        if list(obj.getEnumerationsOfProperty("Boundary") or []) != _BOUNDARIES:
+            current = str(obj.Boundary) if obj.getEnumerationsOfProperty("Boundary") else "inside"
+            obj.Boundary = _BOUNDARIES
+            obj.Boundary = current if current in _BOUNDARIES else "inside"
+        had_vf = "VolumeFraction" in obj.PropertiesList
+        _add(obj, "App::PropertyFloatConstraint", "VolumeFraction", "Packing",
+             "Target aggregate volume fraction of the simulated size range")
+        # the constraint is not saved with the document: set it again, keeping the value
+        value = float(obj.VolumeFraction) if had_vf else 0.5
+        obj.VolumeFraction = (min(max(value, 0.001), 0.77), 0.001, 0.77, 0.01)
+        _add(obj, "App::PropertyLength", "MinGap", "Packing", "Minimum gap between inclusion surfaces")
+        _add(obj, "App::PropertyLength", "WallGap", "Packing", "Minimum gap between inclusions and the box faces")
+        _add(obj, "App::PropertyInteger", "NMax", "Packing", "Placement attempts per inclusion (N_max)")
+        _add(obj, "App::PropertyInteger", "Seed", "Packing", "Random seed of the packing")
+        _add(obj, "App::PropertyBool", "Dislocation", "Packing", "Move blocking inclusions aside (dislocation)")
+        _add(obj, "App::PropertyBool", "Densify", "Packing", "Densify the packing after placement")
+        _add(obj, "App::PropertyFloat", "MaxTime", "Packing", "Packing time limit in s (0 = none)")
+        _add(obj, "App::PropertyString", "Grading", "Grading", "Grading curve and classes (JSON, the [grading] table)")
+        _add(obj, "App::PropertyString", "Shapes", "Grading", "Shapes per class (JSON, the [[shapes]] tables)")
+        _add(obj, "App::PropertyString", "MixJSON", "Mix", "The canonical mix last set (exact floats)", 2)
+        _add(obj, "App::PropertyString", "Packing", "Result", "The packing result: mesostructure JSON", 2)
+        _add(obj, "App::PropertyString", "PackedMix", "Result", "The mix the stored packing was made with", 2)
+        _add(obj, "App::PropertyString", "Stats", "Result", "Packing summary (JSON)", 1)
+        _add(obj, "App::PropertyInteger", "NumberOfInclusions", "Result", "Inclusions in the packing", 1)
+        _add(obj, "App::PropertyInteger", "NumberOfAggregates", "Result",
+             "Aggregate solids (periodic images and trimmed pieces counted)", 1)
+        _add(obj, "App::PropertyFloat", "AchievedFraction", "Result", "Aggregate volume fraction reached", 1)
+        _add(obj, "App::PropertyFloat", "BuildTime", "Result", "Time to build the solids, s", 1)
+        _add(obj, "App::PropertyLinkList", "Group", "Result", "Output objects", 1)
+        _add(obj, "App::PropertyInteger", "ProxyVersion", "Base", "MesoPack object version", 2)
+        obj.ProxyVersion = PROXY_VERSION
+
+    def onDocumentRestored(self, obj):  # noqa: N802 - FreeCAD API
+        self.Type = TYPE
+        self._add_properties(obj)  # adds properties introduced by newer versions (migration)
+
+    # ------------------------------------------------------------------ mix <-> properties
+    def get_mix(self, obj):
+        """The canonical mix dict from the properties."""
+        d = {
+            "specimen": {"size": [_q(obj.Length), _q(obj.Width), _q(obj.Height)],
+                         "origin": [float(obj.Origin.x), float(obj.Origin.y), float(obj.Origin.z)],
+                         "boundary": str(obj.Boundary)},
+            "packing": {"volume_fraction": float(obj.VolumeFraction), "min_gap": _q(obj.MinGap),
+                        "wall_gap": _q(obj.WallGap), "n_max": int(obj.NMax), "dislocation": bool(obj.Dislocation),
+                        "densify": bool(obj.Densify), "seed": int(obj.Seed), "max_time": float(obj.MaxTime)},
+            "grading": json.loads(obj.Grading) if obj.Grading else {},
+            "shapes": json.loads(obj.Shapes) if obj.Shapes else [],
+        }
+        if obj.MixName:
+            d["name"] = str(obj.MixName)
+        if obj.Description:
+            d["description"] = str(obj.Description)
+        from ..core import mix_from_dict
+        try:
+            d = mix_from_dict(d).to_dict()
+        except Exception:  # an invalid edit in the property editor: hand back what is there
+            return d
+        # the document stores floats with 16 digits: when the properties still say what the last set_mix said,
+        # hand back its exact numbers
+        try:
+            stored = json.loads(obj.MixJSON) if obj.MixJSON else None
+        except ValueError:
+            stored = None
+        if stored is not None and _close(d, stored):
+            return stored
+        return d
+
+    def set_mix(self, obj, mix):
+        """Validate ``mix`` (a Mix or a mix dict) with ``mix_from_dict``, set the properties, mark for recompute."""
+        from ..core import Mix, mix_from_dict
+        m = mix if isinstance(mix, Mix) else mix_from_dict(mix)
+        d = m.to_dict()
+        obj.MixName = d.get("name", "")
+        obj.Description = d.get("description", "")
+        sp, pk = d["specimen"], d["packing"]
+        obj.Length, obj.Width, obj.Height = [float(x) for x in sp["size"]]
+        obj.Origin = FreeCAD.Vector(*[float(x) for x in sp["origin"]])
+        obj.Boundary = sp["boundary"]
+        obj.VolumeFraction = float(pk["volume_fraction"])
+        obj.MinGap = float(pk["min_gap"])
+        obj.WallGap = float(pk["wall_gap"])
+        obj.NMax = int(pk["n_max"])
+        obj.Seed = int(pk["seed"])
+        obj.Dislocation = bool(pk["dislocation"])
+        obj.Densify = bool(pk["densify"])
+        obj.MaxTime = float(pk.get("max_time", 0.0))
+        obj.Grading = json.dumps(d["grading"], sort_keys=True)
+        obj.Shapes = json.dumps(d["shapes"], sort_keys=True)
+        obj.MixJSON = json.dumps(d, sort_keys=True)
+        obj.touch()
+        return d
+
+    # ------------------------------------------------------------------ results
+    def mesostructure(self, obj):
+        """The stored packing as a core Mesostructure (None when there is none). Raises MesostructureError for a
+        corrupt ``Packing``."""
+        if not obj.Packing:
+            return None
+        from ..core import Mesostructure
+        return Mesostructure.from_json(obj.Packing)
+
+    def geometry(self, obj, progress=None, cancel=None):
+        """The MesoGeometry of the stored packing (cached on the proxy, rebuilt from ``Packing`` when needed)."""
+        key = hash(obj.Packing)
+        cache = getattr(self, "_geometry", None)
+        if cache is not None and cache[0] == key:
+            return cache[1]
+        meso = self.mesostructure(obj)
+        if meso is None:
+            return None
+        from ..geometry import build_geometry
+        geo = build_geometry(meso, progress=progress, cancel=cancel)
+        self._geometry = (key, geo)
+        return geo
+
+    def is_stale(self, obj):
+        """True when the stored packing was not made with the current mix (or there is none)."""
+        if not obj.Packing:
+            return True
+        try:
+            return json.loads(obj.PackedMix or "null") != self.get_mix(obj)
+        except ValueError:
+            return True
+
+    # ------------------------------------------------------------------ the work
+    def compute(self, obj, progress=None, cancel=None, repack=True, meso=None):
+        """Pack (unless ``meso`` is given or ``repack`` is False and the packing is current) and build the solids.
+        Touches nothing in the document. Returns (mesostructure, packing JSON, stats dict, MesoGeometry)."""
+        from ..core import Mesostructure, mix_from_dict, pack
+        from ..geometry import build_geometry
+
+        def sub(lo, hi):
+            if progress is None:
+                return None
+            return lambda done, msg="": progress(lo + (hi - lo) * max(0.0, min(1.0, float(done))), msg)
+
+        stats = json.loads(obj.Stats) if obj.Stats else {}
+        if meso is None and (repack or self.is_stale(obj)):
+            mix = mix_from_dict(self.get_mix(obj))
+            if progress:
+                progress(0.0, "packing")
+            res = pack(mix, seed=int(obj.Seed), progress=sub(0.0, 0.7), cancel=cancel)
+            meso = res.meso
+            stats = _jsonable(res.stats)
+            stats["ok"] = bool(res.ok)
+        elif meso is None:
+            meso = Mesostructure.from_json(obj.Packing)
+        elif not isinstance(meso, Mesostructure):
+            raise TypeError("meso must be a Mesostructure")
+        if "mix" not in meso.extra:
+            meso.extra["mix"] = self.get_mix(obj)
+        text = meso.to_json()
+        t = time.perf_counter()
+        geo = build_geometry(meso, progress=sub(0.7 if repack else 0.0, 0.95), cancel=cancel)
+        geo.timings["build_call"] = time.perf_counter() - t
+        return meso, text, stats, geo
+
+    def apply(self, obj, meso, text, stats, geo, packed_mix=None):
+        """Write a computed result into the document (properties and output objects)."""
+        obj.Packing = text
+        obj.PackedMix = json.dumps(packed_mix if packed_mix is not None else self.get_mix(obj), sort_keys=True)
+        obj.Stats = json.dumps(stats, sort_keys=True)
+        obj.NumberOfInclusions = len(meso)
+        obj.NumberOfAggregates = len(geo.aggregates)
+        obj.AchievedFraction = float(meso.volume_fraction())
+        obj.BuildTime = float(geo.timings.get("total", 0.0))
+        self._geometry = (hash(obj.Packing), geo)
+        return _update_outputs(obj, geo)
+
+    def run(self, obj, progress=None, cancel=None, meso=None):
+        """Pack and build in one transaction. On error or cancel the document is left as it was and the exception
+        propagates (``PackCancelled`` on cancel). With ``meso`` (a core Mesostructure) it builds that packing
+        instead of packing."""
+        doc = obj.Document
+        meso, text, stats, geo = self.compute(obj, progress=progress, cancel=cancel, meso=meso)
+        if meso.extra.get("mix") and meso.extra["mix"] != self.get_mix(obj):
+            packed_mix = None  # a foreign packing: it was not made with this object's mix
+        else:
+            packed_mix = self.get_mix(obj)
+        before = {o.Name for o in doc.Objects}
+        saved = {p: getattr(obj, p) for p in ("Packing", "PackedMix", "Stats", "NumberOfInclusions",
+                                               "NumberOfAggregates", "AchievedFraction", "BuildTime")}
+        saved_group = list(obj.Group)
+        saved_shapes = {o.Name: o.Shape for o in saved_group if hasattr(o, "Shape")}  # handles, not copies
+        doc.openTransaction("MesoPack: pack and build")
+        try:
+            if progress:
+                progress(0.96, "writing the document objects")
+            stale = self.apply(obj, meso, text, stats, geo, packed_mix)
+            doc.recompute()
+            bad = [o.Name for o in obj.Group if "Invalid" in o.State or "Error" in o.State]
+            if "Invalid" in obj.State or bad:
+                raise RuntimeError("recompute failed for " + ", ".join([obj.Name] * ("Invalid" in obj.State) + bad))
+        except BaseException:
+            doc.abortTransaction()
+            # without undo (headless documents may have it off) restore by hand
+            for name in [o.Name for o in doc.Objects if o.Name not in before]:
+                try:
+                    doc.removeObject(name)
+                except Exception:  # noqa: BLE001
+                    pass
+            for p, v in saved.items():
+                try:
+                    setattr(obj, p, v)
+                except Exception:  # noqa: BLE001
+                    pass
+            try:
+                obj.Group = [o for o in saved_group if o.Name in {x.Name for x in doc.Objects}]
+                for o in obj.Group:
+                    if o.Name in saved_shapes:
+                        o.Shape = saved_shapes[o.Name]
+                        o.purgeTouched()
+            except Exception:  # noqa: BLE001
+                pass
+            self._geometry = None
+            raise
+        for o in stale:  # classes that are gone: removed only once the new result is in
+            try:
+                doc.removeObject(o.Name)
+            except Exception:  # noqa: BLE001
+                pass
+        doc.commitTransaction()
+        if progress:
+            progress(1.0, f"{len(meso)} inclusions, {len(geo.aggregates)} aggregate solids")
+        return obj
+
+    def execute(self, obj):
+        """Recompute: re-pack only when the mix changed since the stored packing, else rebuild from it."""
+        if not obj.Packing and not obj.Grading:
+            return
+        if self.is_stale(obj):
+            meso, text, stats, geo = self.compute(obj, repack=True)
+            for o in self.apply(obj, meso, text, stats, geo):
+                obj.Document.removeObject(o.Name)
+        else:
+            geo = self.geometry(obj)
+            if geo is None:
+                return
+            _update_outputs(obj, geo, create=False)
+
+    def onChanged(self, obj, prop):  # noqa: N802 - FreeCAD API
+        pass
+
+
+def _close(a, b, rel=1e-12):
+    """Equal dicts/lists, floats within ``rel``."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_close(a[k], b[k], rel) for k in a)
+    if isinstance(a, (list, tuple)) and isinstance(b, (list, tuple)):
+        return len(a) == len(b) and all(_close(x, y, rel) for x, y in zip(a, b))
+    if isinstance(a, bool) or isinstance(b, bool):
+        return a is b
+    if isinstance(a, (int, float)) and isinstance(b, (int, float)):
+        return abs(a - b) <= rel * max(1.0, abs(a), abs(b))
+    return a == b
+
+
+def _jsonable(x):
+    import numpy as np
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _jsonable(x.tolist())
+    if isinstance(x, (np.floating,)):
+        return float(x)
+    if isinstance(x, (np.integer,)):
+        return int(x)
+    if isinstance(x, (np.bool_,)):
+        return bool(x)
+    if isinstance(x, float) and (x != x or x in (float("inf"), float("-inf"))):
+        return None
+    return x
+
+
+# ================================================================================================= outputs
+class OutputProxy:
+    """Proxy of an output object (matrix, one class of aggregates, FEM compound). Its shape comes from its
+    Mesostructure (it sets the shape); the shape is saved with the document, so reopening needs no rebuild."""
+
+    Type = OUTPUT_TYPE
+
+    def __init__(self, obj=None):
+        self.Type = OUTPUT_TYPE
+        if obj is not None:
+            obj.Proxy = self
+            # no link back to the Mesostructure: its Group links the outputs, a back link would be a cycle
+            _add(obj, "App::PropertyString", "Role", "Base", "matrix | aggregate | fem", 1)
+            _add(obj, "App::PropertyLength", "Sieve", "Base", "Size class D_i (aggregates only)", 1)
+            _add(obj, "App::PropertyInteger", "Count", "Base", "Number of solids", 1)
+
+    def dumps(self):
+        return {"Type": OUTPUT_TYPE}
+
+    def loads(self, state):
+        self.Type = OUTPUT_TYPE
+        return None
+
+    __getstate__ = dumps
+    __setstate__ = loads
+
+    def execute(self, obj):
+        """Nothing to do: the Mesostructure writes the shape (it is saved with the document)."""
+        return None
+
+    def onDocumentRestored(self, obj):  # noqa: N802 - FreeCAD API
+        self.Type = OUTPUT_TYPE
+
+
+def source_of(output):
+    """The Mesostructure an output object belongs to (None if it has none)."""
+    for o in output.InList:
+        if is_mesostructure(o):
+            return o
+    return None
+
+
+def _output_shape(geo, role, sieve):
+    if role == "matrix":
+        return geo.matrix
+    if role == "fem":
+        return geo.fem
+    if role == "aggregate":
+        return geo.class_compound(sieve)
+    return None
+
+
+def _class_name(sieve):
+    txt = ("%g" % sieve).replace(".", "_").replace("-", "m")
+    return f"D{txt}"
+
+
+def outputs(obj):
+    """{"matrix": obj, "fem": obj, "aggregates": {D_i: obj}} of a Mesostructure."""
+    out = {"matrix": None, "fem": None, "aggregates": {}}
+    for o in obj.Group:
+        role = getattr(o, "Role", "")
+        if role == "aggregate":
+            out["aggregates"][_q(o.Sieve)] = o
+        elif role in ("matrix", "fem"):
+            out[role] = o
+    return out
+
+
+def _make_output(doc, obj, role, sieve=None):
+    name = {"matrix": "Matrix", "fem": "FEM"}.get(role) or _class_name(sieve)
+    o = doc.addObject("Part::FeaturePython", f"{obj.Name}_{name}")
+    OutputProxy(o)
+    o.Role = role
+    if sieve is not None:
+        o.Sieve = float(sieve)
+        o.Label = f"{obj.Label} aggregates D={sieve:g} mm"
+    else:
+        o.Label = f"{obj.Label} {'matrix' if role == 'matrix' else 'FEM compound'}"
+    if FreeCAD.GuiUp:
+        ViewProviderOutput(o.ViewObject)
+        if role == "fem":
+            o.ViewObject.Visibility = False  # it coincides with the matrix and the aggregates
+    return o
+
+
+def _update_outputs(obj, geo, create=True):
+    """Make the outputs match ``geo``: set their shapes, add missing ones; returns the outputs of classes that
+    are gone (taken out of the Group; the caller removes them)."""
+    doc = obj.Document
+    have = outputs(obj)
+    group = list(obj.Group)
+    wanted = [("matrix", None)] + [("aggregate", c) for c in geo.classes()] + [("fem", None)]
+    keep = []
+    for role, sieve in wanted:
+        o = have["aggregates"].get(float(sieve)) if role == "aggregate" else have[role]
+        if o is None:
+            if not create:
+                continue
+            o = _make_output(doc, obj, role, sieve)
+            group.append(o)
+        shape = _output_shape(geo, role, sieve)
+        o.Shape = shape
+        o.Count = len(shape.Solids)
+        o.purgeTouched()
+        keep.append(o)
+    stale = []
+    if create:
+        stale = [o for o in group if o not in keep and getattr(o, "Role", "") == "aggregate"]
+        obj.Group = keep
+        if FreeCAD.GuiUp:
+            _style(obj)
+    return stale
+
+
+def is_mesostructure(obj):
+    return getattr(getattr(obj, "Proxy", None), "Type", None) == TYPE
+
+
+# ================================================================================================= factory
+def make_mesostructure(doc, mix, name="Mesostructure", seed=None):
+    """Add a Mesostructure object holding ``mix`` (a Mix or a mix dict); ``seed`` overrides the mix's seed.
+    Returns the object, not yet recomputed (call ``obj.Proxy.run(obj)`` or ``doc.recompute()``)."""
+    obj = doc.addObject("Part::FeaturePython", name)
+    MesostructureProxy(obj)
+    try:
+        obj.Proxy.set_mix(obj, mix)
+        if seed is not None:
+            obj.Seed = int(seed)
+    except Exception:
+        doc.removeObject(obj.Name)
+        raise
+    if FreeCAD.GuiUp:
+        ViewProviderMesostructure(obj.ViewObject)
+    return obj
+
+
+# ================================================================================================= view providers
+def _style(obj):
+    """Colour the class compounds, make the matrix transparent (GUI only)."""
+    try:
+        from ..gui import view
+        view.style_mesostructure(obj)
+    except Exception as e:  # noqa: BLE001 - styling must never break a run
+        FreeCAD.Console.PrintLog(f"MesoPack: styling skipped: {e}\n")
+
+
+class ViewProviderMesostructure:
+    """Tree icon, the outputs as children, double-click / Edit opens the task panel."""
+
+    def __init__(self, vobj=None):
+        if vobj is not None:
+            vobj.Proxy = self
+            try:
+                vobj.Visibility = False  # the outputs show the result
+            except Exception:  # noqa: BLE001
+                pass
+
+    def attach(self, vobj):
+        self.Object = vobj.Object
+
+    def getIcon(self):  # noqa: N802
+        return _icon("MesoPack")
+
+    def claimChildren(self):  # noqa: N802
+        return list(getattr(self.Object, "Group", []) or [])
+
+    def setEdit(self, vobj, mode=0):  # noqa: N802
+        if mode != 0:
+            return None
+        import FreeCADGui as Gui
+        from ..gui.task_panel import MesostructureTaskPanel
+        Gui.Control.showDialog(MesostructureTaskPanel(vobj.Object))
+        return True
+
+    def unsetEdit(self, vobj, mode=0):  # noqa: N802
+        if mode != 0:
+            return None
+        import FreeCADGui as Gui
+        Gui.Control.closeDialog()
+        return True
+
+    def doubleClicked(self, vobj):  # noqa: N802
+        import FreeCADGui as Gui
+        Gui.ActiveDocument.setEdit(vobj.Object, 0)
+        return True
+
+    def onDelete(self, vobj, subelements):  # noqa: N802
+        return True
+
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    __getstate__ = dumps
+    __setstate__ = loads
+
+
+class ViewProviderOutput:
+    def __init__(self, vobj=None):
+        if vobj is not None:
+            vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.Object = vobj.Object
+
+    def getIcon(self):  # noqa: N802
+        return ""
+
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    __getstate__ = dumps
+    __setstate__ = loads

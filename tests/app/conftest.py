@@ -1,0 +1,50 @@
+"""App tests (FreeCAD without GUI) run by /usr/bin/python3: put FreeCAD's lib folder, its Mod folders that the
+tests use (Fem, Part, Material) and this checkout on sys.path."""
+
+import os
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+HERE = os.path.dirname(os.path.abspath(__file__))
+FC_LIBS = [p for p in (os.environ.get("FREECAD_LIB"), "/usr/lib/freecad/lib", "/usr/lib/freecad-python3/lib",
+                       "/usr/local/lib/freecad/lib") if p and os.path.isdir(p)]
+for p in FC_LIBS[:1]:
+    if p not in sys.path:
+        sys.path.append(p)
+        mod = os.path.join(os.path.dirname(p), "Mod")
+        for name in ("Fem", "Part", "Material"):
+            d = os.path.join(mod, name)
+            if os.path.isdir(d) and d not in sys.path:
+                sys.path.append(d)
+for p in (ROOT, HERE):
+    if p not in sys.path:
+        sys.path.insert(0, p)
+
+import FreeCAD  # noqa: E402,F401  (fails loudly when FreeCAD is missing)
+
+
+@pytest.fixture
+def doc():
+    d = FreeCAD.newDocument("MesoPackTest")
+    yield d
+    FreeCAD.closeDocument(d.Name)
+
+
+@pytest.fixture(scope="session")
+def examples():
+    return os.path.join(ROOT, "examples")
+
+
+@pytest.fixture(scope="session")
+def fc_run():
+    """Run a script under a fresh freecadcmd through tests/fc_run.py: returns the CompletedProcess."""
+    import subprocess
+
+    def run(script, *args, env=None, timeout=900):
+        e = dict(os.environ)
+        e.update(env or {})
+        return subprocess.run([sys.executable, os.path.join(ROOT, "tests", "fc_run.py"), script, *map(str, args)],
+                              capture_output=True, text=True, env=e, timeout=timeout)
+    return run

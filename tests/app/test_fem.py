@@ -1,0 +1,187 @@
+"""FEM: the analysis objects, Gmsh meshing of the conforming compound (shared interface nodes, no inverted
+elements), mesh export, and saved documents reopened in a fresh freecadcmd."""
+
+import hashlib
+import json
+import os
+
+import pytest
+
+import FreeCAD
+
+from lattice import ROOT, installed, lattice
+
+from freecad.mesopack import api
+from freecad.mesopack.fem.analysis import mesh_shape
+from freecad.mesopack.fem.gmsh import mesh as gmsh_mesh
+from freecad.mesopack.fem.gmsh import mesh_quality, parse_gmsh_log
+from freecad.mesopack.objects.mesostructure import outputs
+
+
+@pytest.fixture
+def built(doc, tmp_path):
+    m = lattice(2, seed=5)
+    p = tmp_path / "lat.json"
+    m.save(str(p))
+    return api.build(doc, str(p)), m
+
+
+def test_analysis_objects(built):
+    meso, m = built
+    an = api.make_fem_analysis(meso, characteristic_length=12)
+    doc = meso.Document
+    assert an.isDerivedFrom("Fem::FemAnalysis")
+    mesh = [o for o in an.Group if o.isDerivedFrom("Fem::FemMeshObject")][0]
+    fem = outputs(meso)["fem"]
+    assert mesh_shape(mesh) == fem
+    groups = {g.Label: g for g in mesh.MeshGroupList}
+    assert set(groups) == {"Matrix", "Aggregates"}
+    assert groups["Matrix"].References == [(fem, ("Solid1",))]
+    assert list(groups["Aggregates"].References[0][1]) == [f"Solid{k}" for k in range(2, len(m) + 2)]
+    mats = [o for o in an.Group if o.isDerivedFrom("App::MaterialObjectPython")]
+    assert len(mats) == 2
+    by = {o.Name.rsplit("_", 1)[-1]: o for o in mats}
+    assert by["Mortar"].References == [(fem, ("Solid1",))]
+    assert len(by["Aggregate"].References[0][1]) == len(m)
+    assert by["Mortar"].Material["YoungsModulus"] == "25000 MPa"
+    assert FreeCAD.Units.Quantity(by["Aggregate"].Material["YoungsModulus"]).getValueAs("MPa") == 60000
+    # editable: a second analysis with other cards
+    an2 = api.make_fem_analysis(meso, mortar={"YoungsModulus": "30000 MPa", "PoissonRatio": "0.18"})
+    m2 = [o for o in an2.Group if o.Name.endswith("_Mortar")][0]
+    assert m2.Material["YoungsModulus"] == "30000 MPa" and m2.Material["PoissonRatio"] == "0.18"
+    assert len([o for o in doc.Objects if o.isDerivedFrom("Fem::FemAnalysis")]) == 2
+
+
+def test_gmsh_mesh_is_conforming_and_not_inverted(built, tmp_path):
+    meso, m = built
+    an = api.make_fem_analysis(meso, characteristic_length=12, order="1st")
+    res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"))
+    assert res["volumes"] > 0 and res["tetras"] == res["volumes"]
+    assert res["gmsh"]["negative_jacobians"] == 0 and res["gmsh"]["errors"] == 0
+    q = res["quality"]
+    assert q["inverted"] == 0 and q["degenerate"] == 0
+    # the physical groups came through, and they fill the box
+    assert set(q["group_volumes"]) == {"Matrix", "Aggregates"}
+    assert q["total_volume"] == pytest.approx(1e6, rel=1e-9)
+    agg = sum(a.Volume for a in api.shapes(meso)["aggregates"].Solids)
+    assert q["group_volumes"]["Aggregates"] == pytest.approx(agg, rel=0.08)  # chords cut the curved surfaces
+    assert q["group_volumes"]["Matrix"] + q["group_volumes"]["Aggregates"] == pytest.approx(1e6, rel=1e-9)
+    # node to node: with CoherenceMesh off, matrix and aggregate elements share the interface nodes
+    assert q["shared_nodes"]["Aggregates|Matrix"] > 50 * len(m)
+    # nothing was fragmented: the .geo merges the BREP and meshes it, no Boolean
+    geo = open(res["geo"]).read()
+    assert "BooleanFragments" not in geo and "Coherence" not in geo.replace("// remove duplicate", "")
+    assert 'Physical Volume("Matrix") = {1};' in geo
+
+
+def test_second_order_default_and_plain_gmshtools(built):
+    """The FEM workbench's own GmshTools meshes the analysis as it is (2nd order, straight mid-side nodes)."""
+    meso, m = built
+    an = api.make_fem_analysis(meso, characteristic_length=15)
+    mesh = [o for o in an.Group if o.isDerivedFrom("Fem::FemMeshObject")][0]
+    from femmesh.gmshtools import GmshTools
+    err = GmshTools(mesh).create_mesh()
+    log = parse_gmsh_log(err or "")
+    assert log["negative_jacobians"] == 0 and log["errors"] == 0, err
+    fm = mesh.FemMesh
+    assert fm.VolumeCount > 0 and fm.NodeCount > fm.VolumeCount  # 10-node tetrahedra
+    q = mesh_quality(fm)
+    assert q["inverted"] == 0
+    names = {fm.getGroupName(g) for g in fm.Groups}
+    assert {"Matrix", "Aggregates"} <= names
+
+
+def test_export_mesh_inp_unv(built, tmp_path):
+    meso, m = built
+    api.make_fem_analysis(meso, characteristic_length=15, order="1st")
+    inp = api.export(meso, str(tmp_path / "m.inp"))
+    unv = api.export(meso, str(tmp_path / "m.unv"))
+    text = open(inp).read()
+    assert "*ELSET, ELSET=Aggregates" in text.replace("Elset", "ELSET") or "ELSET=Aggregates" in text
+    assert "C3D4" in text
+    import Fem
+    back = Fem.read(unv)
+    assert back.VolumeCount > 0
+
+
+def test_reopen_in_fresh_freecadcmd(built, tmp_path, fc_run):
+    """Save, then open the .FCStd in a new freecadcmd and check every object, property and volume."""
+    if not installed():
+        pytest.fail("the addon must be installed into a FreeCAD Mod folder to reopen documents: run `make install`")
+    meso, m = built
+    doc = meso.Document
+    an = api.make_fem_analysis(meso, characteristic_length=15, order="1st")
+    res = gmsh_mesh(an)
+    path = str(tmp_path / "saved.FCStd")
+    doc.saveAs(path)
+    mesh = [o for o in an.Group if o.isDerivedFrom("Fem::FemMeshObject")][0]
+    agg_mat = [o for o in an.Group if o.Name.endswith("_Aggregate")][0]
+    exp = {
+        "objects": [o.Name for o in doc.Objects],
+        "meso": meso.Name,
+        "packing_sha1": hashlib.sha1(meso.Packing.encode()).hexdigest(),
+        "mix": meso.Proxy.get_mix(meso),
+        "props": {"NumberOfAggregates": meso.NumberOfAggregates, "NumberOfInclusions": meso.NumberOfInclusions,
+                  "Boundary": meso.Boundary, "Seed": meso.Seed, "Length": float(meso.Length.Value),
+                  "MinGap": float(meso.MinGap.Value), "VolumeFraction": float(meso.VolumeFraction)},
+        "shapes": {o.Name: {"role": o.Role, "solids": len(o.Shape.Solids), "volume": o.Shape.Volume,
+                            "check_valid": True} for o in meso.Group},
+        "fem_objects": [o.Name for o in an.Group] + [g.Name for g in mesh.MeshGroupList],
+        "mesh": {"name": mesh.Name, "volumes": res["volumes"], "material_aggregate": agg_mat.Name,
+                 "n_aggregates": len(m)},
+        "recompute": True,
+    }
+    ep = str(tmp_path / "expected.json")
+    with open(ep, "w") as f:
+        json.dump(exp, f)
+    r = fc_run(os.path.join(ROOT, "tests", "app", "scripts", "check_reopen.py"), path, ep)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    assert "MESOPACK_REOPEN_OK" in r.stdout
+
+
+def test_fc_run_reports_failures(tmp_path, fc_run):
+    bad = tmp_path / "bad.py"
+    bad.write_text("raise ValueError('expected failure')\n")
+    r = fc_run(str(bad))
+    assert r.returncode == 1 and "expected failure" in r.stderr
+    good = tmp_path / "good.py"
+    good.write_text("import FreeCAD\nprint('fine', FreeCAD.Version()[0])\n")
+    assert fc_run(str(good)).returncode == 0
+
+
+def test_periodic_trimmed_compound_meshes_conforming(doc, tmp_path):
+    """Aggregates trimmed by the box faces (periodic): the cut faces are shared too, Gmsh meshes it node to node."""
+    m = lattice(2, boundary="periodic", shift=0.5, seed=6)
+    p = tmp_path / "per.json"
+    m.save(str(p))
+    meso = api.build(doc, str(p))
+    assert meso.NumberOfAggregates > len(m)  # periodic images
+    an = api.make_fem_analysis(meso, characteristic_length=6, order="1st")  # coarser fails on thin trimmed slivers
+    res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"))
+    q = res["quality"]
+    assert q["inverted"] == 0 and q["degenerate"] == 0
+    assert q["total_volume"] == pytest.approx(1e6, rel=1e-9)
+    assert q["shared_nodes"]["Aggregates|Matrix"] > 20 * meso.NumberOfAggregates
+    agg = sum(a.Volume for a in api.shapes(meso)["aggregates"].Solids)
+    assert q["group_volumes"]["Aggregates"] == pytest.approx(agg, rel=0.08)
+
+
+def test_paper_5_1_mix_packed_built_and_meshed(doc, examples):
+    """Example 5.1's mix (its grading and its three ellipsoid shapes per class) in a 40 mm cube at 25 %:
+    pack, build, analysis, Gmsh mesh -- the whole chain on a packing made by the core packer."""
+    from freecad.mesopack.core import load_mix
+    mix = load_mix(os.path.join(examples, "paper_5_1.toml")).to_dict()
+    mix["specimen"]["size"] = [40.0, 40.0, 40.0]
+    mix["packing"]["volume_fraction"] = 0.25
+    meso = api.generate(doc, mix, seed=2)
+    assert meso.NumberOfAggregates > 30
+    an = api.make_fem_analysis(meso, characteristic_length=8, order="1st")
+    res = gmsh_mesh(an)
+    q = res["quality"]
+    assert res["gmsh"]["negative_jacobians"] == 0 and res["gmsh"]["errors"] == 0
+    assert q["inverted"] == 0 and q["degenerate"] == 0
+    assert q["total_volume"] == pytest.approx(40.0 ** 3, rel=1e-9)
+    assert q["shared_nodes"]["Aggregates|Matrix"] > 20 * meso.NumberOfAggregates
+    agg = sum(a.Volume for a in api.shapes(meso)["aggregates"].Solids)
+    assert agg == pytest.approx(meso.AchievedFraction * 40.0 ** 3, rel=1e-6)
+    assert q["group_volumes"]["Aggregates"] == pytest.approx(agg, rel=0.1)

@@ -1,0 +1,154 @@
+"""Geometry layer: inclusion solids, matrix, conforming FEM compound, trimming at the box faces."""
+
+import math
+
+import numpy as np
+import pytest
+
+import FreeCAD  # noqa: F401
+import Part
+
+from lattice import lattice
+
+from freecad.mesopack.geometry import build_geometry, make_inclusion, shared_face_count, unit_sphere
+from freecad.mesopack.geometry.solids import _InclusionFactory
+
+
+def _analytic(semi):
+    return 4.0 / 3.0 * math.pi * float(np.prod(semi))
+
+
+def test_unit_sphere_is_closed_valid_and_exact():
+    s = unit_sphere()
+    assert s.isValid() and s.ShapeType == "Solid"
+    assert len(s.Faces) == 8
+    assert s.Volume == pytest.approx(4.0 / 3.0 * math.pi, rel=1e-12)
+    # no closed face with a seam: every edge bounds two different faces or is a degenerate pole edge
+    for f in s.Faces:
+        assert not f.isClosed() if hasattr(f, "isClosed") else True
+
+
+@pytest.mark.parametrize("semi", [(3.0, 2.0, 1.0), (11.0, 11.0, 8.0), (9.5, 8.5, 3.8), (2.5, 2.5, 2.5)])
+def test_inclusion_volume_within_0_1_percent(semi):
+    rng = np.random.default_rng(3)
+    q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    if np.linalg.det(q) < 0:
+        q[2] *= -1
+    c = np.array([40.0, 50.0, 60.0])
+    e = make_inclusion(c, semi, q)
+    assert e.isValid()
+    assert abs(e.Volume / _analytic(semi) - 1) < 1e-3
+    # the patches integrate essentially exactly
+    assert abs(e.Volume / _analytic(semi) - 1) < 1e-8
+    # the surface is the ellipsoid: points of the faces satisfy (x-c)^T Q^-1 (x-c) = 1
+    qinv = q.T @ np.diag(1.0 / np.asarray(semi) ** 2) @ q
+    for f in e.Faces:
+        u0, u1, v0, v1 = f.ParameterRange
+        for u in np.linspace(u0, u1, 5):
+            for v in np.linspace(v0, v1, 5):
+                p = np.array(f.valueAt(u, v)) - c
+                assert p @ qinv @ p == pytest.approx(1.0, abs=1e-9)
+    # the extent along each axis is sqrt(Q_kk)
+    bb = e.optimalBoundingBox()
+    ext = np.sqrt(np.diag(q.T @ np.diag(np.asarray(semi) ** 2) @ q))
+    assert np.allclose([bb.XLength / 2, bb.YLength / 2, bb.ZLength / 2], ext, rtol=1e-3)
+
+
+def test_factory_gives_the_same_solid_as_transform_geometry():
+    m = lattice(2, distinct=2)
+    f = _InclusionFactory()
+    for i in range(len(m)):
+        a = f(m.centers[i], m.semi_axes[i], m.axes[i])
+        b = make_inclusion(m.centers[i], m.semi_axes[i], m.axes[i])
+        assert a.Volume == pytest.approx(b.Volume, rel=1e-9)
+        assert np.allclose(np.array(a.CenterOfMass), np.array(b.CenterOfMass), atol=1e-7)
+        assert a.BoundBox.isInside(b.BoundBox.Center)
+        assert abs(a.BoundBox.XLength - b.BoundBox.XLength) < 1e-6 * b.BoundBox.XLength + 1e-5
+    assert f.n_scaled <= 2
+
+
+def _check_conforming(m, g, check_valid):
+    box_v = float(np.prod(m.size))
+    va = [a.Volume for a in g.aggregates]
+    # FreeCAD's own volumes: matrix + aggregates = box
+    assert (g.matrix.Volume + sum(va)) / box_v == pytest.approx(1.0, abs=1e-6)
+    assert g.fem.ShapeType == "Compound" and len(g.fem.Solids) == len(g.aggregates) + 1
+    assert g.fem.Solids[0].isSame(g.matrix)
+    # every aggregate face is a matrix face (same TShape), except the caps on the box faces
+    caps = sum(1 for a in g.aggregates for f in a.Faces if f.Surface.__class__.__name__ == "Plane")
+    n_faces = sum(len(a.Faces) for a in g.aggregates)
+    shared = sum(shared_face_count(a, g.matrix) for a in g.aggregates)
+    assert shared == n_faces - caps
+    # no aggregate shares a face with another aggregate
+    comp = Part.makeCompound(g.aggregates)
+    assert len(comp.Faces) == n_faces
+    # the matrix has the box shell (or the trimmed core shell) plus one void shell per untrimmed aggregate
+    assert len(g.matrix.Shells) == 1 + int((~g.trimmed).sum())
+    if check_valid:
+        assert g.matrix.isValid()
+        assert all(a.isValid() for a in g.aggregates)
+        assert g.fem.isValid()
+    return va
+
+
+def test_inside_box_conforming_compound():
+    m = lattice(3, seed=2)
+    g = build_geometry(m)
+    assert len(g.aggregates) == len(m) and not g.trimmed.any()
+    va = _check_conforming(m, g, check_valid=True)
+    # against the analytic volumes of the inclusions they come from
+    for v, i in zip(va, g.source):
+        assert v == pytest.approx(_analytic(m.semi_axes[i]), rel=1e-6)
+    # matrix volume against the analytic value
+    assert g.matrix.Volume == pytest.approx(float(np.prod(m.size)) - m.volumes().sum(), rel=1e-8)
+    # aggregates sorted by class (descending)
+    assert list(g.sieve) == sorted(g.sieve, reverse=True)
+    assert sum(len(g.class_compound(c).Solids) for c in g.classes()) == len(g.aggregates)
+
+
+def test_periodic_trims_aggregates_and_matrix_follows():
+    m = lattice(2, boundary="periodic", shift=0.5, seed=4)
+    g = build_geometry(m)
+    assert g.trimmed.sum() > 0
+    _check_conforming(m, g, check_valid=True)
+    # the aggregates and their periodic images add up to the inclusions' volume (each one wraps around)
+    assert sum(a.Volume for a in g.aggregates) == pytest.approx(m.volumes().sum(), rel=1e-6)
+    # every aggregate lies in the box (points of its triangulated faces; B-spline bounding boxes are loose)
+    for a in g.aggregates:
+        pts = np.array([[p.x, p.y, p.z] for p in a.tessellate(0.2)[0]])
+        assert pts.min() >= -1e-4 and pts.max() <= 100 + 1e-4
+
+
+def test_progress_and_cancel():
+    from freecad.mesopack.core import PackCancelled
+    m = lattice(3)
+    seen = []
+    build_geometry(m, progress=lambda d, msg: seen.append(d))
+    assert seen and seen[-1] == 1.0 and all(0 <= d <= 1 for d in seen)
+    with pytest.raises(PackCancelled):
+        build_geometry(m, cancel=lambda: True)
+
+
+def test_empty_mesostructure_is_the_box():
+    m = lattice(1)
+    m.sieve, m.centers, m.semi_axes, m.axes = m.sieve[:0], m.centers[:0], m.semi_axes[:0], m.axes[:0]
+    g = build_geometry(m)
+    assert g.aggregates == [] and g.matrix.Volume == pytest.approx(1e6)
+
+
+def test_one_pass_assembly_matches_make_solid(monkeypatch):
+    """The matrix assembled through BREP text (the fast path) equals OCCT's makeSolid result."""
+    from freecad.mesopack.geometry import solids
+    m = lattice(3, seed=8)
+    fast = build_geometry(m)
+    assert fast.method == "brep"
+    monkeypatch.setattr(solids, "_assemble_brep", lambda shells, aggs: None)
+    slow = build_geometry(m)
+    assert slow.method == "makeSolid"
+    assert fast.matrix.Volume == pytest.approx(slow.matrix.Volume, rel=1e-12)
+    assert len(fast.matrix.Shells) == len(slow.matrix.Shells) == len(m) + 1
+    assert [sh.Orientation for sh in fast.matrix.Shells] == [sh.Orientation for sh in slow.matrix.Shells]
+    assert len(fast.fem.Faces) == len(slow.fem.Faces)
+    for a, b in zip(fast.aggregates, slow.aggregates):
+        assert a.Volume == pytest.approx(b.Volume, rel=1e-12)
+    _check_conforming(m, slow, check_valid=False)
