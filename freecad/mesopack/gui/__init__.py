@@ -1,0 +1,1 @@
+"""MesoPack GUI: workbench commands, task panel, plots. Imported only when FreeCAD.GuiUp."""

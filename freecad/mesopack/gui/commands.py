@@ -1,0 +1,315 @@
+"""MesoPack commands: New mesostructure, Edit, Rebuild, Create FEM analysis, Export, Grading report.
+
+Every document change goes through ``Gui.doCommand`` (the lines show in the Python console and in a recorded
+macro, which replays in ``freecadcmd``). Long runs show a progress dialog with Cancel; cancel or an error leaves
+the document as it was and is reported as one line (no traceback).
+"""
+
+import os
+import time
+
+import FreeCAD
+import FreeCADGui as Gui
+
+from .paths import icon
+from .qt import QT_TRANSLATE_NOOP, QtCore, QtWidgets, translate
+
+__all__ = ["COMMANDS", "register", "selected_mesostructure", "is_mesostructure", "run_with_progress"]
+
+
+def tr(text):
+    return translate(text)
+
+
+def is_mesostructure(obj):
+    """True for a MesoPack Mesostructure document object."""
+    proxy = getattr(obj, "Proxy", None)
+    if proxy is None:
+        return False
+    if getattr(proxy, "Type", None) == "Mesostructure":
+        return True
+    return hasattr(proxy, "get_mix") and hasattr(proxy, "run")
+
+
+def selected_mesostructure():
+    """The selected Mesostructure (or the only one in the active document), else None."""
+    for o in Gui.Selection.getSelection():
+        if is_mesostructure(o):
+            return o
+        for p in getattr(o, "InList", []):
+            if is_mesostructure(p):
+                return p
+    doc = FreeCAD.ActiveDocument
+    if doc is not None:
+        found = [o for o in doc.Objects if is_mesostructure(o)]
+        if len(found) == 1:
+            return found[0]
+    return None
+
+
+def _no_dialog():
+    return Gui.Control.activeDialog() is False or not Gui.Control.activeDialog()
+
+
+def _one_line(e):
+    s = str(e).strip().splitlines()
+    return s[0] if s else type(e).__name__
+
+
+def _message(title, text, error=True):
+    (FreeCAD.Console.PrintError if error else FreeCAD.Console.PrintMessage)(f"MesoPack: {text}\n")
+    if not os.environ.get("MESOPACK_NO_MESSAGEBOX"):
+        box = QtWidgets.QMessageBox.warning if error else QtWidgets.QMessageBox.information
+        box(Gui.getMainWindow(), title, text)
+
+
+def run_with_progress(obj, title=None):
+    """``obj.Proxy.run(obj)`` with a modal progress dialog and Cancel, recorded as a macro line when it succeeds
+    (see :mod:`freecad.mesopack.gui.runner`).
+
+    Returns True on success; False on cancel or error (the document is as it was; the reason is reported)."""
+    dlg = QtWidgets.QProgressDialog(title or tr("Packing and building..."), tr("Cancel"), 0, 1000,
+                                    Gui.getMainWindow())
+    dlg.setWindowTitle(tr("MesoPack"))
+    dlg.setWindowModality(QtCore.Qt.WindowModal)
+    dlg.setMinimumDuration(0)
+    dlg.setValue(0)
+    state = {"cancel": False, "events": 0.0}
+    dlg.canceled.connect(lambda: state.update(cancel=True))
+
+    def progress(done, message=""):
+        dlg.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
+        if message:
+            dlg.setLabelText(str(message))
+        QtWidgets.QApplication.processEvents()
+        if run_with_progress.hook is not None:
+            run_with_progress.hook(done, message, state)
+
+    def cancel():
+        now = time.monotonic()
+        if now - state["events"] > 0.05:  # keep the GUI responsive, but not at every poll of the packer
+            state["events"] = now
+            QtWidgets.QApplication.processEvents()
+        return state["cancel"]
+
+    from . import runner
+    try:
+        runner.run_recorded(obj, progress, cancel)
+    except BaseException as e:  # noqa: BLE001
+        dlg.close()
+        if type(e).__name__ == "PackCancelled" or state["cancel"]:
+            FreeCAD.Console.PrintMessage("MesoPack: " + tr("cancelled; the document is unchanged.") + "\n")
+            return False
+        _message(tr("MesoPack"), tr("The run failed, the document is unchanged:") + " " + _one_line(e))
+        if isinstance(e, (KeyboardInterrupt, SystemExit)):
+            raise
+        return False
+    dlg.setValue(1000)
+    dlg.close()
+    try:
+        from . import view
+        view.style_mesostructure(obj)
+    except Exception as e:  # noqa: BLE001
+        FreeCAD.Console.PrintWarning(f"MesoPack: cannot colour the aggregates: {_one_line(e)}\n")
+    return True
+
+
+run_with_progress.hook = None  # tests: called from the progress callback with (done, message, state)
+
+
+class _Command:
+    name = ""
+    pixmap = ""
+    menu = ""
+    tip = ""
+
+    def GetResources(self):  # noqa: N802 - FreeCAD
+        return {"Pixmap": icon(self.pixmap), "MenuText": QT_TRANSLATE_NOOP(self.name, self.menu),
+                "ToolTip": QT_TRANSLATE_NOOP(self.name, self.tip)}
+
+
+class NewMesostructure(_Command):
+    name = "MesoPack_New"
+    pixmap = "MesoPack_New"
+    menu = "New mesostructure"
+    tip = "Create a mesostructure: specimen, grading curve, shapes; pack the aggregates and build the solids"
+
+    def IsActive(self):  # noqa: N802
+        return _no_dialog()
+
+    def Activated(self):  # noqa: N802
+        from .task_panel import MesostructureTaskPanel
+        if FreeCAD.ActiveDocument is None:
+            Gui.doCommand("FreeCAD.newDocument()")
+        Gui.Control.showDialog(MesostructureTaskPanel(doc=FreeCAD.ActiveDocument))
+
+
+def open_editor(obj):
+    """Open the task panel on ``obj``: through the view provider's setEdit when it has one, else directly."""
+    vo = getattr(obj, "ViewObject", None)
+    proxy = getattr(vo, "Proxy", None) if vo is not None else None
+    if proxy is not None and hasattr(proxy, "setEdit"):
+        Gui.doCommandGui(f"Gui.getDocument({obj.Document.Name!r}).setEdit({obj.Name!r}, 0)")
+        if Gui.Control.activeDialog():
+            return
+    from .task_panel import MesostructureTaskPanel
+    Gui.Control.showDialog(MesostructureTaskPanel(obj))
+
+
+class EditMesostructure(_Command):
+    name = "MesoPack_Edit"
+    pixmap = "MesoPack_Edit"
+    menu = "Edit mesostructure"
+    tip = "Edit the selected mesostructure's specimen, grading and shapes"
+
+    def IsActive(self):  # noqa: N802
+        return _no_dialog() and selected_mesostructure() is not None
+
+    def Activated(self):  # noqa: N802
+        obj = selected_mesostructure()
+        if obj is not None:
+            open_editor(obj)
+
+
+class RebuildMesostructure(_Command):
+    name = "MesoPack_Rebuild"
+    pixmap = "MesoPack_Rebuild"
+    menu = "Rebuild"
+    tip = "Pack the selected mesostructure again and rebuild its solids"
+
+    def IsActive(self):  # noqa: N802
+        return _no_dialog() and selected_mesostructure() is not None
+
+    def Activated(self):  # noqa: N802
+        obj = selected_mesostructure()
+        if obj is not None:
+            run_with_progress(obj)
+
+
+class CreateFemAnalysis(_Command):
+    name = "MesoPack_FemAnalysis"
+    pixmap = "MesoPack_FemAnalysis"
+    menu = "Create FEM analysis"
+    tip = "Create a FEM analysis with a conforming Gmsh mesh of the selected mesostructure"
+
+    def IsActive(self):  # noqa: N802
+        return _no_dialog() and selected_mesostructure() is not None
+
+    def Activated(self):  # noqa: N802
+        obj = selected_mesostructure()
+        if obj is None:
+            return
+        QtWidgets.QApplication.setOverrideCursor(QtCore.Qt.WaitCursor)
+        try:
+            Gui.doCommand("import FreeCAD")
+            Gui.doCommand("from freecad.mesopack import api")
+            Gui.doCommand(f"obj = FreeCAD.getDocument({obj.Document.Name!r}).getObject({obj.Name!r})")
+            Gui.doCommand("analysis = api.make_fem_analysis(obj)")
+            Gui.doCommand(f"FreeCAD.getDocument({obj.Document.Name!r}).recompute()")
+        except Exception as e:  # noqa: BLE001
+            QtWidgets.QApplication.restoreOverrideCursor()
+            _message(tr("MesoPack"), tr("Cannot create the FEM analysis:") + " " + _one_line(e))
+            return
+        QtWidgets.QApplication.restoreOverrideCursor()
+
+
+#: what ``api.export`` writes, by extension
+EXPORT_EXTENSIONS = (".json", ".step", ".stp", ".brep", ".brp", ".inp", ".unv")
+
+
+class ExportMesostructure(_Command):
+    name = "MesoPack_Export"
+    pixmap = "MesoPack_Export"
+    menu = "Export..."
+    tip = "Export the selected mesostructure: packing (JSON), solids (STEP, BREP) or FEM mesh (INP, UNV)"
+
+    def IsActive(self):  # noqa: N802
+        return selected_mesostructure() is not None
+
+    def Activated(self, path=None):  # noqa: N802
+        obj = selected_mesostructure()
+        if obj is None:
+            return
+        if path is None:
+            path, _f = QtWidgets.QFileDialog.getSaveFileName(
+                Gui.getMainWindow(), tr("Export the mesostructure"), obj.Label + ".json",
+                tr("Mesostructure (*.json);;STEP (*.step *.stp);;BREP (*.brep *.brp);;"
+                   "FEM mesh, Abaqus/CalculiX (*.inp);;FEM mesh, UNV (*.unv)"))
+        if not path:
+            return
+        ext = os.path.splitext(path)[1].lower()
+        if ext not in EXPORT_EXTENSIONS:
+            # refused before anything is recorded: a macro must not hold a line that fails on replay
+            _message(tr("MesoPack"), tr("Export failed:") + " " + tr("cannot export") + f" {ext or path}: " +
+                     tr("use") + " " + ", ".join(EXPORT_EXTENSIONS))
+            return
+        try:
+            Gui.doCommand("import FreeCAD")
+            Gui.doCommand("from freecad.mesopack import api")
+            Gui.doCommand(f"obj = FreeCAD.getDocument({obj.Document.Name!r}).getObject({obj.Name!r})")
+            Gui.doCommand(f"api.export(obj, {path!r})")
+        except Exception as e:  # noqa: BLE001
+            _message(tr("MesoPack"), tr("Export failed:") + " " + _one_line(e))
+
+
+class GradingReport(_Command):
+    name = "MesoPack_GradingReport"
+    pixmap = "MesoPack_GradingReport"
+    menu = "Grading report"
+    tip = "Show the achieved grading curve against the target, the fraction and the per-class counts"
+
+    def IsActive(self):  # noqa: N802
+        o = selected_mesostructure()
+        return o is not None and bool(getattr(o, "Packing", ""))
+
+    def Activated(self):  # noqa: N802
+        obj = selected_mesostructure()
+        if obj is None:
+            return
+        dlg = grading_report_dialog(obj)
+        if dlg is not None:
+            dlg.show()
+            GradingReport.last_dialog = dlg
+
+    last_dialog = None
+
+
+def grading_report_dialog(obj):
+    """A non-modal dialog with the grading report of ``obj`` (None and a message when there is no packing)."""
+    from freecad.mesopack.core import Mesostructure, mix_from_dict
+
+    from .task_panel import ResultsWidget
+    try:
+        meso = Mesostructure.from_json(obj.Packing)
+        mix = mix_from_dict(obj.Proxy.get_mix(obj))
+    except Exception as e:  # noqa: BLE001
+        _message(tr("MesoPack"), tr("No packing result to report:") + " " + _one_line(e))
+        return None
+    dlg = QtWidgets.QDialog(Gui.getMainWindow())
+    dlg.setObjectName("MesoPackGradingReport")
+    dlg.setWindowTitle(tr("Grading report") + f" - {obj.Label}")
+    lay = QtWidgets.QVBoxLayout(dlg)
+    w = ResultsWidget()
+    w.show_result(mix, meso)
+    lay.addWidget(w)
+    bb = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.Close)
+    bb.rejected.connect(dlg.close)
+    lay.addWidget(bb)
+    dlg.resize(560, 620)
+    dlg.results = w
+    return dlg
+
+
+COMMANDS = [NewMesostructure, EditMesostructure, RebuildMesostructure, CreateFemAnalysis, ExportMesostructure,
+            GradingReport]
+
+
+def register():
+    """Register every command with FreeCAD (once); returns their names in toolbar order."""
+    names = []
+    known = set(Gui.listCommands())
+    for cls in COMMANDS:
+        if cls.name not in known:
+            Gui.addCommand(cls.name, cls())
+        names.append(cls.name)
+    return names

@@ -1,0 +1,44 @@
+"""Qt names for FreeCAD 0.20 and 1.x: the ``PySide`` shim of 0.20 has no ``QtWidgets`` (widgets live in
+``PySide.QtGui`` there); 1.x has both."""
+
+from PySide import QtCore, QtGui  # noqa: F401  (FreeCAD's shim over PySide2 / PySide6)
+
+try:
+    from PySide import QtWidgets  # noqa: F401
+except ImportError:  # FreeCAD 0.20
+    QtWidgets = QtGui
+
+
+def translate(text, context="MesoPack"):
+    """Translate ``text`` in the "MesoPack" context (FreeCAD's translation machinery)."""
+    try:
+        import FreeCAD
+        return FreeCAD.Qt.translate(context, text)
+    except Exception:  # noqa: BLE001
+        return QtCore.QCoreApplication.translate(context, text)
+
+
+def QT_TRANSLATE_NOOP(context, text):  # noqa: N802 - the name lupdate looks for
+    return text
+
+
+try:
+    import shiboken2 as _shiboken
+except ImportError:  # FreeCAD 1.x with PySide6
+    try:
+        import shiboken6 as _shiboken
+    except ImportError:
+        _shiboken = None
+
+
+def is_alive(widget):
+    """False when the C++ side of ``widget`` is gone (or its wrapper is stale)."""
+    if widget is None:
+        return False
+    if _shiboken is not None and not _shiboken.isValid(widget):
+        return False
+    try:
+        widget.objectName()
+    except RuntimeError:
+        return False
+    return True

@@ -1,0 +1,1026 @@
+"""Task panel to create and edit a Mesostructure.
+
+``MesostructureTaskPanel(obj=None, doc=None)``: with an object it shows the object's mix (``obj.Proxy.get_mix``);
+without one it starts from a small default mix and creates the object when the user runs or accepts.
+
+The values live in a :class:`~freecad.mesopack.gui.model.PanelModel`; every edit copies the widgets into the model
+and validates it (``mix_from_dict``): invalid table cells are marked red with the reason as tooltip, invalid
+fields get a red frame, the reason is shown under the panel and OK / Run are disabled.
+
+Document changes go through ``Gui.doCommand`` so that they are recorded as a macro that replays in
+``freecadcmd``: ``make_mesostructure(...)``, ``obj.Proxy.set_mix(obj, mix)``, ``obj.Proxy.run(obj)``.
+While the recorded ``obj.Proxy.run(obj)`` runs, the proxy's ``run`` is wrapped (on the instance, for that call
+only) to pass the panel's progress and cancel callbacks; the callbacks keep the GUI alive with
+``processEvents``. Cancel or an error restores the document as it was before Run (a new object is removed, an
+edited object gets its previous mix back).
+"""
+
+import math
+import os
+import time
+import weakref
+
+import FreeCAD
+import FreeCADGui as Gui
+
+from . import model as panel_model
+from .model import ALL_CLASSES, PanelModel, achieved_grading, parse_table_text
+from .plot import GradingPlot, Series
+from .qt import QtCore, QtGui, QtWidgets, is_alive, translate
+
+__all__ = ["MesostructureTaskPanel", "ResultsWidget", "mix_to_source"]
+
+INVALID_BG = QtGui.QColor(255, 200, 200)
+FIELD_ERROR_STYLE = "border: 2px solid #d03030;"
+
+
+def tr(text):
+    return translate(text)
+
+
+def mix_to_source(d):
+    """A mix dict as Python source for the macro (plain literals: dicts, lists, floats, ints, bools, str)."""
+    return repr(_plain(d))
+
+
+def _plain(x):
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, bool) or x is None or isinstance(x, str):
+        return x
+    if isinstance(x, int):
+        return int(x)
+    try:
+        return float(x)
+    except (TypeError, ValueError):
+        return str(x)
+
+
+def _quantity_box(value=0.0, unit="mm", minimum=0.0, maximum=1e6):
+    w = Gui.UiLoader().createWidget("Gui::QuantitySpinBox")
+    w.setProperty("unit", unit)
+    w.setProperty("minimum", minimum)
+    w.setProperty("maximum", maximum)
+    w.setProperty("rawValue", float(value))
+    return w
+
+
+def _qvalue(w):
+    """The value of a Gui::QuantitySpinBox in mm (internal length unit)."""
+    v = w.property("rawValue")
+    try:
+        return float(v)
+    except (TypeError, ValueError):
+        return float(FreeCAD.Units.Quantity(w.text()).Value)
+
+
+def _set_qvalue(w, v):
+    w.setProperty("rawValue", float(v))
+
+
+class _Table(QtWidgets.QTableWidget):
+    """A table that pastes spreadsheet text (Ctrl+V) into its cells, adding rows as needed."""
+
+    pasted = QtCore.Signal()
+
+    def __init__(self, ncols, headers, editable_cols=None, parent=None):
+        super().__init__(0, ncols, parent)
+        self.setHorizontalHeaderLabels(headers)
+        self.editable_cols = set(range(ncols)) if editable_cols is None else set(editable_cols)
+        self.verticalHeader().setDefaultSectionSize(self.fontMetrics().height() + 6)
+        self.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.Stretch)
+        self.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectItems)
+
+    def keyPressEvent(self, event):  # noqa: N802 - Qt
+        if event.matches(QtGui.QKeySequence.Paste):
+            self.paste_text(QtWidgets.QApplication.clipboard().text())
+            return
+        super().keyPressEvent(event)
+
+    def paste_text(self, text):
+        ncols = len(self.editable_cols)
+        rows = parse_table_text(text, ncols)
+        if not rows:
+            return 0
+        # from the current row on (overwriting, adding rows as needed); from the top when no row is current
+        start = self.currentRow() if 0 <= self.currentRow() < self.rowCount() else 0
+        cols = sorted(self.editable_cols)
+        self.blockSignals(True)
+        for k, r in enumerate(rows):
+            i = start + k
+            if i >= self.rowCount():
+                self.insertRow(i)
+            for c, text_ in zip(cols, r):
+                self.setItem(i, c, QtWidgets.QTableWidgetItem(text_))
+        self.blockSignals(False)
+        self.pasted.emit()
+        return len(rows)
+
+    def set_rows(self, rows, cols=None):
+        cols = sorted(self.editable_cols) if cols is None else cols
+        self.blockSignals(True)
+        self.setRowCount(len(rows))
+        for i, r in enumerate(rows):
+            for c, text_ in zip(cols, r):
+                self.setItem(i, c, QtWidgets.QTableWidgetItem(str(text_)))
+        self.blockSignals(False)
+
+    def rows(self):
+        cols = sorted(self.editable_cols)
+        out = []
+        for i in range(self.rowCount()):
+            out.append([(self.item(i, c).text() if self.item(i, c) else "") for c in cols])
+        return out
+
+    def set_readonly(self, i, c, text):
+        it = QtWidgets.QTableWidgetItem(text)
+        it.setFlags(it.flags() & ~QtCore.Qt.ItemIsEditable)
+        it.setForeground(QtGui.QBrush(QtGui.QColor(90, 90, 90)))
+        self.setItem(i, c, it)
+
+
+def _readonly_table(headers):
+    t = QtWidgets.QTableWidget(0, len(headers))
+    t.setHorizontalHeaderLabels(headers)
+    t.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
+    t.verticalHeader().setVisible(False)
+    t.verticalHeader().setDefaultSectionSize(t.fontMetrics().height() + 6)
+    t.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
+    t.horizontalHeader().setStretchLastSection(True)
+    return t
+
+
+def _fill_readonly(t, rows):
+    t.setRowCount(len(rows))
+    for i, r in enumerate(rows):
+        for j, text in enumerate(r):
+            it = QtWidgets.QTableWidgetItem(text)
+            it.setTextAlignment(QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter)
+            t.setItem(i, j, it)
+    h = t.horizontalHeader().height() + sum(t.rowHeight(i) for i in range(len(rows))) + 4
+    t.setMinimumHeight(min(h, 260))
+    t.setMaximumHeight(max(min(h, 260), 60))
+
+
+class ResultsWidget(QtWidgets.QWidget):
+    """After a run: the achieved grading curve against the target (the paper's Fig. 9), the achieved fraction,
+    the per-class counts and volume errors."""
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        lay = QtWidgets.QVBoxLayout(self)
+        lay.setContentsMargins(0, 0, 0, 0)
+        self.summary = QtWidgets.QLabel()
+        self.summary.setWordWrap(True)
+        self.summary.setObjectName("results_summary")
+        self.plot = GradingPlot()
+        self.plot.setObjectName("results_plot")
+        self.table = _readonly_table([tr("D_i [mm]"), tr("target n"), tr("n"), tr("target V [mm³]"),
+                                      tr("V [mm³]"), tr("error V [%]")])
+        self.table.setObjectName("results_table")
+        self.summary.setSizePolicy(QtWidgets.QSizePolicy.Preferred, QtWidgets.QSizePolicy.Maximum)
+        lay.addWidget(self.summary)
+        lay.addWidget(self.plot, 1)
+        lay.addWidget(self.table)
+        self.data = None
+
+    def show_result(self, mix, meso):
+        g = achieved_grading(mix, meso)
+        self.data = g
+        self.summary.setText(
+            tr("Achieved fraction") + f": {g['fraction']:.4f} (" + tr("target") + f" {g['target_fraction']:.4f}), "
+            + f"{g['count']} " + tr("aggregates") + "; " + tr("grading error") +
+            f": {tr('max')} {g['max_error']:.2f} %, {tr('mean')} {g['mean_error']:.2f} %")
+        target_pts = _dense_target(mix)
+        self.plot.set_data(
+            [Series(tr("target"), target_pts, "#1f5fbf", "line"),
+             Series(tr("target at sieves"), list(zip(g["sieves"], g["target"])), "#1f5fbf", "markers", 1.0),
+             Series(tr("simulated"), list(zip(g["sieves"], g["achieved"])), "#d03030", "line+markers")],
+            ticks=g["sieves"], title=tr("Grading: simulated against target (renormalised to the range)"))
+        rows = [[f"{c['sieve']:g}", str(c["target_count"]), str(c["count"]), f"{c['target_volume']:.0f}",
+                 f"{c['volume']:.0f}", f"{c['volume_error_pct']:+.1f}"] for c in g["classes"]]
+        _fill_readonly(self.table, rows)
+        return g
+
+
+def _dense_target(mix, n=60):
+    lo, hi = mix.dmin, mix.dmax
+    xs = [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
+    ys = mix.target_passing(xs)
+    return list(zip(xs, [float(y) for y in ys]))
+
+
+def _dense_raw(mix, n=80):
+    low, high = mix.grading.domain()
+    lo = max(low, mix.dmin / 2.0) if low > 0 else mix.dmin / 2.0
+    hi = min(high, mix.dmax * 1.3) if math.isfinite(high) else mix.dmax * 1.3
+    xs = [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
+    ys = mix.grading.passing(xs)
+    return list(zip(xs, [float(y) for y in ys]))
+
+
+class MesostructureTaskPanel:
+    """Create (``obj=None``) or edit a Mesostructure. ``self.form`` is the list of task boxes."""
+
+    #: weak references to the panels made so far (tests reach the panel that a command or double-click opened)
+    opened = []
+
+    def __init__(self, obj=None, doc=None):
+        MesostructureTaskPanel.opened = [r for r in MesostructureTaskPanel.opened if r() is not None]
+        MesostructureTaskPanel.opened.append(weakref.ref(self))
+        self.obj = obj
+        self.doc = obj.Document if obj is not None else (doc or FreeCAD.ActiveDocument)
+        if self.doc is None:
+            Gui.doCommand("FreeCAD.newDocument()")
+            self.doc = FreeCAD.ActiveDocument
+        self.model = PanelModel()
+        if obj is not None:
+            try:
+                self.model = PanelModel.from_mix_dict(obj.Proxy.get_mix(obj))
+            except Exception as e:  # noqa: BLE001 - show the panel with defaults and say why
+                FreeCAD.Console.PrintWarning(f"MesoPack: cannot read the mix of {obj.Label}: {e}\n")
+        self.result = None
+        self.running = False
+        self._cancel_requested = False
+        self._last_events = 0.0
+        self._updating = False
+        self._ran_values = None
+        self.last_error = ""
+        self._build()
+        self._load_model()
+        self.revalidate()
+        if obj is not None:
+            self._show_existing_result()
+
+    # ------------------------------------------------------------------ building the widgets
+    def _build(self):
+        self.w_specimen = QtWidgets.QWidget()
+        self.w_specimen.setObjectName("MesoPackSpecimen")
+        self.w_specimen.setWindowTitle(tr("Specimen and packing"))
+        f = QtWidgets.QFormLayout(self.w_specimen)
+        self.status_top = QtWidgets.QLabel()
+        self.status_top.setObjectName("status_top")
+        self.status_top.setWordWrap(True)
+        self.status_top.setStyleSheet("color: #c02020; font-weight: bold;")
+        self.status_top.setVisible(False)
+        f.addRow(self.status_top)
+        self.fields = {}
+        for k, label in (("size_x", tr("Length (x)")), ("size_y", tr("Width (y)")), ("size_z", tr("Height (z)"))):
+            w = _quantity_box(60.0, minimum=0.0)
+            w.setToolTip(tr("Edge length of the specimen box"))
+            self.fields[k] = w
+            f.addRow(label, w)
+        self.fields["boundary"] = QtWidgets.QComboBox()
+        self.fields["boundary"].addItem(tr("Inclusions inside the box"), "inside")
+        self.fields["boundary"].addItem(tr("Periodic"), "periodic")
+        f.addRow(tr("Boundary"), self.fields["boundary"])
+        vf = QtWidgets.QDoubleSpinBox()
+        vf.setRange(0.0, 1.0)
+        vf.setDecimals(3)
+        vf.setSingleStep(0.01)
+        vf.setToolTip(tr("Target volume fraction of the aggregates in the simulated size range"))
+        self.fields["volume_fraction"] = vf
+        f.addRow(tr("Aggregate fraction"), vf)
+        self.fields["min_gap"] = _quantity_box(0.1)
+        self.fields["min_gap"].setToolTip(tr("Smallest distance between two aggregate surfaces"))
+        f.addRow(tr("Min gap"), self.fields["min_gap"])
+        self.fields["wall_gap"] = _quantity_box(0.1)
+        self.fields["wall_gap"].setToolTip(tr("Smallest distance between an aggregate and the box faces"))
+        f.addRow(tr("Wall gap"), self.fields["wall_gap"])
+        nm = QtWidgets.QSpinBox()
+        nm.setRange(1, 10 ** 7)
+        nm.setToolTip(tr("Attempts to place one inclusion before it is given up (N_max)"))
+        self.fields["n_max"] = nm
+        f.addRow(tr("N_max"), nm)
+        self.fields["dislocation"] = QtWidgets.QCheckBox(tr("Dislocation"))
+        self.fields["dislocation"].setToolTip(tr("Move an inclusion that does not fit to a free place nearby "
+                                                 "(the paper's dislocation procedure)"))
+        f.addRow("", self.fields["dislocation"])
+        self.fields["densify"] = QtWidgets.QCheckBox(tr("Densify"))
+        self.fields["densify"].setToolTip(tr("Refill the gaps after the first pass"))
+        f.addRow("", self.fields["densify"])
+        sd = QtWidgets.QSpinBox()
+        sd.setRange(0, 2 ** 31 - 1)
+        sd.setToolTip(tr("Random seed: the same mix and seed give the same packing"))
+        self.fields["seed"] = sd
+        f.addRow(tr("Seed"), sd)
+
+        # grading ---------------------------------------------------------------------------------------
+        self.w_grading = QtWidgets.QWidget()
+        self.w_grading.setObjectName("MesoPackGrading")
+        self.w_grading.setWindowTitle(tr("Grading"))
+        gl = QtWidgets.QVBoxLayout(self.w_grading)
+        gf = QtWidgets.QFormLayout()
+        gl.addLayout(gf)
+        gt = QtWidgets.QComboBox()
+        gt.addItem(tr("Fuller"), "fuller")
+        gt.addItem(tr("Bolomey"), "bolomey")
+        gt.addItem(tr("Sieve table"), "sieve")
+        self.fields["grading_type"] = gt
+        gf.addRow(tr("Curve"), gt)
+        self.fields["dmax"] = _quantity_box(16.0)
+        self.fields["dmax"].setToolTip(tr("Dmax of the curve (Fuller / Bolomey)"))
+        self.lbl_dmax = QtWidgets.QLabel(tr("Dmax of the curve"))
+        gf.addRow(self.lbl_dmax, self.fields["dmax"])
+        a = QtWidgets.QDoubleSpinBox()
+        a.setRange(0.0, 99.9)
+        a.setDecimals(2)
+        a.setToolTip(tr("Bolomey's coefficient A (%)"))
+        self.fields["a"] = a
+        self.lbl_a = QtWidgets.QLabel(tr("Bolomey A"))
+        gf.addRow(self.lbl_a, a)
+
+        self.sieve_box = QtWidgets.QWidget()
+        sl = QtWidgets.QVBoxLayout(self.sieve_box)
+        sl.setContentsMargins(0, 0, 0, 0)
+        self.sieve_table = _Table(2, [tr("Sieve [mm]"), tr("Passing [%]")])
+        self.sieve_table.setObjectName("sieve_table")
+        self.sieve_table.setMinimumHeight(150)
+        sl.addWidget(self.sieve_table)
+        bl = QtWidgets.QGridLayout()
+        self.btn_sieve_add = QtWidgets.QPushButton(tr("Add row"))
+        self.btn_sieve_del = QtWidgets.QPushButton(tr("Remove row"))
+        self.btn_sieve_paste = QtWidgets.QPushButton(tr("Paste"))
+        self.btn_sieve_paste.setToolTip(tr("Paste rows copied from a spreadsheet (sieve, passing); Ctrl+V in "
+                                           "the table does the same"))
+        self.btn_sieve_csv = QtWidgets.QPushButton(tr("Import CSV..."))
+        for k, b in enumerate((self.btn_sieve_add, self.btn_sieve_del, self.btn_sieve_paste, self.btn_sieve_csv)):
+            bl.addWidget(b, k // 2, k % 2)
+        sl.addLayout(bl)
+        sf = QtWidgets.QFormLayout()
+        interp = QtWidgets.QComboBox()
+        interp.addItem(tr("linear in d"), "linear")
+        interp.addItem(tr("linear in log d"), "log")
+        self.fields["interpolation"] = interp
+        sf.addRow(tr("Between sieves"), interp)
+        tt = QtWidgets.QComboBox()
+        tt.addItem(tr("none"), "")
+        tt.setToolTip(tr("How the curve goes on below the smallest sieve: not at all, or a Fuller / Bolomey "
+                         "curve scaled to meet the table there"))
+        tt.addItem(tr("Fuller"), "fuller")
+        tt.addItem(tr("Bolomey"), "bolomey")
+        self.fields["tail_type"] = tt
+        sf.addRow(tr("Below the smallest sieve"), tt)
+        self.fields["tail_dmax"] = _quantity_box(22.4)
+        sf.addRow(tr("Tail Dmax"), self.fields["tail_dmax"])
+        ta = QtWidgets.QDoubleSpinBox()
+        ta.setRange(0.0, 99.9)
+        self.fields["tail_a"] = ta
+        sf.addRow(tr("Tail A"), ta)
+        sl.addLayout(sf)
+        gl.addWidget(self.sieve_box)
+
+        rf = QtWidgets.QFormLayout()
+        rng = QtWidgets.QHBoxLayout()
+        self.fields["dmin"] = _quantity_box(8.0)
+        self.fields["range_max"] = _quantity_box(16.0)
+        rng.addWidget(self.fields["dmin"])
+        rng.addWidget(QtWidgets.QLabel("–"))
+        rng.addWidget(self.fields["range_max"])
+        rf.addRow(tr("Simulated range"), rng)
+        cl = QtWidgets.QHBoxLayout()
+        self.fields["classes"] = QtWidgets.QLineEdit()
+        self.fields["classes"].setToolTip(tr("Nominal diameters D_i in mm, separated by commas; the smallest is "
+                                             "dmin; class D_i holds the volume between D_i and the next sieve"))
+        self.class_step = _quantity_box(2.0, minimum=0.01)
+        self.class_step.setToolTip(tr("Step for Fill"))
+        self.btn_fill = QtWidgets.QPushButton(tr("Fill"))
+        self.btn_fill.setToolTip(tr("Classes from dmin in steps"))
+        rf.addRow(tr("Classes D_i [mm]"), self.fields["classes"])
+        cl.addWidget(self.class_step, 1)
+        cl.addWidget(self.btn_fill)
+        rf.addRow(tr("Fill in steps of"), cl)
+        gl.addLayout(rf)
+        self.plot = GradingPlot()
+        self.plot.setObjectName("target_plot")
+        gl.addWidget(self.plot)
+        self.class_table = _readonly_table([tr("D_i [mm]"), tr("to [mm]"), tr("passing [%]"), tr("V_i [%]"),
+                                            tr("V [mm³]"), tr("n")])
+        self.class_table.setObjectName("class_table")
+        gl.addWidget(self.class_table)
+
+        # shapes ----------------------------------------------------------------------------------------
+        self.w_shapes = QtWidgets.QWidget()
+        self.w_shapes.setObjectName("MesoPackShapes")
+        self.w_shapes.setWindowTitle(tr("Shapes"))
+        hl = QtWidgets.QVBoxLayout(self.w_shapes)
+        hint = QtWidgets.QLabel(tr("Per class D_i (or 'all'), prototypes with axis ratios L : I : E and their "
+                                   "volume shares γ (Table 2 of the paper)."))
+        hint.setWordWrap(True)
+        hl.addWidget(hint)
+        self.shape_table = _Table(8, [tr("D_i"), "L", "I", "E", tr("share γ"), tr("2l [mm]"),
+                                      tr("V_a,i [%]"), tr("n")], editable_cols=range(5))
+        self.shape_table.setObjectName("shape_table")
+        for j in (5, 6, 7):
+            self.shape_table.horizontalHeader().setSectionResizeMode(j, QtWidgets.QHeaderView.ResizeToContents)
+        tips = [tr("Class D_i in mm, or 'all' for every class without rows of its own"),
+                tr("Longest axis L (ratio)"), tr("Intermediate axis I (ratio)"), tr("Shortest axis E (ratio)"),
+                tr("Share γ of the class volume filled by this prototype (the shares of a class sum to 1)"),
+                tr("Axes 2l_x × 2l_y × 2l_z in mm (2l_x = D_i)"),
+                tr("V_a,i: the prototype's share of the simulated aggregate volume, in %"),
+                tr("Expected number of inclusions of this prototype")]
+        for j, tip in enumerate(tips):
+            self.shape_table.horizontalHeaderItem(j).setToolTip(tip)
+        self.shape_table.setMinimumHeight(220)
+        hl.addWidget(self.shape_table)
+        bl = QtWidgets.QHBoxLayout()
+        self.btn_shape_add = QtWidgets.QPushButton(tr("Add prototype"))
+        self.btn_shape_del = QtWidgets.QPushButton(tr("Remove"))
+        self.btn_shape_paste = QtWidgets.QPushButton(tr("Paste"))
+        for b in (self.btn_shape_add, self.btn_shape_del, self.btn_shape_paste):
+            bl.addWidget(b)
+        hl.addLayout(bl)
+
+        # run -------------------------------------------------------------------------------------------
+        self.w_run = QtWidgets.QWidget()
+        self.w_run.setObjectName("MesoPackRun")
+        self.w_run.setWindowTitle(tr("Run and results"))
+        rl = QtWidgets.QVBoxLayout(self.w_run)
+        self.status = QtWidgets.QLabel()
+        self.status.setObjectName("status")
+        self.status.setWordWrap(True)
+        self.status.setTextInteractionFlags(QtCore.Qt.TextSelectableByMouse)
+        self.warn = QtWidgets.QLabel()
+        self.warn.setWordWrap(True)
+        self.warn.setStyleSheet("color: #a06000;")
+        rl.addWidget(self.status)
+        rl.addWidget(self.warn)
+        br = QtWidgets.QHBoxLayout()
+        self.btn_run = QtWidgets.QPushButton(tr("Run"))
+        self.btn_run.setToolTip(tr("Pack the aggregates and build the solids"))
+        self.btn_cancel = QtWidgets.QPushButton(tr("Cancel run"))
+        self.btn_cancel.setEnabled(False)
+        br.addWidget(self.btn_run)
+        br.addWidget(self.btn_cancel)
+        rl.addLayout(br)
+        self.progress = QtWidgets.QProgressBar()
+        self.progress.setRange(0, 1000)
+        self.progress.setValue(0)
+        self.progress_label = QtWidgets.QLabel()
+        rl.addWidget(self.progress)
+        rl.addWidget(self.progress_label)
+        self.results = ResultsWidget()
+        self.results.setVisible(False)
+        rl.addWidget(self.results)
+
+        self.form = [self.w_specimen, self.w_grading, self.w_shapes, self.w_run]
+
+        # signals ---------------------------------------------------------------------------------------
+        for k, w in self.fields.items():
+            if isinstance(w, QtWidgets.QComboBox):
+                w.currentIndexChanged.connect(self._changed)
+            elif isinstance(w, QtWidgets.QCheckBox):
+                w.toggled.connect(self._changed)
+            elif isinstance(w, QtWidgets.QLineEdit):
+                w.textChanged.connect(self._changed)
+            elif isinstance(w, (QtWidgets.QSpinBox, QtWidgets.QDoubleSpinBox)):
+                w.valueChanged.connect(self._changed)
+            else:  # Gui::QuantitySpinBox
+                w.editingFinished.connect(self._changed)
+                le = w.findChild(QtWidgets.QLineEdit)
+                if le is not None:
+                    le.textChanged.connect(self._changed)
+        self.sieve_table.itemChanged.connect(self._changed)
+        self.sieve_table.pasted.connect(self._changed)
+        self.shape_table.itemChanged.connect(self._changed)
+        self.shape_table.pasted.connect(self._changed)
+        self.btn_sieve_add.clicked.connect(lambda: self._add_row(self.sieve_table, ["", ""]))
+        self.btn_sieve_del.clicked.connect(lambda: self._del_row(self.sieve_table))
+        self.btn_sieve_paste.clicked.connect(
+            lambda: self.sieve_table.paste_text(QtWidgets.QApplication.clipboard().text()))
+        self.btn_sieve_csv.clicked.connect(self._import_csv_dialog)
+        self.btn_shape_add.clicked.connect(lambda: self._add_row(self.shape_table, [ALL_CLASSES, "1", "1", "1", "1"]))
+        self.btn_shape_del.clicked.connect(lambda: self._del_row(self.shape_table))
+        self.btn_shape_paste.clicked.connect(
+            lambda: self.shape_table.paste_text(QtWidgets.QApplication.clipboard().text()))
+        self.btn_fill.clicked.connect(self._fill_classes)
+        self.btn_run.clicked.connect(self._run_clicked)
+        self.btn_cancel.clicked.connect(self.request_cancel)
+
+    # ------------------------------------------------------------------ model <-> widgets
+    def _load_model(self):
+        self._updating = True
+        try:
+            v = self.model.values
+            for k, w in self.fields.items():
+                val = v[k]
+                if isinstance(w, QtWidgets.QComboBox):
+                    i = w.findData(val)
+                    w.setCurrentIndex(max(0, i))
+                elif isinstance(w, QtWidgets.QCheckBox):
+                    w.setChecked(bool(val))
+                elif isinstance(w, QtWidgets.QLineEdit):
+                    w.setText(str(val))
+                elif isinstance(w, QtWidgets.QSpinBox):
+                    w.setValue(int(val))
+                elif isinstance(w, QtWidgets.QDoubleSpinBox):
+                    w.setValue(float(val))
+                else:
+                    _set_qvalue(w, val)
+            self.sieve_table.set_rows(self.model.sieves)
+            self.shape_table.set_rows(self.model.shapes)
+        finally:
+            self._updating = False
+        self._update_visibility()
+
+    def _read_widgets(self):
+        v = self.model.values
+        for k, w in self.fields.items():
+            if isinstance(w, QtWidgets.QComboBox):
+                v[k] = w.currentData()
+            elif isinstance(w, QtWidgets.QCheckBox):
+                v[k] = w.isChecked()
+            elif isinstance(w, QtWidgets.QLineEdit):
+                v[k] = w.text()
+            elif isinstance(w, (QtWidgets.QSpinBox, QtWidgets.QDoubleSpinBox)):
+                v[k] = w.value()
+            else:
+                v[k] = _qvalue(w)
+        self.model.sieves = self.sieve_table.rows()
+        self.model.shapes = self.shape_table.rows()
+
+    def set_values(self, **values):
+        """Set scalar fields programmatically (as if typed), e.g. ``set_values(volume_fraction=0.25)``."""
+        for k, val in values.items():
+            if k not in self.fields:
+                raise KeyError(k)
+            self.model.values[k] = val
+        self._read_tables_only()
+        self._load_model()
+        self.revalidate()
+
+    def set_sieves(self, rows):
+        self._read_widgets()
+        self.model.sieves = [[str(c) for c in r] for r in rows]
+        self._load_model()
+        self.revalidate()
+
+    def set_shapes(self, rows):
+        self._read_widgets()
+        self.model.shapes = [[str(c) for c in r] for r in rows]
+        self._load_model()
+        self.revalidate()
+
+    def set_mix_dict(self, d):
+        self.model = PanelModel.from_mix_dict(d)
+        self._load_model()
+        self.revalidate()
+
+    @classmethod
+    def shown(cls):
+        """The panel currently shown in the task view (None when there is none)."""
+        for r in reversed(cls.opened):
+            p = r()
+            try:
+                if p is not None and is_alive(p.w_specimen) and p.w_specimen.isVisible():
+                    return p
+            except RuntimeError:
+                continue
+        return None
+
+    def _read_tables_only(self):
+        self.model.sieves = self.sieve_table.rows()
+        self.model.shapes = self.shape_table.rows()
+
+    def _update_visibility(self):
+        t = self.fields["grading_type"].currentData()
+        self.fields["dmax"].setVisible(t in ("fuller", "bolomey"))
+        self.lbl_dmax.setVisible(t in ("fuller", "bolomey"))
+        self.fields["a"].setVisible(t == "bolomey")
+        self.lbl_a.setVisible(t == "bolomey")
+        self.sieve_box.setVisible(t == "sieve")
+        tail = self.fields["tail_type"].currentData()
+        self.fields["tail_dmax"].setEnabled(tail in ("fuller", "bolomey"))
+        self.fields["tail_a"].setEnabled(tail == "bolomey")
+
+    def _changed(self, *_args):
+        if self._updating:
+            return
+        self._update_visibility()
+        self.revalidate()
+
+    def _add_row(self, table, cells):
+        table.blockSignals(True)
+        i = table.rowCount()
+        table.insertRow(i)
+        for c, text in enumerate(cells):
+            table.setItem(i, c, QtWidgets.QTableWidgetItem(text))
+        table.blockSignals(False)
+        self.revalidate()
+
+    def _del_row(self, table):
+        rows = sorted({ix.row() for ix in table.selectedIndexes()} or
+                      ({table.currentRow()} if table.currentRow() >= 0 else set()), reverse=True)
+        if not rows and table.rowCount():
+            rows = [table.rowCount() - 1]
+        for r in rows:
+            table.removeRow(r)
+        self.revalidate()
+
+    def _fill_classes(self):
+        self._read_widgets()
+        self.model.fill_classes(_qvalue(self.class_step))
+        self._load_model()
+        self.revalidate()
+
+    def import_csv(self, path):
+        """Read a sieve table from a CSV file (sieve, passing); returns the number of rows or raises OSError."""
+        with open(path, "r", encoding="utf-8-sig") as f:
+            rows = parse_table_text(f.read(), 2)
+        if not rows:
+            self._set_status(tr("No rows of numbers found in") + f" {os.path.basename(path)}", error=True)
+            return 0
+        self.fields["grading_type"].setCurrentIndex(self.fields["grading_type"].findData("sieve"))
+        self.sieve_table.set_rows(rows)
+        self._changed()
+        return len(rows)
+
+    def _import_csv_dialog(self):
+        path, _filt = QtWidgets.QFileDialog.getOpenFileName(
+            None, tr("Import a sieve table"), "", tr("CSV files (*.csv *.txt);;All files (*)"))
+        if path:
+            try:
+                self.import_csv(path)
+            except (OSError, UnicodeDecodeError) as e:
+                self._set_status(tr("Cannot read") + f" {path}: {e}", error=True)
+
+    # ------------------------------------------------------------------ validation display
+    def revalidate(self):
+        """Copy the widgets into the model, validate, mark what is wrong. Returns the ValidationResult."""
+        self._read_widgets()
+        try:
+            res = self.model.validate()
+        except Exception as e:  # noqa: BLE001 - never a traceback in the report view for a bad value
+            res = panel_model.ValidationResult(None, f"{type(e).__name__}: {e}")
+        self.validation = res
+        self._mark_cells(res)
+        for k, w in self.fields.items():
+            w.setStyleSheet(FIELD_ERROR_STYLE if k in res.fields else "")
+            if k in res.fields:
+                w.setToolTip(res.message)
+        if "size_x" in res.fields:
+            for k in ("size_y", "size_z"):
+                self.fields[k].setStyleSheet(FIELD_ERROR_STYLE)
+        if "dmin" in res.fields:
+            self.fields["range_max"].setStyleSheet(FIELD_ERROR_STYLE)
+        self.shape_table.setStyleSheet(FIELD_ERROR_STYLE if "shapes" in res.fields else "")
+        self.sieve_table.setStyleSheet(FIELD_ERROR_STYLE if "sieves" in res.fields else "")
+        if res.ok:
+            self._set_status(tr("Ready.") + " " + (tr("Press Run to pack, or OK to pack and close.")
+                                                    if not self.running else ""))
+        else:
+            self._set_status(res.message, error=True)
+        self.warn.setText("\n".join(res.warnings))
+        self.warn.setVisible(bool(res.warnings))
+        self._update_preview(res)
+        self._update_buttons()
+        return res
+
+    def _mark_cells(self, res):
+        bad = {}
+        for c in res.cells:
+            bad.setdefault((c.table, c.row, c.col), []).append(c.reason)
+        for name, table in (("sieves", self.sieve_table), ("shapes", self.shape_table)):
+            table.blockSignals(True)
+            for i in range(table.rowCount()):
+                for j in sorted(table.editable_cols):
+                    it = table.item(i, j)
+                    if it is None:
+                        it = QtWidgets.QTableWidgetItem("")
+                        table.setItem(i, j, it)
+                    reasons = bad.get((name, i, j))
+                    if reasons:
+                        it.setBackground(QtGui.QBrush(INVALID_BG))
+                        it.setToolTip("; ".join(dict.fromkeys(reasons)))
+                    else:
+                        it.setBackground(QtGui.QBrush())
+                        it.setToolTip("")
+            table.blockSignals(False)
+
+    def invalid_cells(self):
+        """{(table, row, col): reason} of the cells marked invalid (for tests)."""
+        return {(c.table, c.row, c.col): c.reason for c in self.validation.cells}
+
+    def _set_status(self, text, error=False):
+        """The reason shown under the Run button, and (for errors) at the top of the panel too."""
+        self.status.setText(text)
+        self.status.setStyleSheet("color: #c02020; font-weight: bold;" if error else "")
+        self.status_top.setText(text if error else "")
+        self.status_top.setVisible(bool(error and text))
+
+    def _update_preview(self, res):
+        mix = res.mix
+        counts = True
+        if mix is None:
+            mix = self.model.grading_preview()
+            counts = False
+        if mix is None:
+            self.plot.set_data([], message=tr("No curve:") + " " + res.message)
+            _fill_readonly(self.class_table, [])
+            self._fill_shape_info(None)
+            return
+        try:
+            self.plot.set_data(
+                [Series(tr("grading curve"), _dense_raw(mix), "#909090", "dash", 1.5),
+                 Series(tr("target in the simulated range"), _dense_target(mix), "#1f5fbf", "line")],
+                ticks=sorted(set(mix.classes) | {mix.dmax}), shade=(mix.dmin, mix.dmax),
+                title=tr("Target grading curve"))
+            targets = mix.class_targets()
+            rows = []
+            for t in targets:
+                n = sum(p["count"] for p in t["prototypes"])
+                rows.append([f"{t['sieve']:g}", f"{t['upper']:g}", f"{float(mix.grading.passing(t['sieve'])):.2f}",
+                             f"{100.0 * t['share']:.2f}", f"{t['target_volume']:.0f}", str(n) if counts else "–"])
+            _fill_readonly(self.class_table, rows)
+            self._fill_shape_info(mix if counts else None)
+        except Exception as e:  # noqa: BLE001
+            self.plot.set_data([], message=str(e))
+
+    def _fill_shape_info(self, mix):
+        """The computed columns of the shapes table: 2l_x x 2l_y x 2l_z, V_a,i (% of the aggregate volume) and
+        the expected count of each prototype row (summed over the classes an 'all' row applies to)."""
+        t = self.shape_table
+        t.blockSignals(True)
+        try:
+            targets = {tg["sieve"]: tg for tg in mix.class_targets()} if mix is not None else {}
+            total = sum(tg["target_volume"] for tg in targets.values())
+            explicit = set()
+            for r in self.model.shapes:
+                x = panel_model.parse_number(r[0])
+                if x is not None:
+                    explicit.add(round(x, 9))
+            rows = t.rows()
+            for i in range(t.rowCount()):
+                for j in (5, 6, 7):
+                    t.set_readonly(i, j, "")
+                if mix is None or i >= len(rows):
+                    continue
+                c = panel_model.parse_number(rows[i][0])
+                if c is not None:
+                    applies = [s for s in targets if abs(s - c) < 1e-9]
+                else:
+                    applies = [s for s in targets if round(s, 9) not in explicit]
+                ratios = sorted([panel_model.parse_number(x) or 0.0 for x in rows[i][1:4]], reverse=True)
+                n, va, dims = 0, 0.0, ""
+                for s in applies:
+                    for p in targets[s]["prototypes"]:
+                        if [round(x, 9) for x in p["ratios"]] == [round(x, 9) for x in ratios]:
+                            n += p["count"]
+                            va += p["target_volume"]
+                            dims = "×".join(f"{2 * x:.3g}" for x in p["semi_axes"])
+                            break
+                if len(applies) > 1 and ratios[0] > 0:
+                    dims = "D_i × " + ":".join(f"{x / ratios[0]:.3g}" for x in ratios)
+                t.set_readonly(i, 5, dims)
+                t.set_readonly(i, 6, f"{100.0 * va / total:.3f}" if total > 0 else "")
+                t.set_readonly(i, 7, str(n))
+        finally:
+            t.blockSignals(False)
+
+    # ------------------------------------------------------------------ OK button of the task dialog
+    def _dialog_buttons(self):
+        """(ok, cancel) QPushButtons of the task dialog showing this panel, (None, None) when not shown.
+
+        Found as the push buttons of the task panel that are not in our forms (PySide2 in FreeCAD 0.20 gives a
+        dead wrapper for the task view's QDialogButtonBox itself, but live ones for its buttons)."""
+        ok_texts = {"OK", QtCore.QCoreApplication.translate("QPlatformTheme", "OK"),
+                    QtCore.QCoreApplication.translate("QDialogButtonBox", "OK")}
+        w = self.w_specimen
+        seen = 0
+        chain = []
+        while w is not None and seen < 8:
+            chain.append(w)
+            if w.metaObject().className() in ("Gui::TaskView::TaskView", "Gui::TaskView::TaskPanel"):
+                ok = cancel = None
+                buttons = []
+                for pb in w.findChildren(QtWidgets.QPushButton):
+                    try:
+                        if any(f.isAncestorOf(pb) for f in self.form):
+                            continue  # one of ours
+                        buttons.append(pb)
+                        if pb.text().replace("&", "") in ok_texts:
+                            ok = pb
+                    except RuntimeError:
+                        continue
+                if buttons:
+                    if ok is None:
+                        ok = buttons[0]
+                    cancel = next((b for b in buttons if b is not ok), None)
+                    # keep the wrappers of the task panel and its buttons alive: when a parent's wrapper goes
+                    # away, shiboken marks the wrappers found through it as deleted
+                    self._task_widgets = (chain, buttons)
+                    return ok, cancel
+            w = w.parentWidget()
+            seen += 1
+        return None, None
+
+    def _update_buttons(self):
+        ok = self.validation.ok and not self.running
+        self.btn_run.setEnabled(ok)
+        self.btn_cancel.setEnabled(self.running)
+        b, c = self._dialog_buttons()
+        try:
+            if b is not None:
+                b.setEnabled(ok)
+                b.setToolTip("" if ok else self.validation.message)
+            if c is not None:
+                c.setEnabled(not self.running)
+        except RuntimeError:
+            pass
+
+    def ok_enabled(self):
+        """Whether the task dialog's OK button is enabled (the validation result when not shown)."""
+        b, _c = self._dialog_buttons()
+        return bool(b.isEnabled()) if b is not None else self.validation.ok
+
+    # ------------------------------------------------------------------ FreeCAD task dialog interface
+    def getStandardButtons(self):  # noqa: N802 - FreeCAD
+        return int(QtWidgets.QDialogButtonBox.Ok | QtWidgets.QDialogButtonBox.Cancel)
+
+    def isAllowedAlterDocument(self):  # noqa: N802 - FreeCAD
+        return True
+
+    def isAllowedAlterView(self):  # noqa: N802 - FreeCAD
+        return True
+
+    def isAllowedAlterSelection(self):  # noqa: N802 - FreeCAD
+        return True
+
+    def accept(self):
+        """OK: run when the values changed since the last run (or never ran), then close."""
+        if self.running:
+            return False
+        res = self.revalidate()
+        if not res.ok:
+            return False
+        if self._needs_run():
+            if not self.run():
+                return False
+        self._close()
+        return True
+
+    def reject(self):
+        if self.running:
+            self.request_cancel()
+            return False
+        self._close()
+        return True
+
+    def _close(self):
+        gdoc = Gui.getDocument(self.doc.Name) if self.doc is not None else None
+        try:
+            if gdoc is not None and gdoc.getInEdit() is not None:
+                gdoc.resetEdit()
+        except Exception:  # noqa: BLE001
+            pass
+        if Gui.Control.activeDialog():
+            Gui.Control.closeDialog()
+
+    # ------------------------------------------------------------------ running
+    def _needs_run(self):
+        if self._ran_values is None:
+            if self.obj is None:
+                return True
+            try:
+                return self.validation.mix.to_dict() != self.obj.Proxy.get_mix(self.obj) or not self._has_result()
+            except Exception:  # noqa: BLE001
+                return True
+        return self.validation.mix.to_dict() != self._ran_values
+
+    def _has_result(self):
+        return bool(getattr(self.obj, "Packing", "")) if self.obj is not None else False
+
+    def request_cancel(self):
+        self._cancel_requested = True
+        self.progress_label.setText(tr("Cancelling..."))
+
+    def _progress(self, done, message=""):
+        try:
+            self.progress.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
+        except (TypeError, ValueError):
+            pass
+        if message:
+            self.progress_label.setText(str(message))
+        QtWidgets.QApplication.processEvents()
+        if self.cancel_hook is not None:
+            self.cancel_hook(done, message)
+
+    def _cancel(self):
+        """Polled by the packer: keep the GUI responsive (at most every 50 ms) and report a Cancel click."""
+        now = time.monotonic()
+        if now - self._last_events > 0.05:
+            self._last_events = now
+            QtWidgets.QApplication.processEvents()
+        return self._cancel_requested
+
+    cancel_hook = None  # tests: called from the progress callback (e.g. to request a cancel mid-run)
+
+    def _run_clicked(self):
+        self.run()
+
+    def run(self):
+        """Create or update the object and run it (pack + build). Returns True on success.
+
+        On cancel or error the document is left as it was before this call and the reason is shown (one line,
+        no traceback)."""
+        from . import runner
+        res = self.revalidate()
+        if not res.ok or self.running:
+            return False
+        mix_d = res.mix.to_dict()
+        doc = self.doc
+        before_names = {o.Name for o in doc.Objects}
+        created = False
+        self.running = True
+        self._cancel_requested = False
+        self.last_error = ""
+        self._update_buttons()
+        self.progress.setValue(0)
+        self.progress_label.setText(tr("Packing..."))
+        self.results.setVisible(False)
+        try:
+            src = mix_to_source(mix_d)
+            if self.obj is None:
+                runner.record("import FreeCAD")
+                runner.record("from freecad.mesopack.objects.mesostructure import make_mesostructure")
+                runner.record(f"mix = {src}")
+                runner.record(f"obj = make_mesostructure(FreeCAD.getDocument({doc.Name!r}), mix, "
+                              f"'Mesostructure', seed={int(mix_d['packing']['seed'])})")
+                import __main__
+                self.obj = __main__.obj
+                created = True
+                runner.run_recorded(self.obj, self._progress, self._cancel)
+            else:
+                runner.run_recorded(self.obj, self._progress, self._cancel, mix=mix_d, mix_source=src)
+        except BaseException as e:  # noqa: BLE001 - cancel, MixError, geometry errors: shown, never a traceback
+            if created:
+                self._remove_created(before_names)
+            self.running = False
+            cancelled = type(e).__name__ == "PackCancelled" or self._cancel_requested
+            self.last_error = tr("Cancelled: the document is unchanged.") if cancelled else \
+                tr("The run failed, the document is unchanged:") + f" {runner.one_line(e)}"
+            self.progress.setValue(0)
+            self.progress_label.setText("")
+            self._update_buttons()
+            self._set_status(self.last_error, error=not cancelled)
+            self._show_existing_result()  # the previous result is still the document's
+            if not cancelled:
+                FreeCAD.Console.PrintError(f"MesoPack: {runner.one_line(e)}\n")
+            if isinstance(e, (KeyboardInterrupt, SystemExit)):
+                raise
+            return False
+        self.running = False
+        self._ran_values = mix_d
+        self.progress.setValue(1000)
+        self.progress_label.setText(tr("Done."))
+        self._update_buttons()
+        self._set_status(tr("Done. OK closes the panel; change values and Run again to repack."))
+        self._show_existing_result()
+        try:
+            from . import view
+            view.style_mesostructure(self.obj)
+            if created:
+                view.fit_view(doc)
+        except Exception as e:  # noqa: BLE001
+            FreeCAD.Console.PrintWarning(f"MesoPack: cannot colour the aggregates: {runner.one_line(e)}\n")
+        return True
+
+    def _remove_created(self, before_names):
+        """Remove what this panel created for a run that did not succeed (recorded, so the macro stays true)."""
+        from . import runner
+        doc = self.doc
+        try:
+            new = [o.Name for o in doc.Objects if o.Name not in before_names]
+            # parents first: removing a parent may remove its children with it
+            if self.obj is not None and self.obj.Name in new:
+                new.remove(self.obj.Name)
+                new.insert(0, self.obj.Name)
+            for name in new:
+                if doc.getObject(name) is not None:
+                    runner.record(f"FreeCAD.getDocument({doc.Name!r}).removeObject({name!r})")
+        except Exception as e:  # noqa: BLE001
+            FreeCAD.Console.PrintError(f"MesoPack: could not remove the new objects: {runner.one_line(e)}\n")
+        self.obj = None
+
+    def _show_existing_result(self):
+        if self.obj is None:
+            return
+        text = getattr(self.obj, "Packing", "") or ""
+        if not text:
+            return
+        try:
+            from freecad.mesopack.core import Mesostructure, mix_from_dict
+            meso = Mesostructure.from_json(text)
+            mix = mix_from_dict(self.obj.Proxy.get_mix(self.obj))
+            self.result = self.results.show_result(mix, meso)
+            self.results.setVisible(True)
+        except Exception as e:  # noqa: BLE001
+            self.results.setVisible(False)
+            FreeCAD.Console.PrintWarning(f"MesoPack: cannot show the packing result: {_one_line(e)}\n")
+
+
+def _one_line(e):
+    s = str(e).strip().splitlines()
+    return s[0] if s else type(e).__name__

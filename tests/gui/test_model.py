@@ -1,0 +1,166 @@
+"""The task panel's model without any widget: plain pytest with /usr/bin/python3 (no FreeCAD needed)."""
+
+import os
+import sys
+
+import pytest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+
+from freecad.mesopack.core import load_mix, mix_from_dict  # noqa: E402
+from freecad.mesopack.gui.model import (ALL_CLASSES, PanelModel, achieved_grading, parse_number,  # noqa: E402
+                                        parse_table_text)
+
+EXAMPLES = os.path.join(ROOT, "examples")
+
+
+def small_fuller():
+    m = PanelModel()
+    m.values.update(size_x=60.0, size_y=60.0, size_z=60.0, volume_fraction=0.25, grading_type="fuller",
+                    dmax=16.0, dmin=8.0, range_max=16.0, classes="12, 8")
+    m.shapes = [[ALL_CLASSES, "2", "1.5", "1", "1"]]
+    return m
+
+
+def test_default_model_is_valid():
+    r = PanelModel().validate()
+    assert r.ok, r.message
+
+
+def test_fuller_round_trip():
+    m = small_fuller()
+    r = m.validate()
+    assert r.ok, r.message
+    d = r.mix.to_dict()
+    m2 = PanelModel.from_mix_dict(d)
+    assert m2.values["classes"] == "12, 8"
+    assert m2.shapes == [[ALL_CLASSES, "2", "1.5", "1", "1"]]
+    assert mix_from_dict(m2.to_mix_dict()).to_dict() == d
+
+
+@pytest.mark.parametrize("name", sorted(f for f in os.listdir(EXAMPLES) if f.endswith(".toml")))
+def test_examples_round_trip(name):
+    mix = load_mix(os.path.join(EXAMPLES, name))
+    d = mix.to_dict()
+    m = PanelModel.from_mix_dict(d)
+    r = m.validate()
+    assert r.ok, r.message
+    assert r.mix.to_dict()["grading"] == d["grading"] or r.mix.class_targets() == mix.class_targets()
+    assert [t["sieve"] for t in r.mix.class_targets()] == mix.classes
+    for a, b in zip(r.mix.class_targets(), mix.class_targets()):
+        assert [p["count"] for p in a["prototypes"]] == [p["count"] for p in b["prototypes"]]
+    assert r.mix.to_dict()["packing"] == d["packing"]
+    assert r.mix.to_dict()["specimen"] == d["specimen"]
+
+
+def test_paper_table2_layout():
+    m = PanelModel.from_mix_dict(load_mix(os.path.join(EXAMPLES, "paper_5_1.toml")).to_dict())
+    assert m.shapes[0] == ["22", "22", "22", "16", "1"]
+    assert [r[0] for r in m.shapes[1:4]] == ["19"] * 3
+    assert m.values["grading_type"] == "sieve" and m.sieves[0] == ["25", "100"]
+
+
+def test_bad_cells_are_marked():
+    m = small_fuller()
+    m.values["grading_type"] = "sieve"
+    m.values["dmin"], m.values["range_max"] = 8.0, 16.0
+    m.sieves = [["16", "100"], ["abc", "50"], ["8", "120"], ["4", "30"]]
+    cells = {(c.table, c.row, c.col) for c in m.cell_errors()}
+    assert ("sieves", 1, 0) in cells and ("sieves", 2, 1) in cells
+    r = m.validate()
+    assert not r.ok and "row 2" in r.message
+
+
+def test_non_monotonic_sieves():
+    m = small_fuller()
+    m.values["grading_type"] = "sieve"
+    m.sieves = [["16", "100"], ["12", "60"], ["8", "70"], ["4", "30"]]
+    errs = m.cell_errors()
+    assert any(c.row == 1 and c.col == 1 and "fall" in c.reason for c in errs)
+
+
+def test_shape_shares_must_sum_to_one():
+    m = small_fuller()
+    m.shapes = [["12", "1", "1", "1", "0.5"], ["12", "2", "1.5", "1", "0.4"], [ALL_CLASSES, "1", "1", "1", "1"]]
+    errs = m.cell_errors()
+    assert {(c.row, c.col) for c in errs} == {(0, 4), (1, 4)}
+    assert "sum to 0.9" in errs[0].reason
+    m.shapes[1][4] = "0.5"
+    assert m.validate().ok
+
+
+def test_shape_ratio_and_class_errors():
+    m = small_fuller()
+    m.shapes = [["13", "1", "1", "1", "1"], ["8", "0.5", "1", "x", "1"], [ALL_CLASSES, "1", "1", "1", "1"]]
+    cells = {(c.row, c.col) for c in m.cell_errors()}
+    assert cells == {(0, 0), (1, 1), (1, 3)}
+
+
+def test_missing_shapes_for_a_class_is_a_message():
+    m = small_fuller()
+    m.shapes = [["12", "1", "1", "1", "1"]]
+    r = m.validate()
+    assert not r.ok and "8 mm has no shapes" in r.message and r.fields == ["shapes"]
+
+
+def test_scalar_errors_name_the_field():
+    m = small_fuller()
+    m.values["volume_fraction"] = 0.9
+    r = m.validate()
+    assert not r.ok and "volume_fraction" in r.message and r.fields == ["volume_fraction"]
+    m = small_fuller()
+    m.values["size_x"] = 10.0
+    r = m.validate()
+    assert not r.ok and r.fields == ["size_x"]
+    m = small_fuller()
+    m.values["classes"] = "12, x"
+    r = m.validate()
+    assert not r.ok and r.fields == ["classes"]
+    m = small_fuller()
+    m.values["classes"] = "12, 10"
+    r = m.validate()
+    assert not r.ok and "smallest class" in r.message
+
+
+def test_shape_warning_is_not_an_error():
+    m = small_fuller()
+    m.shapes = [[ALL_CLASSES, "4", "2", "1", "1"]]
+    r = m.validate()
+    assert r.ok and r.warnings and "L/E" in r.warnings[0]
+
+
+def test_parse_number():
+    assert parse_number("12,5") == 12.5
+    assert parse_number(" 97 % ") == 97.0
+    assert parse_number("4 mm") == 4.0
+    assert parse_number("1e-1") == 0.1
+    assert parse_number("abc") is None and parse_number("") is None and parse_number("nan") is None
+
+
+def test_parse_pasted_text():
+    assert parse_table_text("Sieve\tPassing\n16\t100\n12,5\t88\n\n8\t69.6\n", 2) == [
+        ["16", "100"], ["12,5", "88"], ["8", "69.6"]]
+    assert parse_table_text("sieve,passing\n16,100\n8,60\n", 2) == [["16", "100"], ["8", "60"]]
+    assert parse_table_text("16;100\n8;60,5", 2) == [["16", "100"], ["8", "60,5"]]
+    assert parse_table_text("16 100\n8", 2) == [["16", "100"], ["8", ""]]
+
+
+def test_fill_classes():
+    m = small_fuller()
+    m.values.update(dmin=5.0, range_max=20.0)
+    m.fill_classes(5.0)
+    assert m.values["classes"] == "15, 10, 5"
+
+
+def test_achieved_grading_of_a_pack():
+    from freecad.mesopack.core import pack
+    mix = small_fuller().validate().mix
+    res = pack(mix, seed=1)
+    g = achieved_grading(mix, res.meso)
+    assert g["sieves"] == [8.0, 12.0, 16.0]
+    assert g["achieved"][0] == 0.0 and abs(g["achieved"][-1] - 100.0) < 1e-9
+    assert g["target"][0] == 0.0 and abs(g["target"][-1] - 100.0) < 1e-9
+    assert sum(c["count"] for c in g["classes"]) == len(res.meso)
+    assert 0.0 < g["fraction"] <= 0.26
