@@ -33,8 +33,7 @@ demo: deps install
 	@mkdir -p $(OUT)
 	$(PYTHON) -m freecad.mesopack pack examples/paper_5_1.toml -o $(OUT)/paper_5_1.json
 	$(PYTHON) -m freecad.mesopack report $(OUT)/paper_5_1.json --plot $(OUT)/paper_5_1_grading.png
-	@if [ -f examples/macro_paper_5_1.FCMacro ]; then \
-	  MESOPACK_OUT=$(CURDIR)/$(OUT) $(PYTHON) tests/fc_run.py examples/macro_paper_5_1.FCMacro; fi
+	MESOPACK_OUT=$(CURDIR)/$(OUT) $(PYTHON) tests/fc_run.py examples/macro_paper_5_1.FCMacro
 	@echo "results in $(CURDIR)/$(OUT)/"
 
 test: deps install test-core test-app test-gui
@@ -42,7 +41,7 @@ test: deps install test-core test-app test-gui
 test-core:
 	$(PYTHON) -m pytest -q tests/core
 
-test-app:
+test-app: install
 	@if [ -d tests/app ]; then $(PYTHON) -m pytest -q tests/app; fi
 
 test-gui:

@@ -5,7 +5,7 @@
   <version>0.1.0</version>
   <date>2026-12-12</date>
   <maintainer email="mesopack@users.noreply.github.com">MesoPack developers</maintainer>
-  <license>LGPL-2.1-or-later</license>
+  <license file="LICENSE">LGPL-2.1-or-later</license>
   <url type="repository" branch="main">https://github.com/mesopack/MesoPack</url>
   <url type="bugtracker">https://github.com/mesopack/MesoPack/issues</url>
   <url type="readme">https://github.com/mesopack/MesoPack/blob/main/README.md</url>
