@@ -77,7 +77,7 @@ def main():
     print("== highest fraction, fuller_5_20_ellipsoids (inside the box)")
     base = load_mix(os.path.join(EX, "fuller_5_20_ellipsoids.toml"))
     for phi in (0.62, 0.64, 0.66):
-        res, t = timed(base.replace(volume_fraction=phi, max_time=900.0))
+        res, t = timed(base.replace(volume_fraction=phi, max_time=600.0))
         line(f"fuller 5-20 ellipsoids phi={phi}", res, t)
         if not res.ok:
             break

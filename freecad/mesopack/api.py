@@ -41,8 +41,13 @@ def generate(doc, mix, seed=None, name="Mesostructure", fraction=None, progress=
     if fraction is not None:
         m = m.replace(volume_fraction=float(fraction))
     obj = make_mesostructure(doc, m, name=name, seed=seed)
+    return _run_new(doc, obj, progress=progress, cancel=cancel)
+
+
+def _run_new(doc, obj, **kw):
+    """Run a just-made Mesostructure; on any failure remove it again, so the document is as it was."""
     try:
-        obj.Proxy.run(obj, progress=progress, cancel=cancel)
+        obj.Proxy.run(obj, **kw)
     except BaseException:
         try:
             doc.removeObject(obj.Name)
@@ -62,15 +67,7 @@ def build(doc, path, name="Mesostructure", progress=None, cancel=None):
     meso = load_mesostructure(os.fspath(path))
     mix = meso.extra.get("mix") or _mix_from_meso(meso)
     obj = make_mesostructure(doc, mix, name=name)
-    try:
-        obj.Proxy.run(obj, progress=progress, cancel=cancel, meso=meso)
-    except BaseException:
-        try:
-            doc.removeObject(obj.Name)
-        except Exception:  # noqa: BLE001
-            pass
-        raise
-    return obj
+    return _run_new(doc, obj, progress=progress, cancel=cancel, meso=meso)
 
 
 def _mix_from_meso(meso):
