@@ -76,7 +76,7 @@ def main():
         return
     print("== highest fraction, fuller_5_20_ellipsoids (inside the box)")
     base = load_mix(os.path.join(EX, "fuller_5_20_ellipsoids.toml"))
-    for phi in (0.62, 0.64, 0.66):
+    for phi in (0.61, 0.62, 0.63, 0.64):
         res, t = timed(base.replace(volume_fraction=phi, max_time=600.0))
         line(f"fuller 5-20 ellipsoids phi={phi}", res, t)
         if not res.ok:

@@ -177,3 +177,16 @@ def test_paper_examples_reach_target(name, phi):
     assert st["grading"]["max_error"] <= 1.0
     chk = check_mesostructure(res.meso)
     assert len(chk["pairs"]) == 0 and len(chk["walls"]) == 0
+
+
+def test_unreachable_target_keeps_the_best_valid_packing():
+    """Compaction that cannot reach the target (budget cut short) never ends below take-and-place, and what it
+    writes is exact."""
+    d = base_mix(packing__volume_fraction=0.7, packing__n_max=20)
+    d["packing"]["max_time"] = 8.0
+    res = pack(mix_from_dict(d))
+    st = res.stats
+    assert not res.ok and st["shortfall"] > 0.005
+    assert st["achieved_fraction"] >= st["take_and_place_fraction"] - 1e-12
+    assert brute_force_gap_violations(res.meso) == 0
+    assert len(check_mesostructure(res.meso)["walls"]) == 0

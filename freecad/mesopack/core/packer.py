@@ -626,6 +626,7 @@ class _Packer:
         n0 = best = max(1, n_over)
         since_best = 0
         sweeps = 0
+        evictions = 0
         while not ok:
             if time.perf_counter() - self.t0 > t_budget:
                 self._say(f"compaction: time budget of {t_budget:g} s reached")
@@ -642,18 +643,29 @@ class _Packer:
                 if self._relocate(ids, 1.0):
                     ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
                 cache.clear()
-                if since_best >= 2000 or sweeps >= 30000:
-                    self._say(f"compaction: stalled with {n_over} overlapping pairs after {sweeps} sweeps")
-                    break
+                if not ok and (since_best >= 1200 or sweeps >= 30000):
+                    if evictions >= 8 or sweeps >= 30000:
+                        self._say(f"compaction: stalled with {n_over} overlapping pairs after {sweeps} sweeps")
+                        break
+                    # jammed with this many: take out the smaller inclusion of each overlapping pair, go on
+                    ev = self._evict_overlaps(ids)
+                    evictions += 1
+                    waiting = np.r_[waiting, ev]
+                    ids = np.flatnonzero(self.placed)
+                    self._say(f"compaction: jammed with {n_over} overlapping pairs after {sweeps} sweeps; "
+                              f"{len(ev)} inclusions taken out")
+                    ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
+                    best, since_best = max(1, n_over), 0
             self._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
                        f"compaction: {n_over} overlapping pairs left ({len(ids)} inclusions)")
         self._say(f"compaction: {'resolved' if ok else 'NOT resolved'} after {sweeps} rearrangement sweeps")
         if not ok:
-            # full size does not fit: keep what fits, take out the smaller offenders, retry them at full size
+            # keep what fits: take out the smaller offenders
             waiting = np.r_[waiting, self._evict_overlaps(ids)]
+        if len(waiting):
+            # what is still waiting gets trials in the free space left, at full size
             self._set_scale(1.0)
-            self.attempts[waiting] = 0
-            waiting = self._place_by_class(waiting, self.n_max, "final insertion")
+            waiting = self._place_by_class(np.unique(waiting), self.n_max, "final insertion", free_space=True)
         return waiting
 
     def _place_by_class(self, ids, n_max, stage, free_space=False):
@@ -826,6 +838,7 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
             f"{len(waiting)} inclusions waiting")
 
     t = time.perf_counter()
+    snapshot = (pk.C.copy(), pk.R.copy(), pk.placed.copy(), pk._placed_volume())
     if len(waiting) and mix.densify and len(waiting) <= max(10, len(sieve) // 50):
         # a few left: more trials, in free space only, before rearranging everything
         waiting = pk._place_by_class(waiting, 10 * mix.n_max, "take-and-place (free space)", free_space=True)
@@ -835,6 +848,11 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
 
     t = time.perf_counter()
     evicted = pk.fixup()
+    if pk._placed_volume() < snapshot[3]:
+        # compaction could not reach the target and ended below take-and-place: keep the better packing
+        pk.C, pk.R, pk.placed = snapshot[0], snapshot[1], snapshot[2]
+        pk._set_scale(1.0)
+        pk._say("compaction ended below take-and-place; the take-and-place packing is kept")
     if len(evicted):
         pk._say(f"check: {len(evicted)} inclusions could not be freed of gap violations and were removed")
     pairs, walls = pk.violations()
