@@ -643,12 +643,12 @@ class _Packer:
                 if self._relocate(ids, 1.0):
                     ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
                 cache.clear()
-                if not ok and (since_best >= 1200 or sweeps >= 30000):
-                    if evictions >= 8 or sweeps >= 30000:
+                if not ok and (since_best >= (1200 if evictions == 0 else 300) or sweeps >= 30000):
+                    if evictions >= 25 or sweeps >= 30000:
                         self._say(f"compaction: stalled with {n_over} overlapping pairs after {sweeps} sweeps")
                         break
                     # jammed with this many: take out the smaller inclusion of each overlapping pair, go on
-                    ev = self._evict_overlaps(ids)
+                    ev = self._evict_overlaps(ids, limit=max(1, len(ids) // 100))
                     evictions += 1
                     waiting = np.r_[waiting, ev]
                     ids = np.flatnonzero(self.placed)
@@ -708,8 +708,11 @@ class _Packer:
             return False
         return True
 
-    def _evict_overlaps(self, ids):
-        """At full size, take out inclusions until no working-shape overlap is left (smaller ones first)."""
+    def _evict_overlaps(self, ids, limit=None):
+        """At full size, take out inclusions that overlap (working shapes): the smaller of each overlapping pair.
+
+        ``limit``: take out at most this many, those in the most overlaps first (then the smaller); the others
+        are left for the rearrangement to settle. Without a limit, until no overlap is left."""
         ids = np.asarray(ids)
         lw = self.L0[ids] + self.gap / 2.0
         qw = shape_matrices(self.R[ids], lw)
@@ -720,10 +723,18 @@ class _Packer:
         a, b = a[over], b[over]
         out = ~self._wall_ok(self.C[ids], shape_matrices(self.R[ids], self.L0[ids]))
         vol = self.vol[ids]
-        for x, y in sorted(zip(a.tolist(), b.tolist())):
-            if out[x] or out[y]:
-                continue
-            out[x if (vol[x], x) < (vol[y], y) else y] = True
+        if limit is not None:
+            small = np.where(vol[a] < vol[b], a, np.where(vol[b] < vol[a], b, np.minimum(a, b)))
+            n_hits = np.bincount(np.r_[a, b], minlength=len(ids))
+            cand = np.unique(small)
+            order = np.lexsort((cand, vol[cand], -n_hits[cand]))
+            out[:] = False
+            out[cand[order[:limit]]] = True
+        else:
+            for x, y in sorted(zip(a.tolist(), b.tolist())):
+                if out[x] or out[y]:
+                    continue
+                out[x if (vol[x], x) < (vol[y], y) else y] = True
         ev = ids[out]
         self.placed[ev] = False
         return ev
