@@ -584,6 +584,7 @@ class _Packer:
                 cache["moved"] = np.zeros(len(ids), bool)
                 return True, 0
             a, b, F = pa[over], pb[over], Fall[over]
+            cache["depth"] = float(np.sum(np.sqrt(ftarget / np.maximum(F, 1e-12)) - 1.0))
             r = self._min_image(c[b] - c[a])
             dz = np.maximum(np.sqrt(np.einsum("ij,ij->i", r, r)), 1e-12)
             # aim past the acceptance threshold so that the under-relaxed iteration lands above it
@@ -624,6 +625,7 @@ class _Packer:
         cache = {}
         ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
         n0 = best = max(1, n_over)
+        best_depth = cache.get("depth", math.inf)
         since_best = 0
         sweeps = 0
         evictions = 0
@@ -634,8 +636,9 @@ class _Packer:
             ok, n_over = self._relax(ids, 1.0, 25, ftarget, cache)
             sweeps += 25
             self.counters["compaction_steps"] += 1
-            if n_over < 0.95 * best:
-                best, since_best = n_over, 0
+            depth = cache.get("depth", 0.0)
+            if n_over < 0.95 * best or depth < 0.9 * best_depth:
+                best, best_depth, since_best = min(best, n_over), min(best_depth, depth), 0
             else:
                 since_best += 25
             if not ok and since_best >= 400:
@@ -643,7 +646,7 @@ class _Packer:
                 if self._relocate(ids, 1.0):
                     ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
                 cache.clear()
-                if not ok and (since_best >= (1200 if evictions == 0 else 300) or sweeps >= 30000):
+                if not ok and (since_best >= (2000 if evictions == 0 else 400) or sweeps >= 30000):
                     if evictions >= 25 or sweeps >= 30000:
                         self._say(f"compaction: stalled with {n_over} overlapping pairs after {sweeps} sweeps")
                         break
@@ -655,7 +658,7 @@ class _Packer:
                     self._say(f"compaction: jammed with {n_over} overlapping pairs after {sweeps} sweeps; "
                               f"{len(ev)} inclusions taken out")
                     ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
-                    best, since_best = max(1, n_over), 0
+                    best, best_depth, since_best = max(1, n_over), cache.get("depth", math.inf), 0
             self._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
                        f"compaction: {n_over} overlapping pairs left ({len(ids)} inclusions)")
         self._say(f"compaction: {'resolved' if ok else 'NOT resolved'} after {sweeps} rearrangement sweeps")
