@@ -514,19 +514,36 @@ def _style(obj):
         FreeCAD.Console.PrintLog(f"MesoPack: styling skipped: {e}\n")
 
 
-class ViewProviderMesostructure:
-    """Tree icon, the outputs as children, double-click / Edit opens the task panel."""
+class _ViewProviderBase:
+    """Attach and (empty) state shared by the view providers: nothing of theirs needs saving."""
 
     def __init__(self, vobj=None):
         if vobj is not None:
             vobj.Proxy = self
+
+    def attach(self, vobj):
+        self.Object = vobj.Object
+
+    def dumps(self):
+        return None
+
+    def loads(self, state):
+        return None
+
+    __getstate__ = dumps
+    __setstate__ = loads
+
+
+class ViewProviderMesostructure(_ViewProviderBase):
+    """Tree icon, the outputs as children, double-click / Edit opens the task panel."""
+
+    def __init__(self, vobj=None):
+        super().__init__(vobj)
+        if vobj is not None:
             try:
                 vobj.Visibility = False  # the outputs show the result
             except Exception:  # noqa: BLE001
                 pass
-
-    def attach(self, vobj):
-        self.Object = vobj.Object
 
     def getIcon(self):  # noqa: N802
         return _icon("MesoPack")
@@ -557,32 +574,7 @@ class ViewProviderMesostructure:
     def onDelete(self, vobj, subelements):  # noqa: N802
         return True
 
-    def dumps(self):
-        return None
 
-    def loads(self, state):
-        return None
-
-    __getstate__ = dumps
-    __setstate__ = loads
-
-
-class ViewProviderOutput:
-    def __init__(self, vobj=None):
-        if vobj is not None:
-            vobj.Proxy = self
-
-    def attach(self, vobj):
-        self.Object = vobj.Object
-
+class ViewProviderOutput(_ViewProviderBase):
     def getIcon(self):  # noqa: N802
         return ""
-
-    def dumps(self):
-        return None
-
-    def loads(self, state):
-        return None
-
-    __getstate__ = dumps
-    __setstate__ = loads
