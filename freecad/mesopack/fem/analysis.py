@@ -93,7 +93,7 @@ def make_fem_analysis(meso_obj, name=None, characteristic_length=None, min_lengt
     """
     import ObjectsFem
 
-    from ..objects.mesostructure import is_mesostructure, outputs
+    from ..objects.mesostructure import is_mesostructure, outputs, remove_new_objects
 
     if not is_mesostructure(meso_obj):
         raise TypeError(f"{getattr(meso_obj, 'Name', meso_obj)!r} is not a MesoPack Mesostructure")
@@ -156,11 +156,7 @@ def make_fem_analysis(meso_obj, name=None, characteristic_length=None, min_lengt
         doc.recompute()
     except BaseException:
         doc.abortTransaction()
-        for n in [o.Name for o in doc.Objects if o.Name not in before]:
-            try:
-                doc.removeObject(n)
-            except Exception:  # noqa: BLE001
-                pass
+        remove_new_objects(doc, before)
         raise
     doc.commitTransaction()
     return analysis

@@ -127,6 +127,9 @@ class _Command:
         return {"Pixmap": icon(self.pixmap), "MenuText": QT_TRANSLATE_NOOP(self.name, self.menu),
                 "ToolTip": QT_TRANSLATE_NOOP(self.name, self.tip)}
 
+    def IsActive(self):  # noqa: N802 - default: no task dialog open and a mesostructure selected
+        return _no_dialog() and selected_mesostructure() is not None
+
 
 class NewMesostructure(_Command):
     name = "MesoPack_New"
@@ -162,9 +165,6 @@ class EditMesostructure(_Command):
     menu = "Edit mesostructure"
     tip = "Edit the selected mesostructure's specimen, grading and shapes"
 
-    def IsActive(self):  # noqa: N802
-        return _no_dialog() and selected_mesostructure() is not None
-
     def Activated(self):  # noqa: N802
         obj = selected_mesostructure()
         if obj is not None:
@@ -177,9 +177,6 @@ class RebuildMesostructure(_Command):
     menu = "Rebuild"
     tip = "Pack the selected mesostructure again and rebuild its solids"
 
-    def IsActive(self):  # noqa: N802
-        return _no_dialog() and selected_mesostructure() is not None
-
     def Activated(self):  # noqa: N802
         obj = selected_mesostructure()
         if obj is not None:
@@ -191,9 +188,6 @@ class CreateFemAnalysis(_Command):
     pixmap = "MesoPack_FemAnalysis"
     menu = "Create FEM analysis"
     tip = "Create a FEM analysis with a conforming Gmsh mesh of the selected mesostructure"
-
-    def IsActive(self):  # noqa: N802
-        return _no_dialog() and selected_mesostructure() is not None
 
     def Activated(self):  # noqa: N802
         obj = selected_mesostructure()

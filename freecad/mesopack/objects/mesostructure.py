@@ -287,11 +287,7 @@ class MesostructureProxy:
         except BaseException:
             doc.abortTransaction()
             # without undo (headless documents may have it off) restore by hand
-            for name in [o.Name for o in doc.Objects if o.Name not in before]:
-                try:
-                    doc.removeObject(name)
-                except Exception:  # noqa: BLE001
-                    pass
+            remove_new_objects(doc, before)
             for p, v in saved.items():
                 try:
                     setattr(obj, p, v)
@@ -333,6 +329,15 @@ class MesostructureProxy:
 
     def onChanged(self, obj, prop):  # noqa: N802 - FreeCAD API
         pass
+
+
+def remove_new_objects(doc, before):
+    """Remove the objects of ``doc`` whose names are not in ``before`` (rollback where undo is off)."""
+    for name in [o.Name for o in doc.Objects if o.Name not in before]:
+        try:
+            doc.removeObject(name)
+        except Exception:  # noqa: BLE001
+            pass
 
 
 def _close(a, b, rel=1e-12):
