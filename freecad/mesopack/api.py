@@ -5,7 +5,9 @@
 >>> doc = FreeCAD.newDocument("Concrete")
 >>> meso = api.generate(doc, "examples/paper_5_1.toml", seed=1)   # pack and build
 >>> s = api.shapes(meso)            # {"matrix": solid, "aggregates": compound, "fem": compound}
->>> analysis = api.make_fem_analysis(meso)
+>>> analysis = api.make_fem_analysis(meso)      # Gmsh mesh, groups, materials, CalculiX solver
+>>> api.estimate_mesh(meso)["elements"]         # before meshing
+>>> res = api.mesh(meso, size="coarse")         # or FEM's own Gmsh panel / GmshTools(mesh).create_mesh()
 >>> api.export(meso, "out/concrete.step")   # .step/.stp, .brep/.brp: the FEM compound
 >>> api.export(meso, "out/concrete.inp")    # .inp/.unv: the FEM mesh (meshed with Gmsh first if needed)
 
@@ -18,7 +20,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "export", "load_mix"]
+__all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "estimate_mesh", "export", "load_mix"]
 
 
 def load_mix(mix):
@@ -119,17 +121,54 @@ def make_fem_analysis(meso, **kw):
     return _make(_meso_obj(meso), **kw)
 
 
-def mesh(meso_or_analysis, characteristic_length=None):
-    """Mesh with Gmsh (makes the analysis first when ``meso_or_analysis`` is a Mesostructure without one).
-    Returns the statistics dict of :func:`freecad.mesopack.fem.gmsh.mesh`."""
+def _analysis_for(target, create=True):
     from .fem.analysis import find_analysis
-    from .fem.gmsh import mesh as _mesh
-    from .objects.mesostructure import is_mesostructure
-    target = meso_or_analysis
+    from .objects.mesostructure import is_mesostructure, source_of
+    if not is_mesostructure(target) and source_of(target) is not None:
+        target = source_of(target)  # an output object (the FEM compound, a class compound, the matrix)
     if is_mesostructure(target):
         found = find_analysis(target)
-        target = found[-1] if found else make_fem_analysis(target)
-    return _mesh(target, characteristic_length=characteristic_length)
+        if found:
+            return found[-1]
+        if not create:
+            return None
+        return make_fem_analysis(target)
+    return target
+
+
+def mesh(target, size=None, progress=None, cancel=None, **kw):
+    """Mesh with Gmsh: ``target`` is a Mesostructure (its newest analysis, made first when it has none), one of
+    its outputs, a MesoPack FEM analysis or its Gmsh mesh object. ``size``: "coarse" | "default" | "fine" |
+    dict (and keywords ``characteristic_length``, ``curvature``, ``order``, ...) changes the setting first.
+    ``progress(done, message)`` and ``cancel() -> bool`` are polled while Gmsh runs (cancel raises
+    ``MeshCancelled``, the mesh is then unchanged). Returns the dict of :func:`freecad.mesopack.fem.gmsh.mesh`
+    (elements, nodes, time, phases with mesh and CAD volumes, inverted, gamma_min/mean, ...)."""
+    from .fem.gmsh import mesh as _mesh
+    return _mesh(_analysis_for(target), size=size, progress=progress, cancel=cancel, **kw)
+
+
+def estimate_mesh(target, size=None, **kw):
+    """The estimated element count (``elements``) of meshing ``target`` (as for :func:`mesh`) with ``size``
+    (default: its analysis' current setting, or "default" when it has no analysis yet). Changes nothing."""
+    from .core.meshsize import estimate_elements
+    from .fem.analysis import gmsh_mesh_of
+    from .fem.sizing import current, resolve
+    from .objects.mesostructure import is_mesostructure, source_of
+    an = _analysis_for(target, create=False)
+    meso = target if is_mesostructure(target) else source_of(target)
+    mesh_obj = None
+    if an is not None:
+        mesh_obj = gmsh_mesh_of(an) if an.isDerivedFrom("Fem::FemAnalysis") else an
+        if meso is None:
+            from .fem.sizing import _mesostructure_of
+            meso = _mesostructure_of(mesh_obj)
+    if meso is None:
+        raise TypeError(f"{getattr(target, 'Label', target)!r} is not (part of) a MesoPack Mesostructure")
+    s = current(mesh_obj) if (mesh_obj is not None and size is None and not kw) else resolve(size, meso, **kw)
+    m = _meso_obj(meso).Proxy.mesostructure(meso)
+    e = estimate_elements(m.semi_axes, float(m.size.prod()), s["curvature"], s["min_size"], s["max_size"])
+    e["setting"] = s
+    return e
 
 
 def export(meso, path):
@@ -148,13 +187,11 @@ def export(meso, path):
     elif ext == ".json":
         obj.Proxy.mesostructure(obj).save(path)
     elif ext in (".inp", ".unv"):
-        from .fem.analysis import _gmsh_mesh_of, find_analysis
-        found = find_analysis(obj)
-        analysis = found[-1] if found else make_fem_analysis(obj)
-        mesh_obj = _gmsh_mesh_of(analysis)
+        from .fem.analysis import gmsh_mesh_of
+        analysis = _analysis_for(obj)
+        mesh_obj = gmsh_mesh_of(analysis)
         if mesh_obj.FemMesh.VolumeCount == 0:
-            from .fem.gmsh import mesh as _mesh
-            _mesh(analysis)
+            mesh(analysis)
         fm = mesh_obj.FemMesh
         if ext == ".inp" and hasattr(fm, "writeABAQUS"):
             fm.writeABAQUS(path, 1, True)  # all elements, with the groups

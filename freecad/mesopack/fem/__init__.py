@@ -1,4 +1,11 @@
-"""FEM helpers: ``make_fem_analysis`` (Analysis, Gmsh mesh, groups, materials) and Gmsh meshing."""
+"""FEM helpers: ``make_fem_analysis`` (Analysis, Gmsh mesh, groups, materials, solver) and Gmsh meshing.
+
+Importing this package makes FreeCAD's FEM tools resolve references in linear time (:mod:`.fastrefs`).
+"""
+
+from . import fastrefs as _fastrefs
+
+_fastrefs.install_import_hook()
 
 
 def make_fem_analysis(meso_obj, **kw):

@@ -1,8 +1,10 @@
 """``make_fem_analysis``: a FEM Analysis on the conforming compound of a Mesostructure.
 
 The analysis holds a Gmsh mesh object whose shape is the Mesostructure's FEM compound (``<Name>_FEM``: Solid1 =
-matrix, Solid2.. = aggregates), two mesh groups (``Matrix``, ``Aggregates``, exported as physical volumes) and two
-solid materials (mortar, aggregate) whose references select the right solids. Nothing is fragmented: the
+matrix, Solid2.. = aggregates), two mesh groups (labels ``Matrix`` and ``Aggregates``, exported as physical
+volumes named after the materials), two solid materials (mortar, aggregate) whose references select the
+right solids, and a CalculiX solver. When the Mesostructure is rebuilt, the objects with a ``MesoPackRole``
+get references to the new compound and the mesh is emptied (it needs a remesh). Nothing is fragmented: the
 compound already shares every interface face, so Gmsh meshes each interface once, node to node
 (``CoherenceMesh`` is off, so a non-conforming geometry would show up as duplicate nodes instead of being
 hidden).
@@ -13,7 +15,7 @@ from __future__ import annotations
 import FreeCAD
 
 __all__ = ["make_fem_analysis", "DEFAULT_MORTAR", "DEFAULT_AGGREGATE", "set_mesh_shape", "mesh_shape",
-           "default_characteristic_length", "find_analysis"]
+           "default_characteristic_length", "find_analysis", "gmsh_mesh_of", "activate"]
 
 DEFAULT_MORTAR = {"Name": "Mortar", "YoungsModulus": "25000 MPa", "PoissonRatio": "0.2",
                   "Density": "2100 kg/m^3"}
@@ -38,63 +40,95 @@ def mesh_shape(mesh):
 
 
 def default_characteristic_length(meso_obj):
-    """A sensible maximum element size: the smallest size class D_min (mm), at least 1 mm (Example 5.1: 5 mm).
-    Gmsh refines by curvature and in the gaps on its own."""
-    from ..objects.mesostructure import outputs
-    sieves = list(outputs(meso_obj)["aggregates"].keys())
-    if not sieves:
-        return 5.0
-    return max(1.0, min(sieves))
+    """The default maximum element size: the smallest size class D_min (mm), at least 1 mm."""
+    from .sizing import _smallest_class
+    return _smallest_class(meso_obj)
+
+
+def _meshes_of(analysis):
+    return [m for m in analysis.Group if m.isDerivedFrom("Fem::FemMeshObject") and hasattr(m, "CharacteristicLengthMax")]
 
 
 def find_analysis(meso_obj):
-    """The analyses whose Gmsh mesh meshes ``meso_obj``'s FEM compound (newest last)."""
+    """The analyses whose Gmsh mesh meshes ``meso_obj``'s FEM compound (oldest first)."""
     from ..objects.mesostructure import outputs
     fem = outputs(meso_obj)["fem"]
-    found = []
-    for o in meso_obj.Document.Objects:
-        if o.isDerivedFrom("Fem::FemAnalysis"):
-            for m in o.Group:
-                if m.isDerivedFrom("Fem::FemMeshObject") and hasattr(m, "CharacteristicLengthMax"):
-                    if fem is not None and mesh_shape(m) == fem:
-                        found.append(o)
-                        break
-    return found
+    return [o for o in meso_obj.Document.Objects if o.isDerivedFrom("Fem::FemAnalysis") and fem is not None
+            and any(mesh_shape(m) == fem for m in _meshes_of(o))]
 
 
-def _gmsh_mesh_of(analysis):
-    for m in analysis.Group:
-        if m.isDerivedFrom("Fem::FemMeshObject") and hasattr(m, "CharacteristicLengthMax"):
-            return m
+def gmsh_mesh_of(analysis):
+    """The (first) Gmsh mesh object of an analysis, or None."""
+    found = _meshes_of(analysis)
+    return found[0] if found else None
+
+
+_gmsh_mesh_of = gmsh_mesh_of  # the name used before
+
+
+def _role(obj, role):
+    if "MesoPackRole" not in obj.PropertiesList:
+        obj.addProperty("App::PropertyString", "MesoPackRole", "MesoPack",
+                        "What MesoPack keeps this object's references on when its Mesostructure is rebuilt")
+        obj.setEditorMode("MesoPackRole", 1)
+    obj.MesoPackRole = role
+
+
+def _make_solver(doc, name):
+    import ObjectsFem
+    for factory in ("makeSolverCalculiXCcxTools", "makeSolverCalculixCcxTools", "makeSolverCalculiX",
+                    "makeSolverCalculix"):
+        f = getattr(ObjectsFem, factory, None)
+        if f is not None:
+            return f(doc, name)
     return None
 
 
-def make_fem_analysis(meso_obj, name=None, characteristic_length=None, min_length=0.0, order="2nd",
-                      mortar=None, aggregate=None, curvature=12):
+def activate(analysis):
+    """Make ``analysis`` the active analysis (GUI only; headless there is none)."""
+    if not FreeCAD.GuiUp:
+        return False
+    try:
+        import FemGui
+        FemGui.setActiveAnalysis(analysis)
+        return True
+    except Exception as e:  # noqa: BLE001
+        FreeCAD.Console.PrintWarning(f"MesoPack: could not make {analysis.Label} active: {e}\n")
+        return False
+
+
+def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None, min_length=None, order=None,
+                      curvature=None, curved=None, mortar=None, aggregate=None, solver=True, activate_it=True):
     """Add a FEM Analysis for the Mesostructure ``meso_obj`` (which must have been run).
 
     Parameters
     ----------
     meso_obj : the Mesostructure document object
     name : str, optional; default ``<meso name>_Analysis``
-    characteristic_length : float (mm), optional; Gmsh ``CharacteristicLengthMax`` (default: the smallest
-        class, :func:`default_characteristic_length`)
-    min_length : float (mm); ``CharacteristicLengthMin``
-    order : "1st" | "2nd"; second-order elements get straight (linear) mid-side nodes, so that curving them on
-        the inclusion surfaces cannot invert elements in the thin gaps
+    size : "coarse" | "default" | "fine" | dict, optional; the mesh-size setting (:mod:`.sizing`), default
+        "default"; ``characteristic_length`` (maximum size, mm), ``min_length`` (mm), ``curvature``
+        (elements per 2 pi on the aggregate surfaces), ``order`` ("1st" | "2nd") and ``curved`` (curved
+        mid-side nodes for "2nd") override it
     mortar, aggregate : dict, optional; FEM material cards updating :data:`DEFAULT_MORTAR` /
         :data:`DEFAULT_AGGREGATE` (``YoungsModulus``, ``PoissonRatio``, ...)
-    curvature : int; Gmsh ``MeshSizeFromCurvature`` (elements per 2 pi; 0 = off)
+    solver : bool; add a CalculiX solver object (default True)
+    activate_it : bool; make the analysis the active one (GUI)
 
     Returns
     -------
-    the ``Fem::FemAnalysis`` object; its members: the Gmsh mesh (``<name>_Mesh``, groups ``Matrix`` and
-    ``Aggregates``), ``<name>_Mortar`` and ``<name>_Aggregate`` materials.
+    the ``Fem::FemAnalysis`` object. Members: the Gmsh mesh ``<name>_Mesh`` (a MesoPack mesh object: FEM's own
+    Gmsh mesh with MesoPack's properties) with the mesh groups ``<name>_Mortar_Matrix`` (label "Matrix") and
+    ``<name>_Aggregate_Aggregates`` (label "Aggregates"), named after the materials so that FreeCAD's CalculiX
+    writer takes each material's elements from its group instead of searching the geometry; the materials
+    ``<name>_Mortar`` and ``<name>_Aggregate``; the CalculiX solver ``<name>_CalculiX``.
     """
     import ObjectsFem
 
     from ..objects.mesostructure import is_mesostructure, outputs, remove_new_objects
+    from . import fastrefs
+    from .sizing import add_properties, apply_size
 
+    fastrefs.install()
     if not is_mesostructure(meso_obj):
         raise TypeError(f"{getattr(meso_obj, 'Name', meso_obj)!r} is not a MesoPack Mesostructure")
     out = outputs(meso_obj)
@@ -105,9 +139,10 @@ def make_fem_analysis(meso_obj, name=None, characteristic_length=None, min_lengt
     name = name or f"{meso_obj.Name}_Analysis"
     n_solids = len(fem.Shape.Solids)
     agg_names = tuple(f"Solid{k}" for k in range(2, n_solids + 1))
-    clmax = float(characteristic_length) if characteristic_length else default_characteristic_length(meso_obj)
-    if order not in ("1st", "2nd"):
-        raise ValueError("order must be '1st' or '2nd'")
+    size_kw = {"characteristic_length": characteristic_length, "min_length": min_length, "order": order,
+               "curvature": curvature, "curved": curved}
+    from .sizing import resolve
+    resolve(size, meso_obj, **size_kw)  # a bad setting fails before the document is touched
 
     before = {o.Name for o in doc.Objects}
     doc.openTransaction("MesoPack: FEM analysis")
@@ -116,13 +151,7 @@ def make_fem_analysis(meso_obj, name=None, characteristic_length=None, min_lengt
         name = analysis.Name  # "<name>001" when the name is taken: the members follow it
         mesh = ObjectsFem.makeMeshGmsh(doc, f"{name}_Mesh")
         set_mesh_shape(mesh, fem)
-        mesh.CharacteristicLengthMax = clmax
-        mesh.CharacteristicLengthMin = float(min_length)
-        mesh.ElementOrder = order
-        if "SecondOrderLinear" in mesh.PropertiesList:
-            mesh.SecondOrderLinear = True
-        if "MeshSizeFromCurvature" in mesh.PropertiesList:
-            mesh.MeshSizeFromCurvature = int(curvature)
+        add_properties(mesh)
         if "CoherenceMesh" in mesh.PropertiesList:
             mesh.CoherenceMesh = False
         if "OptimizeStd" in mesh.PropertiesList:
@@ -130,21 +159,20 @@ def make_fem_analysis(meso_obj, name=None, characteristic_length=None, min_lengt
         mesh.ElementDimension = "3D"
         analysis.addObject(mesh)
 
-        g_mat = ObjectsFem.makeMeshGroup(doc, mesh, True, f"{name}_GroupMatrix")
-        g_mat.Label = "Matrix"
-        g_mat.References = [(fem, ("Solid1",))]
-        if agg_names:
-            g_agg = ObjectsFem.makeMeshGroup(doc, mesh, True, f"{name}_GroupAggregates")
-            g_agg.Label = "Aggregates"
-            g_agg.References = [(fem, agg_names)]
-
         m_mortar = ObjectsFem.makeMaterialSolid(doc, f"{name}_Mortar")
         card = dict(DEFAULT_MORTAR)
         card.update(mortar or {})
         m_mortar.Material = card
         m_mortar.Label = f"{card['Name']} (matrix)"
         m_mortar.References = [(fem, ("Solid1",))]
+        _role(m_mortar, "matrix")
         analysis.addObject(m_mortar)
+        # mesh groups named "<material Name>_...": FreeCAD's CalculiX writer takes the material's elements from
+        # the FemMesh group of that name (meshtools.get_femelement_sets_from_group_data)
+        g_mat = ObjectsFem.makeMeshGroup(doc, mesh, False, f"{m_mortar.Name}_Matrix")
+        g_mat.Label = "Matrix"
+        g_mat.References = [(fem, ("Solid1",))]
+        _role(g_mat, "matrix")
         if agg_names:
             m_agg = ObjectsFem.makeMaterialSolid(doc, f"{name}_Aggregate")
             card = dict(DEFAULT_AGGREGATE)
@@ -152,11 +180,23 @@ def make_fem_analysis(meso_obj, name=None, characteristic_length=None, min_lengt
             m_agg.Material = card
             m_agg.Label = f"{card['Name']} (aggregates)"
             m_agg.References = [(fem, agg_names)]
+            _role(m_agg, "aggregates")
             analysis.addObject(m_agg)
+            g_agg = ObjectsFem.makeMeshGroup(doc, mesh, False, f"{m_agg.Name}_Aggregates")
+            g_agg.Label = "Aggregates"
+            g_agg.References = [(fem, agg_names)]
+            _role(g_agg, "aggregates")
+        if solver:
+            sol = _make_solver(doc, f"{name}_CalculiX")
+            if sol is not None:
+                analysis.addObject(sol)
+        apply_size(mesh, size, meso_obj, **size_kw)
         doc.recompute()
     except BaseException:
         doc.abortTransaction()
         remove_new_objects(doc, before)
         raise
     doc.commitTransaction()
+    if activate_it:
+        activate(analysis)
     return analysis

@@ -1,65 +1,222 @@
-"""Gmsh meshing helpers for MesoPack analyses (headless).
+"""Meshing a MesoPack analysis with Gmsh: FreeCAD's own ``GmshTools``, with progress and Cancel.
 
-:func:`mesh` runs FreeCAD's own ``femmesh.gmshtools.GmshTools`` on the analysis' Gmsh mesh object. The only
-change is how the mesh groups are resolved: FreeCAD searches every referenced solid in the shape by comparing
-geometry (quadratic in the number of solids, minutes for 2,000 aggregates); MesoPack's groups reference solids
-of the very compound that is meshed by name (``Solid1``, ``Solid2``, ...), so they are taken as they are.
-The result is the same ``.geo`` file: ``Merge`` of the BREP (no Boolean, no fragmenting: the faces are shared
-already), ``Physical Volume`` per group, ``Mesh 3``.
+:func:`mesh` runs the very steps of FreeCAD's ``GmshTools.create_mesh()`` (group resolution, ``.brep`` and
+``.geo``, Gmsh, reading the ``.unv``), except that Gmsh runs as a child process that is polled: ``progress``
+is called and ``cancel`` asked about five times a second, so a GUI keeps processing events, and a cancel
+kills Gmsh and leaves the mesh object as it was. What the FEM workbench does for MesoPack mesh objects
+(linear-time references, one Gmsh thread, the repair of curved elements and the report) is in
+:mod:`.fastrefs` and :mod:`.gmshpatch`; it is the same whether the mesh is made here, by the Gmsh task
+panel's Apply or by ``GmshTools(mesh).create_mesh()``.
 
-:func:`mesh_quality` checks a FemMesh: every tetrahedron's signed volume (corner nodes) has the same sign and is
-not degenerate, and returns the volume per group and the number of nodes shared by two groups.
+:func:`mesh_quality` checks a FemMesh directly (corner tetrahedra: inverted and degenerate elements, volume
+per group, nodes shared by two groups).
 """
 
 from __future__ import annotations
 
+import os
 import re
+import subprocess
+import threading
 import time
 
 import FreeCAD
 
-__all__ = ["MesoGmshTools", "mesh", "mesh_quality", "parse_gmsh_log", "MeshError"]
+from .gmshpatch import MeshError, is_mesopack_mesh, report
+
+__all__ = ["mesh", "mesh_quality", "parse_gmsh_log", "MeshError", "MeshCancelled", "check_references",
+           "gmsh_tools"]
 
 
-class MeshError(RuntimeError):
-    """Gmsh did not produce a usable mesh (one line naming the reason)."""
+class MeshCancelled(MeshError):
+    """The user cancelled meshing (the mesh object is unchanged)."""
 
 
-def _gmsh_tools_class():
+#: Gmsh log lines -> (progress fraction, message)
+_STAGES = (("Meshing 1D", 0.05, "meshing curves"), ("Meshing 2D", 0.15, "meshing surfaces"),
+           ("Meshing 3D", 0.45, "meshing volumes"), ("Optimizing", 0.75, "optimizing"),
+           ("Meshing order 2", 0.85, "second-order nodes"), ("Writing", 0.92, "writing the mesh"))
+
+
+def gmsh_tools(mesh_obj, analysis=None):
+    """FreeCAD's ``GmshTools`` for ``mesh_obj`` (with MesoPack's fast references installed)."""
+    from . import fastrefs
+    fastrefs.install()
     from femmesh.gmshtools import GmshTools
-    return GmshTools
+    return GmshTools(mesh_obj, analysis)
 
 
-def MesoGmshTools(mesh_obj, analysis=None):  # noqa: N802 - behaves like a class
-    """A ``GmshTools`` whose mesh groups are read by name when they reference the meshed object itself."""
-    base = _gmsh_tools_class()
+def check_references(mesh_obj):
+    """Raise :class:`MeshError` naming the first mesh group or analysis member whose reference names a
+    sub-shape that the meshed shape does not have (a stale analysis)."""
+    from .analysis import mesh_shape
+    from .fastrefs import subshapes, _split, _TYPES
+    part = mesh_shape(mesh_obj)
+    if part is None:
+        raise MeshError(f"{mesh_obj.Label} has no shape to mesh")
+    owners = list(mesh_obj.MeshGroupList or []) + list(getattr(mesh_obj, "MeshRegionList", []) or [])
+    for an in mesh_obj.InList:
+        if an.isDerivedFrom("Fem::FemAnalysis"):
+            owners += [o for o in an.Group if hasattr(o, "References")]
+    for o in owners:
+        for ref_obj, subs in (getattr(o, "References", None) or []):
+            if ref_obj is None or ref_obj.Shape.isNull():
+                continue
+            for sub in subs:
+                kind, number = _split(str(sub))
+                if kind is None:
+                    continue
+                n = len(subshapes(ref_obj.Shape, _TYPES[kind]))
+                if number > n:
+                    raise MeshError(f"{o.Label} references {ref_obj.Label}.{sub}, which does not exist "
+                                    f"({ref_obj.Label} has {n} {_TYPES[kind].lower()}): the analysis is stale")
 
-    class _Tools(base):
-        def get_group_data(self):
-            from .analysis import mesh_shape
-            part = mesh_shape(self.mesh_obj)
-            direct = {}
-            others = []
-            for mg in self.mesh_obj.MeshGroupList:
-                refs = list(mg.References or [])
-                if refs and all(r[0] == part and all(str(s).startswith("Solid") for s in r[1]) for r in refs):
-                    key = mg.Label if getattr(mg, "UseLabel", False) else mg.Name
-                    direct[key] = [str(s) for r in refs for s in r[1]]
-                else:
-                    others.append(mg)
-            if others:
-                # FreeCAD's own search for groups that reference other objects
-                saved = self.mesh_obj.MeshGroupList
-                try:
-                    self.mesh_obj.MeshGroupList = others
-                    base.get_group_data(self)
-                finally:
-                    self.mesh_obj.MeshGroupList = saved
-            self.group_elements.update(direct)
-            if direct:
-                FreeCAD.Console.PrintLog(f"  MesoPack mesh groups: {sorted(direct)}\n")
 
-    return _Tools(mesh_obj, analysis)
+def _resolve(target):
+    analysis = None
+    mesh_obj = target
+    if target.isDerivedFrom("Fem::FemAnalysis"):
+        from .analysis import gmsh_mesh_of
+        analysis = target
+        mesh_obj = gmsh_mesh_of(analysis)
+        if mesh_obj is None:
+            raise MeshError(f"{analysis.Label} holds no Gmsh mesh object")
+    else:
+        for o in mesh_obj.InList:
+            if o.isDerivedFrom("Fem::FemAnalysis"):
+                analysis = o
+    return mesh_obj, analysis
+
+
+def _run_gmsh(tools, progress, cancel, poll=0.2):
+    """Gmsh on the .geo as a polled child process; returns its filtered stderr like ``run_gmsh_with_geo``."""
+    cmd = [tools.gmsh_bin, "-", tools.temp_file_geo]
+    try:
+        proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                errors="replace")
+    except OSError as e:
+        raise MeshError(f"cannot run Gmsh ({tools.gmsh_bin}): {e}") from None
+    err_lines, state = [], {"frac": 0.0, "msg": "starting Gmsh"}
+
+    def read_out():
+        for line in proc.stdout:
+            for key, frac, msg in _STAGES:
+                if key in line and frac >= state["frac"]:
+                    state.update(frac=frac, msg=msg)
+
+    def read_err():
+        err_lines.extend(proc.stderr)
+
+    readers = [threading.Thread(target=read_out, daemon=True), threading.Thread(target=read_err, daemon=True)]
+    for r in readers:
+        r.start()
+    t0 = time.perf_counter()
+    try:
+        while proc.poll() is None:
+            if cancel is not None and cancel():
+                proc.kill()
+                proc.wait()
+                raise MeshCancelled("meshing cancelled")
+            if progress is not None:
+                progress(0.1 + 0.8 * state["frac"], f"Gmsh: {state['msg']} ({time.perf_counter() - t0:.0f} s)")
+            time.sleep(poll)
+    except BaseException:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        raise
+    for r in readers:
+        r.join(timeout=5)
+    error = "".join(err_lines)
+    useless = "Warning : Unknown element type for UNV export (MSH type 15) - output file might be invalid"
+    error = "".join(s for s in error.replace(useless, "").splitlines(True) if s.strip("\r\n"))
+    if proc.returncode != 0 and not os.path.exists(tools.temp_file_mesh):
+        raise MeshError(f"Gmsh failed (exit {proc.returncode}): " + (error.strip().splitlines() or [""])[-1])
+    return error
+
+
+def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=False, **size_kw):
+    """Mesh an analysis made by ``make_fem_analysis`` (or its Gmsh mesh object) with Gmsh.
+
+    Parameters
+    ----------
+    target : the ``Fem::FemAnalysis`` or its Gmsh mesh object
+    size : optional size setting applied first (see :func:`freecad.mesopack.fem.sizing.apply_size`):
+        "coarse" | "default" | "fine" or a dict; keywords (``characteristic_length``, ``curvature``, ...) too
+    progress : callable(done in [0, 1], message), called about five times a second while Gmsh runs
+    cancel : callable() -> bool, polled as often; True kills Gmsh and raises :class:`MeshCancelled`
+    working_dir : folder for the Gmsh files (default: FreeCAD's FEM preference)
+    check : also run :func:`mesh_quality` on the FemMesh (slow for millions of elements)
+
+    Returns
+    -------
+    dict: ``time`` and ``times`` (s, per stage), ``nodes``, ``elements``, ``volumes``, ``tetras``, ``groups``
+    ({name: elements}), ``log`` (Gmsh's stderr), ``gmsh`` (:func:`parse_gmsh_log`), ``geo`` (path), and for
+    a MesoPack mesh object its report (``phases`` with mesh and CAD volumes, ``inverted``, ``gamma_min``,
+    ``gamma_mean``, ``repair``). Raises :class:`MeshError` (no mesh, invalid elements, stale references) and
+    :class:`MeshCancelled`; the mesh object is then unchanged.
+    """
+    mesh_obj, analysis = _resolve(target)
+    if size is not None or size_kw:
+        from .sizing import apply_size
+        apply_size(mesh_obj, size, **size_kw)
+    times = {}
+    t_all = t = time.perf_counter()
+    if progress:
+        progress(0.0, "checking references")
+    check_references(mesh_obj)
+    tools = gmsh_tools(mesh_obj, analysis)
+    tools.update_mesh_data()
+    times["references"] = time.perf_counter() - t
+    t = time.perf_counter()
+    if working_dir:
+        os.makedirs(os.path.dirname(os.path.abspath(working_dir)) or ".", exist_ok=True)
+        tools.get_tmp_file_paths(working_dir, True)
+    else:
+        tools.get_tmp_file_paths()
+    tools.get_gmsh_command()
+    if progress:
+        progress(0.05, "writing the geometry for Gmsh")
+    tools.write_gmsh_input_files()
+    times["write_input"] = time.perf_counter() - t
+    t = time.perf_counter()
+    log = _run_gmsh(tools, progress, cancel)
+    times["gmsh"] = time.perf_counter() - t
+    if cancel is not None and cancel():
+        raise MeshCancelled("meshing cancelled")
+    if progress:
+        progress(0.92, "reading the mesh")
+    t = time.perf_counter()
+    tools.read_and_set_new_mesh()
+    times["read"] = time.perf_counter() - t
+    fm = mesh_obj.FemMesh
+    groups = {fm.getGroupName(g): len(fm.getGroupElements(g)) for g in fm.Groups}
+    res = {"nodes": fm.NodeCount, "elements": fm.VolumeCount, "volumes": fm.VolumeCount,
+           "tetras": fm.TetraCount, "groups": groups, "log": log or "", "gmsh": parse_gmsh_log(log or ""),
+           "geo": getattr(tools, "temp_file_geo", "")}
+    if fm.VolumeCount == 0:
+        lines = (log or "").strip().splitlines()
+        raise MeshError("Gmsh made no volume elements" + (": " + lines[-1] if lines else ""))
+    if is_mesopack_mesh(mesh_obj):
+        rep = report(mesh_obj)
+        for k in ("phases", "inverted", "gamma_min", "gamma_mean", "repair", "order", "check_time"):
+            if k in rep:
+                res[k] = rep[k]
+    if check:
+        q = mesh_quality(fm)
+        res["quality"] = q
+        if q["inverted"] or q["degenerate"]:
+            raise MeshError(f"{q['inverted']} inverted and {q['degenerate']} degenerate elements in the mesh")
+    times["total"] = time.perf_counter() - t_all
+    res["times"] = times
+    res["time"] = times["total"]
+    try:
+        mesh_obj.purgeTouched()
+    except Exception:  # noqa: BLE001
+        pass
+    if progress:
+        progress(1.0, f"{res['elements']} elements, {res['nodes']} nodes")
+    return res
 
 
 def parse_gmsh_log(text):
@@ -79,59 +236,6 @@ def parse_gmsh_log(text):
     if re.search(r"^Error\s*:", text, re.M):
         out["errors"] = max(out["errors"], 1)
     return out
-
-
-def mesh(analysis_or_mesh, characteristic_length=None, working_dir=None, check=True):
-    """Mesh an analysis made by ``make_fem_analysis`` (or its Gmsh mesh object) with Gmsh.
-
-    Returns a dict: ``time`` (s), ``nodes``, ``volumes`` (elements), ``tetras``, ``groups`` ({name: elements}),
-    ``log`` (Gmsh's stderr), ``gmsh`` (:func:`parse_gmsh_log`), and with ``check`` also ``quality``
-    (:func:`mesh_quality`). Raises :class:`MeshError` when Gmsh made no volume elements or (``check``) when an
-    element is inverted."""
-    mesh_obj = analysis_or_mesh
-    analysis = None
-    if analysis_or_mesh.isDerivedFrom("Fem::FemAnalysis"):
-        analysis = analysis_or_mesh
-        from .analysis import _gmsh_mesh_of
-        mesh_obj = _gmsh_mesh_of(analysis)
-        if mesh_obj is None:
-            raise MeshError(f"{analysis.Label} holds no Gmsh mesh object")
-    if characteristic_length:
-        mesh_obj.CharacteristicLengthMax = float(characteristic_length)
-    t = time.perf_counter()
-    tools = MesoGmshTools(mesh_obj, analysis)
-    if working_dir:
-        import os
-        os.makedirs(os.path.dirname(os.path.abspath(working_dir)), exist_ok=True)
-        tools.update_mesh_data()
-        tools.get_tmp_file_paths(working_dir, True)
-        tools.get_gmsh_command()
-        tools.write_gmsh_input_files()
-        log = tools.run_gmsh_with_geo()
-        tools.read_and_set_new_mesh()
-    else:
-        log = tools.create_mesh()
-    elapsed = time.perf_counter() - t
-    fm = mesh_obj.FemMesh
-    groups = {}
-    for g in fm.Groups:
-        groups[fm.getGroupName(g)] = len(fm.getGroupElements(g))
-    res = {"time": elapsed, "nodes": fm.NodeCount, "volumes": fm.VolumeCount, "tetras": fm.TetraCount,
-           "groups": groups, "log": log or "", "gmsh": parse_gmsh_log(log or ""),
-           "geo": getattr(tools, "temp_file_geo", "")}
-    if fm.VolumeCount == 0:
-        raise MeshError("Gmsh made no volume elements: " + (log or "").strip().splitlines()[-1:][0]
-                        if (log or "").strip() else "Gmsh made no volume elements")
-    if check:
-        q = mesh_quality(fm)
-        res["quality"] = q
-        if q["inverted"] or q["degenerate"]:
-            raise MeshError(f"{q['inverted']} inverted and {q['degenerate']} degenerate elements in the mesh")
-    try:
-        mesh_obj.purgeTouched()
-    except Exception:  # noqa: BLE001
-        pass
-    return res
 
 
 def mesh_quality(fem_mesh, rel_tol=1e-12):

@@ -1,4 +1,4 @@
-"""MesoPack commands: New mesostructure, Edit, Rebuild, Create FEM analysis, Export, Grading report.
+"""MesoPack commands: New mesostructure, Edit, Rebuild, Create FEM analysis, Mesh, Export, Grading report.
 
 Every document change goes through ``Gui.doCommand`` (the lines show in the Python console and in a recorded
 macro, which replays in ``freecadcmd``). Long runs show a progress dialog with Cancel; cancel or an error leaves
@@ -14,7 +14,8 @@ import FreeCADGui as Gui
 from .paths import icon
 from .qt import QT_TRANSLATE_NOOP, QtCore, QtWidgets, translate
 
-__all__ = ["COMMANDS", "register", "selected_mesostructure", "is_mesostructure", "run_with_progress"]
+__all__ = ["COMMANDS", "register", "selected_mesostructure", "is_mesostructure", "run_with_progress",
+           "mesh_target", "mesh_with_progress", "mesostructure_of_analysis"]
 
 
 def tr(text):
@@ -207,6 +208,247 @@ class CreateFemAnalysis(_Command):
         QtWidgets.QApplication.restoreOverrideCursor()
 
 
+def _is_gmsh_mesh(o):
+    return o.isDerivedFrom("Fem::FemMeshObject") and hasattr(o, "CharacteristicLengthMax")
+
+
+def _meshed_object(mesh_obj):
+    """The object a Gmsh mesh object meshes (``.Part`` on 0.20, ``.Shape`` on 1.0+)."""
+    if "Part" in mesh_obj.PropertiesList:
+        return mesh_obj.Part
+    shape = getattr(mesh_obj, "Shape", None)
+    return shape if hasattr(shape, "TypeId") else None
+
+
+def mesostructure_of_analysis(analysis):
+    """The Mesostructure whose FEM compound the analysis' Gmsh mesh meshes (an analysis made by MesoPack),
+    else None."""
+    if analysis is None or not analysis.isDerivedFrom("Fem::FemAnalysis"):
+        return None
+    for m in analysis.Group:
+        if not _is_gmsh_mesh(m):
+            continue
+        part = _meshed_object(m)
+        if part is None or getattr(part, "Role", "") != "fem":
+            continue
+        for p in part.InList:
+            if is_mesostructure(p):
+                return p
+    return None
+
+
+def _analysis_of(o):
+    """``o`` when it is an analysis, else the analysis ``o`` (or its parent mesh object) belongs to."""
+    if o.isDerivedFrom("Fem::FemAnalysis"):
+        return o
+    for p in o.InList:
+        if p.isDerivedFrom("Fem::FemAnalysis"):
+            return p
+    for p in o.InList:  # a mesh group or region: member of the mesh object
+        if _is_gmsh_mesh(p):
+            for q in p.InList:
+                if q.isDerivedFrom("Fem::FemAnalysis"):
+                    return q
+    return None
+
+
+def mesh_target():
+    """What the Mesh command meshes: the selected Mesostructure (or the one an output belongs to), a selected
+    FEM analysis made by MesoPack (or a member of it), else the only Mesostructure of the active document."""
+    for o in Gui.Selection.getSelection():
+        if is_mesostructure(o):
+            return o
+        an = _analysis_of(o)
+        if an is not None and mesostructure_of_analysis(an) is not None:
+            return an
+        for p in getattr(o, "InList", []):
+            if is_mesostructure(p):
+                return p
+    doc = FreeCAD.ActiveDocument
+    if doc is not None:
+        found = [o for o in doc.Objects if is_mesostructure(o)]
+        if len(found) == 1:
+            return found[0]
+    return None
+
+
+def _is_cancel(e):
+    return any(c.__name__ in ("MeshCancelled", "PackCancelled") for c in type(e).__mro__)
+
+
+def _mesh_summary(label, res):
+    def num(key, fmt="{:,}"):
+        v = res.get(key)
+        return fmt.format(v) if isinstance(v, (int, float)) else "?"
+    return (f"{label}: {num('elements')} elements, {num('nodes')} nodes in {num('time', '{:.1f}')} s; "
+            f"{num('inverted')} inverted; gamma min {num('gamma_min', '{:.3f}')}, "
+            f"mean {num('gamma_mean', '{:.3f}')}")
+
+
+def _analyses(doc):
+    return [o for o in doc.Objects if o.isDerivedFrom("Fem::FemAnalysis")]
+
+
+def _set_active_analysis(analysis):
+    try:
+        import FemGui
+        FemGui.setActiveAnalysis(analysis)
+    except Exception as e:  # noqa: BLE001
+        FreeCAD.Console.PrintWarning(f"MesoPack: cannot activate {analysis.Label}: {_one_line(e)}\n")
+
+
+def mesh_with_progress(target, size=None):
+    """``api.mesh(target, size, progress, cancel)`` with a window-modal progress dialog and Cancel.
+
+    ``target`` is a Mesostructure or a FEM analysis made by MesoPack. The dialog shows ``api.estimate_mesh``'s
+    element estimate (when the API has it) before Gmsh starts. On success the analysis becomes the active one,
+    a one-line summary goes to the Report view (and an information box unless ``MESOPACK_NO_MESSAGEBOX``), and
+    the equivalent ``api.mesh(...)`` line is recorded through ``Gui.doCommand`` (with ``api.mesh`` shadowed
+    while it runs, so the work is not done twice). Cancel or failure: one line in the Report view, nothing
+    recorded, objects the call added are removed again.
+
+    Returns the result dict of ``api.mesh``, or None on cancel or failure."""
+    from freecad.mesopack import api
+
+    from . import runner
+    doc = target.Document
+    meso = target if is_mesostructure(target) else mesostructure_of_analysis(target)
+    label = (meso or target).Label
+    head = tr("Meshing") + f" {label} " + tr("with Gmsh")
+    if hasattr(api, "estimate_mesh"):
+        try:
+            est = api.estimate_mesh(target, size=size)
+            n = est.get("elements") if isinstance(est, dict) else None
+            if isinstance(n, (int, float)):
+                head += ": " + tr("about") + f" {int(n):,} " + tr("tetrahedra (estimate)")
+        except Exception as e:  # noqa: BLE001
+            FreeCAD.Console.PrintLog(f"MesoPack: no mesh estimate: {_one_line(e)}\n")
+    dlg = QtWidgets.QProgressDialog(head + "\n" + tr("starting..."), tr("Cancel"), 0, 1000, Gui.getMainWindow())
+    dlg.setObjectName("MesoPackMeshProgress")
+    dlg.setWindowTitle(tr("MesoPack: Mesh"))
+    dlg.setWindowModality(QtCore.Qt.WindowModal)
+    dlg.setMinimumDuration(0)
+    dlg.setValue(0)
+    dlg.show()
+    QtWidgets.QApplication.processEvents()
+    state = {"cancel": False, "events": 0.0}
+    dlg.canceled.connect(lambda: state.update(cancel=True))
+
+    def progress(done, message=""):
+        dlg.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
+        if message:
+            dlg.setLabelText(head + "\n" + str(message))
+        state["events"] = time.monotonic()
+        QtWidgets.QApplication.processEvents()
+        if mesh_with_progress.hook is not None:
+            mesh_with_progress.hook(done, message, state)
+
+    def cancel():
+        now = time.monotonic()
+        if now - state["events"] > 0.05:
+            state["events"] = now
+            QtWidgets.QApplication.processEvents()
+        return state["cancel"]
+
+    before = {o.Name for o in doc.Objects}
+    analyses_before = {o.Name for o in _analyses(doc)}
+    try:
+        res = api.mesh(target, size=size, progress=progress, cancel=cancel)
+    except BaseException as e:  # noqa: BLE001
+        dlg.close()
+        _remove_new(doc, before)
+        if _is_cancel(e) or state["cancel"]:
+            FreeCAD.Console.PrintMessage("MesoPack: " + tr("meshing cancelled; the mesh is unchanged.") + "\n")
+        else:
+            _message(tr("MesoPack"), tr("Meshing failed, the mesh is unchanged:") + " " + _one_line(e))
+        if isinstance(e, (KeyboardInterrupt, SystemExit)):
+            raise
+        return None
+    dlg.setValue(1000)
+    dlg.close()
+
+    # the analysis that was meshed: the target, else the one api.mesh made (or found) for the Mesostructure
+    analysis = target if target.isDerivedFrom("Fem::FemAnalysis") else None
+    if analysis is None and hasattr(res.get("analysis"), "isDerivedFrom"):
+        analysis = res["analysis"]
+    if analysis is None and meso is not None:
+        mine = [a for a in _analyses(doc) if mesostructure_of_analysis(a) == meso]
+        new = [a for a in mine if a.Name not in analyses_before]
+        analysis = (new or mine or [None])[-1]
+    if analysis is not None:
+        _set_active_analysis(analysis)
+
+    args = "" if size is None else f", size={size!r}"
+    try:
+        runner.record("import FreeCAD")
+        runner.record("from freecad.mesopack import api")
+        _record_done(api, f"api.mesh({runner.obj_ref(target)}{args})", res)
+    except Exception as e:  # noqa: BLE001
+        FreeCAD.Console.PrintWarning(f"MesoPack: the mesh command was not recorded: {_one_line(e)}\n")
+    summary = _mesh_summary(label, res)
+    FreeCAD.Console.PrintMessage(f"MesoPack: {summary}\n")
+    if not os.environ.get("MESOPACK_NO_MESSAGEBOX"):
+        lines = [summary]
+        for name, ph in (res.get("phases") or {}).items():
+            if not isinstance(ph, dict):
+                continue
+            n, vol = ph.get("elements"), ph.get("volume")
+            text = f"{name}: " + (f"{n:,} " + tr("elements") if isinstance(n, int) else "")
+            if isinstance(vol, (int, float)):
+                text += f", {vol:,.1f} mm³"
+            lines.append(text)
+        QtWidgets.QMessageBox.information(Gui.getMainWindow(), tr("MesoPack: Mesh"), "\n".join(lines))
+    return res
+
+
+mesh_with_progress.hook = None  # tests: called from the progress callback with (done, message, state)
+
+
+def _record_done(api, line, result):
+    """Record ``line`` through Gui.doCommand while ``api.mesh`` returns ``result`` without meshing again."""
+    saved = api.__dict__.get("mesh")
+    api.mesh = lambda *_a, **_k: result
+    try:
+        Gui.doCommand(line)
+    finally:
+        if saved is not None:
+            api.mesh = saved
+
+
+def _remove_new(doc, before):
+    """Remove objects a failed or cancelled call left behind (nothing is recorded, so nothing may remain)."""
+    new = [o.Name for o in doc.Objects if o.Name not in before]
+    if not new:
+        return
+    FreeCAD.Console.PrintLog(f"MesoPack: removing {new} left by the cancelled/failed mesh\n")
+    for name in reversed(new):
+        try:
+            if doc.getObject(name) is not None:
+                doc.removeObject(name)
+        except Exception:  # noqa: BLE001
+            pass
+    try:
+        doc.recompute()
+    except Exception:  # noqa: BLE001
+        pass
+
+
+class MeshMesostructure(_Command):
+    name = "MesoPack_Mesh"
+    pixmap = "MesoPack_Mesh"
+    menu = "Mesh"
+    tip = ("Mesh the selected mesostructure (or its MesoPack FEM analysis) with Gmsh: conforming tetrahedra, "
+           "one group per phase; a FEM analysis is made first when there is none")
+
+    def IsActive(self):  # noqa: N802
+        return _no_dialog() and mesh_target() is not None
+
+    def Activated(self):  # noqa: N802
+        target = mesh_target()
+        if target is not None:
+            mesh_with_progress(target)
+
+
 #: what ``api.export`` writes, by extension
 EXPORT_EXTENSIONS = (".json", ".step", ".stp", ".brep", ".brp", ".inp", ".unv")
 
@@ -294,8 +536,8 @@ def grading_report_dialog(obj):
     return dlg
 
 
-COMMANDS = [NewMesostructure, EditMesostructure, RebuildMesostructure, CreateFemAnalysis, ExportMesostructure,
-            GradingReport]
+COMMANDS = [NewMesostructure, EditMesostructure, RebuildMesostructure, CreateFemAnalysis, MeshMesostructure,
+            ExportMesostructure, GradingReport]
 
 
 def register():

@@ -387,6 +387,7 @@ class OutputProxy:
             _add(obj, "App::PropertyString", "Role", "Base", "matrix | aggregate | fem", 1)
             _add(obj, "App::PropertyLength", "Sieve", "Base", "Size class D_i (aggregates only)", 1)
             _add(obj, "App::PropertyInteger", "Count", "Base", "Number of solids", 1)
+            _add(obj, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
 
     def dumps(self):
         return {"Type": OUTPUT_TYPE}
@@ -404,6 +405,7 @@ class OutputProxy:
 
     def onDocumentRestored(self, obj):  # noqa: N802 - FreeCAD API
         self.Type = OUTPUT_TYPE
+        _add(obj, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
 
 
 def source_of(output):
@@ -474,9 +476,15 @@ def _update_outputs(obj, geo, create=True):
             o = _make_output(doc, obj, role, sieve)
             group.append(o)
         shape = _output_shape(geo, role, sieve)
+        old_id = getattr(o, "PackingId", "")
         o.Shape = shape
         o.Count = len(shape.Solids)
+        if "PackingId" not in o.PropertiesList:
+            _add(o, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
+        o.PackingId = packing_id(obj)
         o.purgeTouched()
+        if role == "fem" and old_id and old_id != o.PackingId:
+            follow_fem_compound(o)
         keep.append(o)
     stale = []
     if create:
@@ -489,6 +497,63 @@ def _update_outputs(obj, geo, create=True):
 
 def is_mesostructure(obj):
     return getattr(getattr(obj, "Proxy", None), "Type", None) == TYPE
+
+
+def packing_id(obj):
+    """A short identifier of the Mesostructure's stored packing (sha1 of ``Packing``)."""
+    import hashlib
+    return hashlib.sha1((obj.Packing or "").encode()).hexdigest()[:16]
+
+
+def _ref_names(role, n_solids):
+    if role == "matrix":
+        return ("Solid1",)
+    if role == "aggregates":
+        return tuple(f"Solid{k}" for k in range(2, n_solids + 1))
+    return None
+
+
+def follow_fem_compound(fem_obj):
+    """After the FEM compound ``fem_obj`` got a new shape: point the references of every object with a
+    ``MesoPackRole`` (MesoPack's mesh groups and materials) to the solids of the new compound, empty the meshes
+    of the Gmsh mesh objects that mesh it (they need a remesh: their mesh is of the old geometry), and warn,
+    naming them, about other objects whose references name solids the new compound does not have.
+
+    Returns {"updated": [names], "emptied": [names], "stale": [names]}."""
+    n = len(fem_obj.Shape.Solids)
+    out = {"updated": [], "emptied": [], "stale": []}
+    for o in list(fem_obj.InList):
+        if o.isDerivedFrom("Fem::FemMeshObject"):
+            try:
+                o.FemMesh = type(o.FemMesh)()
+                if "MesoPackReport" in o.PropertiesList:
+                    o.MesoPackReport = ""
+                o.touch()
+                out["emptied"].append(o.Name)
+            except Exception as e:  # noqa: BLE001
+                FreeCAD.Console.PrintWarning(f"MesoPack: could not empty the mesh of {o.Label}: {e}\n")
+        refs = getattr(o, "References", None)
+        if not refs:
+            continue
+        role = getattr(o, "MesoPackRole", "")
+        names = _ref_names(role, n)
+        if names is not None:
+            others = [r for r in refs if r[0] != fem_obj]
+            o.References = others + ([(fem_obj, names)] if names else [])
+            out["updated"].append(o.Name)
+            continue
+        missing = [sub for r in refs if r[0] == fem_obj for sub in r[1]
+                   if str(sub).startswith("Solid") and str(sub)[5:].isdigit() and int(str(sub)[5:]) > n]
+        if missing:
+            out["stale"].append(o.Name)
+            FreeCAD.Console.PrintWarning(
+                f"MesoPack: {o.Label} references {', '.join(missing[:3])}{' ...' if len(missing) > 3 else ''} "
+                f"of {fem_obj.Label}, which now has {n} solids: update its references\n")
+    if out["updated"] or out["emptied"]:
+        FreeCAD.Console.PrintMessage(
+            f"MesoPack: {fem_obj.Label} was rebuilt ({n} solids): references of {len(out['updated'])} FEM "
+            f"objects updated, {len(out['emptied'])} mesh(es) emptied (remesh them)\n")
+    return out
 
 
 # ================================================================================================= factory

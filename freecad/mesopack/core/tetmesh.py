@@ -1,0 +1,313 @@
+"""Tetrahedral meshes as arrays: exact volumes, validity of curved quadratic elements, repair, quality.
+
+Pure numpy. Node order is Gmsh's: 4-node tetrahedra ``(n, 4)``; 10-node tetrahedra ``(n, 10)`` with corners
+0-3 then the mid-side nodes of edges (0,1), (1,2), (2,0), (3,0), (3,2), (3,1).
+
+* The Jacobian determinant of a quadratic tetrahedron is a cubic polynomial on the element. Its 20 Bernstein
+  coefficients (:func:`jacobian_bernstein`) bound it: all positive proves the element valid everywhere, their
+  mean times 1/6 is the exact element volume (each cubic Bernstein basis integrates to 1/20 of the simplex).
+* :func:`repair_curved` straightens (moves to the edge midpoint) the mid-side nodes of every element whose
+  Jacobian is not provably positive, and repeats for the neighbours this affects. A straight-sided element has
+  the (positive) Jacobian of its corners, so the repair always ends with a valid mesh when the corner mesh is
+  valid; only the straightened elements lose their curvature. Shared mid-side nodes keep the mesh conforming.
+* :func:`gamma` is Gmsh's shape measure of the corner tetrahedron: 2 sqrt(6) r_in / l_max (1 for the regular
+  tetrahedron, 0 for a flat one).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+__all__ = ["EDGES10", "linear_volumes", "jacobian_bernstein", "element_volumes", "invalid", "repair_curved",
+           "gamma", "summary"]
+
+#: corner pairs of the mid-side nodes 4..9 of a Gmsh 10-node tetrahedron
+EDGES10 = ((0, 1), (1, 2), (2, 0), (3, 0), (3, 2), (3, 1))
+_CHUNK = 200_000
+
+
+def linear_volumes(p):
+    """Signed volumes of the corner tetrahedra. p: (n, >=4, 3) node coordinates. Returns (n,)."""
+    p = np.asarray(p, dtype=float)
+    return np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6.0
+
+
+def _lattice():
+    """The 20 multi-indices |a| = 3 (barycentric, 4 components)."""
+    return [a for a in itertools.product(range(4), repeat=4) if sum(a) == 3]
+
+
+def _shape_gradients(lam):
+    """d N_k / d(r, s, t) of the 10 quadratic shape functions at barycentric point lam (4,). Returns (10, 3)."""
+    dl = np.array([[-1.0, -1.0, -1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]])
+    g = np.zeros((10, 3))
+    for i in range(4):
+        g[i] = (4.0 * lam[i] - 1.0) * dl[i]
+    for k, (a, b) in enumerate(EDGES10):
+        g[4 + k] = 4.0 * (lam[a] * dl[b] + lam[b] * dl[a])
+    return g
+
+
+def _setup():
+    alphas = _lattice()
+    pts = [np.array(b, dtype=float) / 3.0 for b in alphas]
+    fact = [1, 1, 2, 6]
+    basis = np.empty((20, 20))
+    for i, lam in enumerate(pts):
+        for j, a in enumerate(alphas):
+            c = 6.0 / (fact[a[0]] * fact[a[1]] * fact[a[2]] * fact[a[3]])
+            basis[i, j] = c * np.prod([lam[k] ** a[k] for k in range(4)])
+    grads = np.stack([_shape_gradients(lam) for lam in pts])  # (20 points, 10 nodes, 3)
+    return grads, np.linalg.inv(basis)
+
+
+_GRADS, _TO_BERNSTEIN = _setup()
+
+
+def jacobian_bernstein(p):
+    """Bernstein coefficients of det J of quadratic tetrahedra. p: (n, 10, 3). Returns (n, 20)."""
+    p = np.asarray(p, dtype=float)
+    out = np.empty((len(p), 20))
+    for s in range(0, len(p), _CHUNK):
+        q = p[s:s + _CHUNK]
+        jac = np.einsum("enx,pnk->epxk", q, _GRADS)  # (m, 20, 3, 3): d x / d(r,s,t)
+        det = np.linalg.det(jac)
+        out[s:s + _CHUNK] = det @ _TO_BERNSTEIN.T
+    return out
+
+
+def element_volumes(p):
+    """Signed element volumes: exact for straight (4 nodes) and curved quadratic (10 nodes) tetrahedra."""
+    p = np.asarray(p, dtype=float)
+    if p.shape[1] == 4:
+        return linear_volumes(p)
+    return jacobian_bernstein(p).mean(axis=1) / 6.0
+
+
+def _subdivide(simplices):
+    """Red refinement: each simplex (4, 4) in barycentric coordinates -> 8 children."""
+    out = []
+    for v in simplices:
+        m = {(i, j): 0.5 * (v[i] + v[j]) for i in range(4) for j in range(i + 1, 4)}
+        e = lambda i, j: m[(min(i, j), max(i, j))]  # noqa: E731
+        out += [np.array(t) for t in (
+            (v[0], e(0, 1), e(0, 2), e(0, 3)), (e(0, 1), v[1], e(1, 2), e(1, 3)),
+            (e(0, 2), e(1, 2), v[2], e(2, 3)), (e(0, 3), e(1, 3), e(2, 3), v[3]),
+            (e(0, 1), e(0, 2), e(0, 3), e(1, 3)), (e(0, 1), e(0, 2), e(1, 2), e(1, 3)),
+            (e(0, 2), e(0, 3), e(1, 3), e(2, 3)), (e(0, 2), e(1, 2), e(1, 3), e(2, 3)))]
+    return out
+
+
+def _level_gradients(depth):
+    """Shape-function gradients at the cubic lattice points of every sub-simplex at ``depth``: (s, 20, 10, 3)."""
+    simplices = [np.eye(4)]
+    for _ in range(depth):
+        simplices = _subdivide(simplices)
+    alphas = np.array(_lattice(), dtype=float) / 3.0  # (20, 4) weights of the sub-simplex vertices
+    return np.stack([np.stack([_shape_gradients(a @ v) for a in alphas]) for v in simplices])
+
+
+_LEVELS = {}
+
+
+def _min_bernstein(p, depth):
+    """Per element: the smallest Bernstein coefficient of det J over the sub-simplices at ``depth`` and the
+    smallest sampled value of det J. p: (n, 10, 3)."""
+    g = _LEVELS.get(depth)
+    if g is None:
+        g = _LEVELS[depth] = _level_gradients(depth)
+    bmin = np.full(len(p), np.inf)
+    smin = np.full(len(p), np.inf)
+    step = max(1, _CHUNK // (20 * len(g)))
+    for s in range(0, len(p), step):
+        q = p[s:s + step]
+        det = np.linalg.det(np.einsum("enx,spnk->espxk", q, g))  # (m, sub, 20)
+        bmin[s:s + step] = (det @ _TO_BERNSTEIN.T).min(axis=(1, 2))
+        smin[s:s + step] = det.min(axis=(1, 2))
+    return bmin, smin
+
+
+def invalid(p, sign=1.0, rel_tol=1e-9, depth=2):
+    """(n,) bool: elements whose Jacobian is not proved of ``sign`` everywhere, or whose corner tetrahedron is
+    flat or of the wrong sign. The proof is the Bernstein bound, sharpened by subdividing the element (up to
+    ``depth`` times) where the bound of the whole element is not conclusive."""
+    p = np.asarray(p, dtype=float)
+    v = linear_volumes(p) * sign
+    scale = np.abs(v).mean() if len(v) else 1.0
+    bad = v <= rel_tol * scale
+    if p.shape[1] == 10:
+        tol = rel_tol * 6.0 * scale
+        unsure = (jacobian_bernstein(p) * sign).min(axis=1) <= tol
+        for level in range(1, depth + 1):
+            idx = np.flatnonzero(unsure & ~bad)
+            if not len(idx):
+                break
+            bmin, smin = _min_bernstein(p[idx] * sign if sign > 0 else p[idx], level)
+            if sign < 0:
+                bmin, smin = -bmin, -smin
+            bad[idx[smin <= tol]] = True  # a sampled value that is not positive: invalid for sure
+            unsure[idx[bmin > tol]] = False  # proved valid
+        bad |= unsure
+    return bad
+
+
+def repair_curved(nodes, tets, sign=None, factors=(0.5, 0.25, 0.0), max_rounds=30):
+    """Flatten the mid-side nodes of quadratic elements that are not provably valid, as little as needed.
+
+    The mid-side nodes of an invalid element are moved towards their edge midpoints: first to ``factors[0]``
+    of their curved offset, then, where that is not enough, to the next factor, down to 0 (straight). A mid-side
+    node shared by several elements takes the smallest factor any of them needs. Only the elements touching a
+    moved node are checked again. A straight-sided element has the positive Jacobian of its corners, so the
+    repair ends with a valid mesh whenever the corner mesh is valid.
+
+    Parameters
+    ----------
+    nodes : (m, 3) float, modified in place
+    tets : (n, 10) int, indices into ``nodes``
+    sign : +1 or -1, the orientation of the valid elements (default: that of most corner tetrahedra)
+
+    Returns
+    -------
+    dict: ``invalid_before``, ``invalid_after`` (elements not provably valid), ``flattened`` (elements whose
+    mid-side nodes were moved), ``straight`` (elements made fully straight), ``moved`` (mid-side nodes moved),
+    ``rounds``, ``sign``."""
+    tets = np.asarray(tets)
+    if sign is None:
+        v = linear_volumes(nodes[tets[:, :4]])
+        sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
+    mids = tets[:, 4:]
+    corner_a = tets[:, [a for a, _ in EDGES10]]
+    corner_b = tets[:, [b for _, b in EDGES10]]
+    # each mid-side node's edge midpoint and curved offset (taken from the first element that has it)
+    first = np.full(len(nodes), -1, dtype=np.int64)
+    flat = mids.ravel()
+    first[flat[::-1]] = np.arange(len(flat))[::-1]
+    has = first >= 0
+    base = np.zeros_like(nodes)
+    base[has] = 0.5 * (nodes[corner_a.ravel()[first[has]]] + nodes[corner_b.ravel()[first[has]]])
+    offset = np.where(has[:, None], nodes - base, 0.0)
+    level = np.full(len(nodes), -1, dtype=np.int64)  # index into factors; -1 = untouched
+    elem_level = np.full(len(tets), -1, dtype=np.int64)
+    bad = invalid(nodes[tets], sign)
+    before = int(bad.sum())
+    todo = np.flatnonzero(bad)
+    order = np.argsort(flat, kind="stable")
+    keys, elems = flat[order], order // 6
+    rounds = 0
+    while len(todo) and rounds < max_rounds:
+        rounds += 1
+        elem_level[todo] = np.minimum(elem_level[todo] + 1, len(factors) - 1)
+        touched = mids[todo].ravel()
+        np.maximum.at(level, touched, np.repeat(elem_level[todo], 6))
+        touched = np.unique(touched)
+        nodes[touched] = base[touched] + np.asarray(factors)[level[touched]][:, None] * offset[touched]
+        lo = np.searchsorted(keys, touched, "left")
+        hi = np.searchsorted(keys, touched, "right")
+        cand = np.unique(np.concatenate([elems[x:y] for x, y in zip(lo, hi)]))
+        # an element is done when all its mid-side nodes are straight
+        cand = cand[(level[mids[cand]] < len(factors) - 1).any(axis=1) | (elem_level[cand] < 0)]
+        if not len(cand):
+            break
+        still = invalid(nodes[tets[cand]], sign)
+        todo = cand[still]
+        # an element that was not flattened itself but got invalid through a neighbour starts at its nodes' level
+        fresh = todo[elem_level[todo] < 0]
+        elem_level[fresh] = level[mids[fresh]].max(axis=1) - 1 if len(fresh) else elem_level[fresh]
+    after = int(invalid(nodes[tets], sign).sum())
+    moved = level >= 0
+    straight = (level[mids] == len(factors) - 1) | ~(np.abs(offset[mids]).sum(axis=2) > 0)
+    return {"invalid_before": before, "invalid_after": after,
+            "flattened": int((level[mids] >= 0).any(axis=1).sum()),
+            "straight": int(((level[mids] >= 0).any(axis=1) & straight.all(axis=1)).sum()),
+            "moved": int(moved.sum()), "rounds": rounds, "sign": sign}
+
+
+def gamma(p):
+    """Gmsh's gamma of the corner tetrahedra: 2 sqrt(6) * inradius / longest edge. p: (n, >=4, 3)."""
+    p = np.asarray(p, dtype=float)[:, :4]
+    vol = np.abs(linear_volumes(p))
+    area = np.zeros(len(p))
+    for a, b, c in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
+        area += 0.5 * np.linalg.norm(np.cross(p[:, b] - p[:, a], p[:, c] - p[:, a]), axis=1)
+    lmax = np.zeros(len(p))
+    for a, b in itertools.combinations(range(4), 2):
+        lmax = np.maximum(lmax, np.linalg.norm(p[:, a] - p[:, b], axis=1))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        g = 2.0 * np.sqrt(6.0) * (3.0 * vol / area) / lmax
+    return np.nan_to_num(g)
+
+
+def summary(nodes, tets, phases=None, names=None):
+    """Counts, exact volumes and quality of a tetrahedral mesh.
+
+    nodes (m, 3); tets (n, 4 | 10) indices; phases (n,) int labels (optional) with ``names`` {label: name}.
+    Returns {"elements", "nodes", "order", "inverted" (not provably valid), "gamma_min", "gamma_mean",
+    "volume", "phases": {name: {"elements", "volume"}}}."""
+    tets = np.asarray(tets)
+    p = nodes[tets]
+    vol = element_volumes(p)
+    sign = 1.0 if (vol > 0).sum() >= (vol < 0).sum() else -1.0
+    g = gamma(p)
+    out = {"elements": int(len(tets)), "nodes": int(len(np.unique(tets))), "order": 2 if tets.shape[1] == 10 else 1,
+           "inverted": int(invalid(p, sign).sum()),
+           "gamma_min": float(g.min()) if len(g) else 0.0, "gamma_mean": float(g.mean()) if len(g) else 0.0,
+           "volume": float(np.abs(vol).sum()), "phases": {}}
+    if phases is not None:
+        phases = np.asarray(phases)
+        for lab in np.unique(phases):
+            sel = phases == lab
+            name = (names or {}).get(int(lab), str(int(lab)))
+            out["phases"][name] = {"elements": int(sel.sum()), "volume": float(np.abs(vol[sel]).sum()),
+                                   "gamma_min": float(g[sel].min())}
+    return out
+
+
+def read_msh2_tets(path, names=False):
+    """Nodes and tetrahedra (4 or 10 nodes) of an ASCII Gmsh 2.2 file.
+
+    Returns (tags (m,) int, nodes (m, 3), tets (n, k) indices into nodes, phys (n,) physical tags), and with
+    ``names`` also {physical tag: name} of the 3D physical groups. Elements other than tetrahedra are
+    skipped."""
+    with open(path, "rb") as f:
+        data = f.read()
+
+    def section(name):
+        name = name.encode()
+        a = data.index(b"$" + name)
+        a = data.index(b"\n", a) + 1
+        b = data.index(b"$End" + name, a)
+        head = data.index(b"\n", a)
+        return int(data[a:head]), data[head + 1:b]
+
+    n_nodes, body = section("Nodes")
+    arr = np.array(body.split(), dtype=float).reshape(n_nodes, 4)
+    tags = arr[:, 0].astype(np.int64)
+    nodes = arr[:, 1:].copy()
+    index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
+    index[tags] = np.arange(len(tags))
+    _, body = section("Elements")
+    tets, phys = [], []
+    for kind, nn in ((4, 4), (11, 10)):
+        rows = [line.split() for line in body.splitlines() if line.split()[1:2] == [str(kind).encode()]]
+        if not rows:
+            continue
+        ntag = int(rows[0][2])
+        a = np.array(rows, dtype=np.int64)
+        tets.append(index[a[:, 3 + ntag:3 + ntag + nn]])
+        phys.append(a[:, 3] if ntag else np.zeros(len(a), dtype=np.int64))
+    pnames = {}
+    if names and b"$PhysicalNames" in data:
+        _, body = section("PhysicalNames")
+        for line in body.decode().splitlines():
+            parts = line.split(None, 2)
+            if len(parts) == 3 and parts[0] == "3":
+                pnames[int(parts[1])] = parts[2].strip().strip('"')
+    if not tets:
+        out = (tags, nodes, np.zeros((0, 4), dtype=np.int64), np.zeros(0, dtype=np.int64))
+    elif len(tets) > 1:
+        raise ValueError(f"{path}: mixed linear and quadratic tetrahedra")
+    else:
+        out = (tags, nodes, tets[0], phys[0])
+    return out + (pnames,) if names else out

@@ -1,0 +1,211 @@
+"""What FreeCAD's own ``GmshTools`` does for a *MesoPack* Gmsh mesh object.
+
+A MesoPack mesh object is FreeCAD's own Gmsh mesh object (``ObjectsFem.makeMeshGmsh``) with MesoPack's
+properties added (group "MesoPack", :data:`MARK` among them). The FEM workbench meshes it exactly as any
+other: the Gmsh task panel's Apply, ``GmshTools(mesh).create_mesh()``, a macro. :func:`patch` wraps two
+methods of FreeCAD's ``GmshTools`` class; for every other mesh object they do exactly what they did.
+
+For a MesoPack mesh object:
+
+* ``write_geo``: the ``.geo`` that FreeCAD wrote gets ``General.NumThreads = 1`` (Gmsh's parallel meshing
+  gives a different mesh on every run; the same input must give the same mesh), and also saves the mesh as
+  an ASCII ``.msh`` beside FreeCAD's ``.unv`` (for the repair and the report below).
+* ``read_and_set_new_mesh``: before FreeCAD reads Gmsh's ``.unv``,
+  - curved quadratic elements that are not provably valid (Gmsh's "negative Jacobians": in the 0.1 mm gaps
+    between aggregates the curved mid-side nodes of one surface reach across the gap) have their mid-side
+    nodes moved back towards the straight edge, as little as needed (``core.tetmesh.repair_curved``), and the
+    ``.unv`` gets the moved coordinates;
+  - the mesh is measured (``core.tetmesh.summary``: elements and exact volumes per phase, gamma) and the
+    result is stored as JSON in the mesh object's ``MesoPackReport``;
+  - an element that is still invalid is an error (:class:`MeshError`), raised before the mesh is set.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import time
+
+__all__ = ["MARK", "MeshError", "is_mesopack_mesh", "patch", "report"]
+
+#: the property that marks a MesoPack Gmsh mesh object
+MARK = "MesoPackSize"
+
+
+class MeshError(RuntimeError):
+    """Gmsh did not produce a usable mesh (one line naming the reason)."""
+
+
+def is_mesopack_mesh(mesh_obj):
+    return mesh_obj is not None and MARK in getattr(mesh_obj, "PropertiesList", ())
+
+
+def report(mesh_obj):
+    """The stored report of the last mesh (dict; empty when there is none)."""
+    try:
+        return json.loads(mesh_obj.MesoPackReport or "{}")
+    except (AttributeError, ValueError):
+        return {}
+
+
+def _msh_path(tools):
+    return os.path.splitext(tools.temp_file_geo)[0] + "_mesopack.msh"
+
+
+def _rewrite_geo(tools):
+    path = tools.temp_file_geo
+    with open(path) as f:
+        text = f.read()
+    text, n = re.subn(r"General\.NumThreads\s*=\s*\d+;", "General.NumThreads = 1;", text)
+    if not n:
+        text = "General.NumThreads = 1; // MesoPack: one thread, the same mesh on every run\n" + text
+    msh = _msh_path(tools)
+    save_all = "0" if getattr(tools, "group_elements", None) else "1"
+    block = ("// MesoPack: the mesh also as ASCII .msh, for the validity repair and the quality report\n"
+             f"Mesh.Format = 1;\nMesh.MshFileVersion = 2.2;\nMesh.Binary = 0;\nMesh.SaveAll = {save_all};\n"
+             f'Save "{msh}";\n')
+    marker = "Mesh.Format = 2;"
+    if marker not in text:
+        raise MeshError(f"unexpected .geo from FreeCAD's GmshTools (no '{marker}'): {path}")
+    text = text.replace(marker, block + marker, 1)
+    with open(path, "w") as f:
+        f.write(text)
+    try:
+        os.remove(msh)  # a stale file must never be taken for this run's mesh
+    except OSError:
+        pass
+
+
+def _rewrite_unv_nodes(path, tags, coords):
+    """Replace the coordinates of the nodes ``tags`` in the .unv file (dataset 2411)."""
+    want = {int(t): c for t, c in zip(tags, coords)}
+    with open(path) as f:
+        lines = f.readlines()
+    i, n = 0, len(lines)
+    while i < n - 1:
+        if lines[i].strip() == "-1" and lines[i + 1].strip() == "2411":
+            break
+        i += 1
+    else:
+        raise MeshError(f"{path}: no node dataset (2411)")
+    i += 2
+    done = 0
+    while i < n - 1 and lines[i].strip() != "-1":
+        tag = int(lines[i].split(None, 1)[0])
+        c = want.get(tag)
+        if c is not None:
+            lines[i + 1] = "%25.16E%25.16E%25.16E\n" % (c[0], c[1], c[2])
+            done += 1
+        i += 2
+    if done != len(want):
+        raise MeshError(f"{path}: {len(want) - done} of the repaired nodes are not in the .unv")
+    with open(path, "w") as f:
+        f.writelines(lines)
+
+
+def _before_read(tools):
+    """Repair and measure the mesh Gmsh wrote (MesoPack mesh objects only); returns the report dict."""
+    import numpy as np
+
+    from ..core import tetmesh
+
+    mesh_obj = tools.mesh_obj
+    t0 = time.perf_counter()
+    msh = _msh_path(tools)
+    if not os.path.exists(msh):
+        raise MeshError("Gmsh wrote no mesh (see the Gmsh log in the Report view)")
+    tags, nodes, tets, phys, names = tetmesh.read_msh2_tets(msh, names=True)
+    if not len(tets):
+        raise MeshError("Gmsh made no tetrahedra (see the Gmsh log in the Report view)")
+    rep = {"gmsh_file": msh}
+    curved = tets.shape[1] == 10 and not bool(getattr(mesh_obj, "SecondOrderLinear", True))
+    if curved and bool(getattr(mesh_obj, "MesoPackRepair", True)):
+        before = nodes.copy()
+        r = tetmesh.repair_curved(nodes, tets)
+        moved = np.flatnonzero(np.any(nodes != before, axis=1))
+        if len(moved):
+            _rewrite_unv_nodes(tools.temp_file_mesh, tags[moved], nodes[moved])
+        rep["repair"] = r
+    s = tetmesh.summary(nodes, tets, phys, names)
+    rep.update(s)
+    rep["check_time"] = time.perf_counter() - t0
+    return rep
+
+
+def _after_read(tools, rep):
+    mesh_obj = tools.mesh_obj
+    rep["packing"] = getattr(mesh_obj, "MesoPackPacking", "")
+    src = _meshed_object(mesh_obj)
+    if src is not None and "PackingId" in getattr(src, "PropertiesList", ()):
+        rep["packing"] = src.PackingId
+    cad = _cad_volumes(tools)
+    if cad:
+        rep["cad_volumes"] = cad
+        for name, ph in rep.get("phases", {}).items():
+            if name in cad and cad[name] > 0:
+                ph["cad_volume"] = cad[name]
+                ph["volume_error"] = ph["volume"] / cad[name] - 1.0
+    if "MesoPackReport" in mesh_obj.PropertiesList:
+        mesh_obj.MesoPackReport = json.dumps(rep, sort_keys=True)
+    if rep.get("inverted"):
+        raise MeshError(f"{rep['inverted']} invalid (inverted) elements remain in the mesh of {mesh_obj.Label}")
+
+
+def _meshed_object(mesh_obj):
+    for prop in ("Part", "Shape"):
+        if prop in mesh_obj.PropertiesList:
+            v = getattr(mesh_obj, prop)
+            if v is not None and not hasattr(v, "ShapeType"):
+                return v
+    return None
+
+
+def _cad_volumes(tools):
+    """CAD volume of each mesh group (volumes of the referenced solids of the meshed shape)."""
+    part = _meshed_object(tools.mesh_obj)
+    groups = getattr(tools, "group_elements", None) or {}
+    if part is None or not groups:
+        return {}
+    from .fastrefs import subshapes
+    solids = subshapes(part.Shape, "Solids")
+    out = {}
+    for name, elems in groups.items():
+        ks = [int(e[5:]) - 1 for e in elems if str(e).startswith("Solid") and str(e)[5:].isdigit()]
+        if ks and all(0 <= k < len(solids) for k in ks):
+            out[name] = float(sum(solids[k].Volume for k in ks))
+    return out
+
+
+def patch(gmshtools):
+    """Wrap ``GmshTools.write_geo`` and ``GmshTools.read_and_set_new_mesh`` (idempotent)."""
+    cls = getattr(gmshtools, "GmshTools", None)
+    if cls is None:
+        return False
+    if getattr(cls, "_mesopack_patched", False):
+        return True
+    orig_write, orig_read = getattr(cls, "write_geo", None), getattr(cls, "read_and_set_new_mesh", None)
+    if not (callable(orig_write) and callable(orig_read)):
+        return False
+
+    def write_geo(self):
+        orig_write(self)
+        if is_mesopack_mesh(self.mesh_obj):
+            _rewrite_geo(self)
+
+    def read_and_set_new_mesh(self):
+        if not is_mesopack_mesh(self.mesh_obj) or getattr(self, "error", False):
+            return orig_read(self)
+        rep = _before_read(self)
+        if rep.get("inverted"):
+            _after_read(self, rep)  # stores the report and raises: an invalid mesh is never set
+        orig_read(self)
+        _after_read(self, rep)
+        return None
+
+    write_geo.__doc__ = orig_write.__doc__
+    read_and_set_new_mesh.__doc__ = orig_read.__doc__
+    cls.write_geo = write_geo
+    cls.read_and_set_new_mesh = read_and_set_new_mesh
+    cls._mesopack_patched = True
+    return True

@@ -1,0 +1,147 @@
+"""Mesh-size settings of a MesoPack Gmsh mesh object, and the element count they give.
+
+The settings are FreeCAD's own Gmsh properties (``MeshSizeFromCurvature``, ``CharacteristicLengthMax``,
+``CharacteristicLengthMin``, ``ElementOrder``, ``SecondOrderLinear``), so FEM's Gmsh task panel and
+``GmshTools`` use them as they are; MesoPack adds a few of its own (group "MesoPack"): the named setting
+(``MesoPackSize``), the repair of curved elements (``MesoPackRepair``), the estimate (``MesoPackEstimate``)
+and the report of the last mesh (``MesoPackReport``). The size model is in :mod:`freecad.mesopack.core.meshsize`.
+
+=========  =========  ==========================================================================
+setting    curvature  use
+=========  =========  ==========================================================================
+coarse     6          the smallest mesh that is still valid: quick solves, the paper's specimens
+default    12         interfaces to about 1 % in volume with curved second-order elements
+fine       18         convergence checks
+=========  =========  ==========================================================================
+
+All three: maximum size = the smallest size class (at least 1 mm), no minimum, second-order tetrahedra with
+curved (geometric) mid-side nodes. Keywords override any of them.
+"""
+
+from __future__ import annotations
+
+from .gmshpatch import MARK
+
+__all__ = ["PRESETS", "SETTINGS", "resolve", "apply_size", "add_properties", "estimate", "current"]
+
+PRESETS = {"coarse": {"curvature": 6}, "default": {"curvature": 12}, "fine": {"curvature": 18}}
+SETTINGS = ["coarse", "default", "fine", "custom"]
+_KEYS = ("curvature", "max_size", "min_size", "order", "curved", "repair")
+
+
+def _smallest_class(meso_obj):
+    from ..objects.mesostructure import outputs
+    sieves = list(outputs(meso_obj)["aggregates"].keys()) if meso_obj is not None else []
+    return max(1.0, min(sieves)) if sieves else 5.0
+
+
+def resolve(size=None, meso_obj=None, **kw):
+    """The full setting: a dict with ``name``, ``curvature``, ``max_size``, ``min_size`` (mm), ``order``
+    ("1st" | "2nd"), ``curved`` (bool), ``repair`` (bool). ``size``: a preset name, a dict, or None
+    ("default"); keywords (the same keys, or ``characteristic_length`` for ``max_size`` and ``min_length``
+    for ``min_size``) override it."""
+    if "characteristic_length" in kw:
+        kw["max_size"] = kw.pop("characteristic_length")
+    if "min_length" in kw:
+        kw["min_size"] = kw.pop("min_length")
+    kw = {k: v for k, v in kw.items() if v is not None}
+    unknown = set(kw) - set(_KEYS)
+    if unknown:
+        raise ValueError(f"unknown mesh size keys: {', '.join(sorted(unknown))} (known: {', '.join(_KEYS)})")
+    if isinstance(size, dict):
+        base, extra, name = dict(PRESETS["default"]), dict(size), "custom"
+    else:
+        name = "default" if size is None else str(size)
+        if name not in PRESETS:
+            raise ValueError(f"unknown mesh size {size!r}: use one of {', '.join(PRESETS)} or a dict")
+        base, extra = dict(PRESETS[name]), {}
+    out = {"curvature": 12, "max_size": _smallest_class(meso_obj), "min_size": 0.0, "order": "2nd",
+           "curved": True, "repair": True}
+    out.update(base)
+    out.update(extra)
+    if kw:
+        out.update(kw)
+        name = "custom" if any(out[k] != resolve(name, meso_obj)[k] for k in kw) else name
+    out["curvature"] = int(out["curvature"])
+    out["max_size"], out["min_size"] = float(out["max_size"]), float(out["min_size"])
+    if out["order"] not in ("1st", "2nd"):
+        raise ValueError("order must be '1st' or '2nd'")
+    if out["curvature"] < 0 or out["max_size"] <= 0 or out["min_size"] < 0 or out["min_size"] > out["max_size"]:
+        raise ValueError("mesh size: need curvature >= 0, max_size > 0 and 0 <= min_size <= max_size (mm)")
+    out["name"] = name
+    return out
+
+
+def _add(obj, ptype, name, doc, mode=0):
+    if name not in obj.PropertiesList:
+        obj.addProperty(ptype, name, "MesoPack", doc)
+    if mode:
+        obj.setEditorMode(name, mode)
+
+
+def add_properties(mesh_obj):
+    """Add MesoPack's properties to a Gmsh mesh object (idempotent): it then is a MesoPack mesh object."""
+    _add(mesh_obj, "App::PropertyEnumeration", MARK, "Named mesh-size setting (coarse, default, fine; custom)")
+    if list(mesh_obj.getEnumerationsOfProperty(MARK) or []) != SETTINGS:
+        mesh_obj.__setattr__(MARK, SETTINGS)
+        mesh_obj.__setattr__(MARK, "default")
+    _add(mesh_obj, "App::PropertyBool", "MesoPackRepair",
+         "Move curved mid-side nodes back towards the straight edge where an element would be invalid")
+    _add(mesh_obj, "App::PropertyInteger", "MesoPackEstimate", "Estimated number of tetrahedra", 1)
+    _add(mesh_obj, "App::PropertyString", "MesoPackReport", "Report of the last mesh (JSON)", 1)
+    return mesh_obj
+
+
+def apply_size(mesh_obj, size=None, meso_obj=None, **kw):
+    """Set a mesh-size setting (:func:`resolve`) on the Gmsh mesh object; returns the setting with its
+    estimate (``elements``)."""
+    if meso_obj is None:
+        meso_obj = _mesostructure_of(mesh_obj)
+    s = resolve(size, meso_obj, **kw)
+    add_properties(mesh_obj)
+    mesh_obj.CharacteristicLengthMax = s["max_size"]
+    mesh_obj.CharacteristicLengthMin = s["min_size"]
+    if "MeshSizeFromCurvature" in mesh_obj.PropertiesList:
+        mesh_obj.MeshSizeFromCurvature = s["curvature"]
+    mesh_obj.ElementOrder = s["order"]
+    if "SecondOrderLinear" in mesh_obj.PropertiesList:
+        mesh_obj.SecondOrderLinear = not s["curved"]
+    mesh_obj.MesoPackRepair = bool(s["repair"])
+    setattr(mesh_obj, MARK, s["name"])
+    e = estimate(mesh_obj, meso_obj)
+    s["elements"] = e["elements"]
+    return s
+
+
+def current(mesh_obj):
+    """The setting a Gmsh mesh object has now (read from FreeCAD's own properties)."""
+    curv = int(getattr(mesh_obj, "MeshSizeFromCurvature", 0) or 0)
+    return {"name": str(getattr(mesh_obj, MARK, "custom")), "curvature": curv,
+            "max_size": float(getattr(mesh_obj.CharacteristicLengthMax, "Value", mesh_obj.CharacteristicLengthMax)),
+            "min_size": float(getattr(mesh_obj.CharacteristicLengthMin, "Value", mesh_obj.CharacteristicLengthMin)),
+            "order": str(mesh_obj.ElementOrder), "curved": not bool(getattr(mesh_obj, "SecondOrderLinear", True)),
+            "repair": bool(getattr(mesh_obj, "MesoPackRepair", False))}
+
+
+def _mesostructure_of(mesh_obj):
+    from ..objects.mesostructure import source_of
+    from .analysis import mesh_shape
+    part = mesh_shape(mesh_obj)
+    return source_of(part) if part is not None else None
+
+
+def estimate(mesh_obj, meso_obj=None):
+    """Estimated tetrahedra for the mesh object's current setting (:func:`core.meshsize.estimate_elements`);
+    stored in ``MesoPackEstimate``. Returns the estimate dict (``elements``, ``surface_triangles``, ``bulk``)."""
+    from ..core.meshsize import estimate_elements
+    if meso_obj is None:
+        meso_obj = _mesostructure_of(mesh_obj)
+    m = meso_obj.Proxy.mesostructure(meso_obj) if meso_obj is not None else None
+    if m is None:
+        raise ValueError(f"{mesh_obj.Label} does not mesh a built MesoPack Mesostructure")
+    s = current(mesh_obj)
+    e = estimate_elements(m.semi_axes, float(m.size.prod()), s["curvature"], s["min_size"], s["max_size"])
+    if "MesoPackEstimate" in mesh_obj.PropertiesList:
+        mesh_obj.MesoPackEstimate = int(min(e["elements"], 2 ** 31 - 1))
+    e["setting"] = s
+    return e

@@ -1,0 +1,194 @@
+#!/usr/bin/env bash
+# fc1root.sh [DIR] -- create (idempotently) a Debian 13 "trixie" root with FreeCAD 1.0.
+#
+#   DIR defaults to /var/cache/mesopack/trixie.  Needs root.
+#   When DIR already runs FreeCAD 1.x (freecadcmd prints 1.x) nothing is done.
+#   Steps: apt-get install debootstrap (if missing); debootstrap --variant=minbase
+#   trixie DIR <this host's Debian mirror>; apt-get install the FreeCAD 1.0 stack inside.
+#   /proc, /dev, /dev/pts, /sys are mounted only while commands run inside the root,
+#   in a private mount namespace (unshare -m) when possible, and unmounted by a trap.
+#
+#   calculix-ccx is no longer in trixie: it is then installed from bookworm (same mirror)
+#   with an apt pin of priority 100 (only packages missing from trixie come from there).
+#   Environment: MIRROR=URL overrides the mirror; FC1_NO_GUI=1 skips the `freecad` GUI
+#   package (freecad-python3 alone provides freecadcmd); FC1_FORCE=1 rebuilds DIR.
+#   Run commands in the root with tools/fc1run.sh DIR CMD...
+set -euo pipefail
+
+DIR=${1:-/var/cache/mesopack/trixie}
+DIR=$(realpath -m "$DIR")
+SUITE=trixie
+HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
+
+BASE_PKGS=(freecad-python3 python3-numpy python3-scipy python3-pytest gmsh xvfb xauth)
+CCX_PKG=calculix-ccx
+# calculix-ccx is not in trixie (its dependency spooles was removed from Debian 13); when
+# trixie has no candidate, it comes from the old stable suite, pinned at priority 100 so
+# that only packages missing in trixie are taken from there.
+CCX_FALLBACK_SUITE=bookworm
+GUI_PKGS=(freecad)
+
+log() { printf '[fc1root %s] %s\n' "$(date +%H:%M:%S)" "$*" >&2; }
+die() { log "ERROR: $*"; exit 1; }
+
+[ "$(id -u)" = 0 ] || die "must run as root"
+case "$DIR" in /|/usr|/usr/*|/etc|/etc/*|/work|/work/main|/work/main/*|/tmp|/root|/home) die "refusing DIR=$DIR";; esac
+
+# --- re-exec in a private mount namespace so no mount can leak to the host --------
+if [ -z "${FC1_IN_NS:-}" ] && command -v unshare >/dev/null 2>&1 \
+   && unshare -m --propagation private true 2>/dev/null; then
+    export FC1_IN_NS=1
+    exec unshare -m --propagation private bash "$0" "$@"
+fi
+
+# --- helpers -------------------------------------------------------------------------
+MOUNTED=()
+umount_all() {
+    local i
+    for ((i=${#MOUNTED[@]}-1; i>=0; i--)); do
+        umount "${MOUNTED[i]}" 2>/dev/null || umount -l "${MOUNTED[i]}" 2>/dev/null || true
+    done
+    MOUNTED=()
+}
+trap umount_all EXIT
+trap 'exit 130' INT TERM
+
+mount_api() {   # bind the kernel file systems into DIR
+    local m
+    for m in proc sys dev dev/pts; do
+        mkdir -p "$DIR/$m"
+        mountpoint -q "$DIR/$m" && continue
+        mount --bind "/$m" "$DIR/$m"
+        MOUNTED+=("$DIR/$m")
+    done
+}
+
+mounts_under() {   # list mount points at or below DIR (from /proc/self/mounts)
+    awk -v d="$DIR" '$2==d || index($2, d"/")==1 {print $2}' /proc/self/mounts
+}
+
+in_root() {   # run a command inside DIR with a clean environment
+    chroot "$DIR" /usr/bin/env -i HOME=/root LC_ALL=C.UTF-8 LANG=C.UTF-8 \
+        DEBIAN_FRONTEND=noninteractive \
+        PATH=/usr/local/sbin:/usr/local/bin:/usr/sbin:/usr/bin:/sbin:/bin "$@"
+}
+
+works() {   # true when DIR has a usable FreeCAD 1.x
+    [ -x "$DIR/usr/bin/freecadcmd" ] || [ -e "$DIR/usr/bin/freecadcmd" ] || return 1
+    [ ! -e "$DIR/debootstrap" ] || return 1
+    local out
+    out=$(in_root freecadcmd -c "import FreeCAD; print('FCVER', '.'.join(FreeCAD.Version()[:3]))" 2>/dev/null) || return 1
+    grep -q '^FCVER 1\.' <<<"$out" || return 1
+    [ -e "$DIR/usr/bin/ccx" ] && [ -e "$DIR/usr/bin/gmsh" ]
+}
+
+host_mirror() {   # the Debian mirror used by this machine's apt sources
+    local f u
+    for f in /etc/apt/sources.list /etc/apt/sources.list.d/*.list /etc/apt/sources.list.d/*.sources; do
+        [ -f "$f" ] || continue
+        case "$f" in
+            *.sources) u=$(awk 'tolower($1)=="uris:" {for(i=2;i<=NF;i++) print $i}' "$f") ;;
+            *) u=$(awk '$1=="deb" {for(i=2;i<=NF;i++) if ($i ~ /^[a-z+]+:\/\//) {print $i; break}}' "$f") ;;
+        esac
+        for m in $u; do
+            m=${m%/}
+            case "$m" in *-security|*debian-security*) continue;; */debian) echo "$m"; return;; esac
+        done
+    done
+    echo http://deb.debian.org/debian
+}
+
+now() { date +%s; }
+T0=$(now)
+declare -A TIMES=()
+report_times() {
+    local k
+    for k in debootstrap apt-update install-base install-ccx install-gui total; do
+        [ -n "${TIMES[$k]:-}" ] && printf '  %-13s %4ss\n' "$k" "${TIMES[$k]}" >&2
+    done
+    return 0
+}
+
+# --- already there? --------------------------------------------------------------------
+if [ -z "${FC1_FORCE:-}" ] && [ -d "$DIR" ]; then
+    mount_api
+    if works; then
+        v=$(in_root freecadcmd -c "import FreeCAD; print('.'.join(FreeCAD.Version()[:3]))" 2>/dev/null | tail -1)
+        umount_all
+        log "OK: $DIR already has FreeCAD $v (set FC1_FORCE=1 to rebuild)"
+        exit 0
+    fi
+    umount_all
+fi
+
+# --- debootstrap -------------------------------------------------------------------------
+if ! command -v debootstrap >/dev/null 2>&1; then
+    log "installing debootstrap on the host"
+    apt-get install -y debootstrap || { apt-get update && apt-get install -y debootstrap; }
+fi
+
+MIRROR=${MIRROR:-$(host_mirror)}
+if [ -n "${FC1_FORCE:-}" ] || [ -e "$DIR/debootstrap" ] || [ ! -x "$DIR/usr/bin/apt-get" ]; then
+    if [ -e "$DIR" ]; then
+        [ -z "$(mounts_under)" ] || die "mounts below $DIR, refusing to delete it: $(mounts_under | tr '\n' ' ')"
+        log "removing incomplete/old root $DIR"
+        rm -rf --one-file-system "$DIR"
+    fi
+    mkdir -p "$(dirname "$DIR")"
+    log "debootstrap --variant=minbase $SUITE $DIR $MIRROR"
+    t=$(now)
+    debootstrap --variant=minbase "$SUITE" "$DIR" "$MIRROR"
+    TIMES[debootstrap]=$(( $(now) - t ))
+    log "debootstrap took ${TIMES[debootstrap]}s"
+fi
+
+# --- packages inside -----------------------------------------------------------------------
+printf 'deb %s %s main\n' "$MIRROR" "$SUITE" > "$DIR/etc/apt/sources.list"
+cp -L /etc/resolv.conf "$DIR/etc/resolv.conf" 2>/dev/null || true
+printf '#!/bin/sh\nexit 101\n' > "$DIR/usr/sbin/policy-rc.d"; chmod 755 "$DIR/usr/sbin/policy-rc.d"
+mount_api
+
+t=$(now)
+in_root apt-get update
+TIMES[apt-update]=$(( $(now) - t ))
+
+t=$(now)
+log "installing: ${BASE_PKGS[*]}"
+in_root apt-get install -y --no-install-recommends "${BASE_PKGS[@]}"
+TIMES[install-base]=$(( $(now) - t ))
+log "base install took ${TIMES[install-base]}s"
+
+t=$(now)
+CCX_FROM=$SUITE
+if ! in_root apt-cache policy "$CCX_PKG" | grep -q 'Candidate: [0-9]'; then
+    CCX_FROM=$CCX_FALLBACK_SUITE
+    log "$CCX_PKG has no candidate in $SUITE; taking it from $CCX_FROM (pin 100)"
+    printf 'deb %s %s main\n' "$MIRROR" "$CCX_FROM" > "$DIR/etc/apt/sources.list.d/$CCX_FROM-ccx.list"
+    printf 'Package: *\nPin: release n=%s\nPin-Priority: 100\n' "$CCX_FROM" \
+        > "$DIR/etc/apt/preferences.d/$CCX_FROM-ccx"
+    in_root apt-get update
+fi
+in_root apt-get install -y --no-install-recommends "$CCX_PKG"
+TIMES[install-ccx]=$(( $(now) - t ))
+log "$CCX_PKG ($CCX_FROM) install took ${TIMES[install-ccx]}s"
+
+GUI=no
+if [ -z "${FC1_NO_GUI:-}" ]; then
+    t=$(now)
+    log "installing GUI package: ${GUI_PKGS[*]}"
+    if in_root apt-get install -y --no-install-recommends "${GUI_PKGS[@]}"; then
+        GUI=yes
+    else
+        log "WARNING: GUI package '${GUI_PKGS[*]}' failed; keeping freecad-python3 only"
+    fi
+    TIMES[install-gui]=$(( $(now) - t ))
+fi
+in_root apt-get clean
+
+works || die "FreeCAD 1.x does not run in $DIR"
+v=$(in_root freecadcmd -c "import FreeCAD; print('.'.join(FreeCAD.Version()[:3]))" 2>/dev/null | tail -1)
+umount_all
+TIMES[total]=$(( $(now) - T0 ))
+log "OK: FreeCAD $v in $DIR (GUI package: $GUI; $CCX_PKG from $CCX_FROM); size $(du -sh --one-file-system "$DIR" | cut -f1)"
+report_times
+log "run commands with: $HERE/fc1run.sh $DIR CMD..."
