@@ -8,8 +8,8 @@
 #   /proc, /dev, /dev/pts, /sys are mounted only while commands run inside the root,
 #   in a private mount namespace (unshare -m) when possible, and unmounted by a trap.
 #
-#   calculix-ccx is no longer in trixie: it is then installed from bookworm (same mirror)
-#   with an apt pin of priority 100 (only packages missing from trixie come from there).
+#   calculix-ccx is no longer in trixie: bookworm's calculix-ccx + libspooles2.2 .debs (same
+#   mirror) are then unpacked to /opt/calculix-ccx-bookworm, run by /usr/local/bin/ccx.
 #   Environment: MIRROR=URL overrides the mirror; FC1_NO_GUI=1 skips the `freecad` GUI
 #   package (freecad-python3 alone provides freecadcmd); FC1_FORCE=1 rebuilds DIR.
 #   Run commands in the root with tools/fc1run.sh DIR CMD...
@@ -22,9 +22,7 @@ HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 
 BASE_PKGS=(freecad-python3 python3-numpy python3-scipy python3-pytest gmsh xvfb xauth)
 CCX_PKG=calculix-ccx
-# calculix-ccx is not in trixie (its dependency spooles was removed from Debian 13); when
-# trixie has no candidate, it comes from the old stable suite, pinned at priority 100 so
-# that only packages missing in trixie are taken from there.
+# calculix-ccx is not in trixie; then it comes from this suite (see "CalculiX" below)
 CCX_FALLBACK_SUITE=bookworm
 GUI_PKGS=(freecad)
 
@@ -79,7 +77,7 @@ works() {   # true when DIR has a usable FreeCAD 1.x
     local out
     out=$(in_root freecadcmd -c "import FreeCAD; print('FCVER', '.'.join(FreeCAD.Version()[:3]))" 2>/dev/null) || return 1
     grep -q '^FCVER 1\.' <<<"$out" || return 1
-    [ -e "$DIR/usr/bin/ccx" ] && [ -e "$DIR/usr/bin/gmsh" ]
+    in_root sh -c 'command -v ccx && command -v gmsh' >/dev/null 2>&1
 }
 
 host_mirror() {   # the Debian mirror used by this machine's apt sources
@@ -158,20 +156,6 @@ in_root apt-get install -y --no-install-recommends "${BASE_PKGS[@]}"
 TIMES[install-base]=$(( $(now) - t ))
 log "base install took ${TIMES[install-base]}s"
 
-t=$(now)
-CCX_FROM=$SUITE
-if ! in_root apt-cache policy "$CCX_PKG" | grep -q 'Candidate: [0-9]'; then
-    CCX_FROM=$CCX_FALLBACK_SUITE
-    log "$CCX_PKG has no candidate in $SUITE; taking it from $CCX_FROM (pin 100)"
-    printf 'deb %s %s main\n' "$MIRROR" "$CCX_FROM" > "$DIR/etc/apt/sources.list.d/$CCX_FROM-ccx.list"
-    printf 'Package: *\nPin: release n=%s\nPin-Priority: 100\n' "$CCX_FROM" \
-        > "$DIR/etc/apt/preferences.d/$CCX_FROM-ccx"
-    in_root apt-get update
-fi
-in_root apt-get install -y --no-install-recommends "$CCX_PKG"
-TIMES[install-ccx]=$(( $(now) - t ))
-log "$CCX_PKG ($CCX_FROM) install took ${TIMES[install-ccx]}s"
-
 GUI=no
 if [ -z "${FC1_NO_GUI:-}" ]; then
     t=$(now)
@@ -183,6 +167,46 @@ if [ -z "${FC1_NO_GUI:-}" ]; then
     fi
     TIMES[install-gui]=$(( $(now) - t ))
 fi
+
+# --- CalculiX ------------------------------------------------------------------------------
+# trixie has no calculix-ccx (spooles left Debian 13).  Installing bookworm's package with
+# apt is not possible: its libspooles2.2 needs bookworm's libopenmpi3, which conflicts with
+# trixie's libopenmpi40 that freecad-python3 needs (apt then REMOVES freecad-python3).
+# So bookworm's calculix-ccx and libspooles2.2 .debs are fetched with a separate apt state
+# (the root's own apt config is untouched), unpacked to /opt/calculix-ccx-<suite>, and
+# /usr/local/bin/ccx wraps the binary; the other libraries (libmpi.so.40 included) are
+# trixie's.
+rm -f "$DIR/etc/apt/sources.list.d/$CCX_FALLBACK_SUITE-ccx.list" "$DIR/etc/apt/preferences.d/$CCX_FALLBACK_SUITE-ccx"
+t=$(now)
+CCX_FROM=$SUITE
+if in_root apt-cache policy "$CCX_PKG" | grep -q 'Candidate: [0-9]'; then
+    in_root apt-get install -y --no-install-recommends "$CCX_PKG"
+elif CCX_FROM=$CCX_FALLBACK_SUITE; OPT=/opt/calculix-ccx-$CCX_FROM
+     [ ! -x "$DIR$OPT/usr/bin/ccx" ] || [ ! -x "$DIR/usr/local/bin/ccx" ]; then
+    log "$CCX_PKG has no candidate in $SUITE; unpacking $CCX_FROM's $CCX_PKG + libspooles2.2 to $OPT"
+    in_root apt-get install -y --no-install-recommends libarpack2t64 libblas3 liblapack3 libgfortran5 libgomp1 libopenmpi40
+    A=/var/lib/apt/ccx-$CCX_FROM
+    mkdir -p "$DIR$A/lists/partial" "$DIR$A/debs"
+    printf 'deb %s %s main\n' "$MIRROR" "$CCX_FROM" > "$DIR$A/sources.list"
+    APTO=(-o "Dir::Etc::SourceList=$A/sources.list" -o Dir::Etc::SourceParts=/nonexistent
+          -o "Dir::State::Lists=$A/lists" -o "Dir::Cache::pkgcache=" -o "Dir::Cache::srcpkgcache=")
+    in_root apt-get "${APTO[@]}" update
+    in_root sh -c "cd $A/debs && rm -f ./*.deb && apt-get $(printf '%q ' "${APTO[@]}") download $CCX_PKG libspooles2.2"
+    rm -rf "$DIR$OPT"; mkdir -p "$DIR$OPT"
+    for deb in "$DIR$A"/debs/*.deb; do in_root dpkg-deb -x "${deb#"$DIR"}" "$OPT"; done
+    rm -rf "$DIR$A"
+    cat > "$DIR/usr/local/bin/ccx" <<CCX
+#!/bin/sh
+# CalculiX ccx from Debian $CCX_FROM (not packaged in $SUITE); made by MesoPack tools/fc1root.sh
+LD_LIBRARY_PATH=$OPT/usr/lib/x86_64-linux-gnu\${LD_LIBRARY_PATH:+:\$LD_LIBRARY_PATH}
+export LD_LIBRARY_PATH
+exec $OPT/usr/bin/ccx "\$@"
+CCX
+    chmod 755 "$DIR/usr/local/bin/ccx"
+fi
+TIMES[install-ccx]=$(( $(now) - t ))
+log "ccx ($CCX_PKG from $CCX_FROM) took ${TIMES[install-ccx]}s"
+{ in_root ccx -v </dev/null || true; } | grep -i 'version' || die "ccx does not run in $DIR"
 in_root apt-get clean
 
 works || die "FreeCAD 1.x does not run in $DIR"

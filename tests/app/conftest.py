@@ -14,6 +14,9 @@ for p in FC_LIBS[:1]:
     if p not in sys.path:
         sys.path.append(p)
         mod = os.path.join(os.path.dirname(p), "Mod")
+        ext = os.path.join(os.path.dirname(p), "Ext")  # FreeCAD's PySide shim (FEM's ccxtools imports it)
+        if os.path.isdir(ext) and ext not in sys.path:
+            sys.path.append(ext)
         for name in ("Fem", "Part", "Material"):
             d = os.path.join(mod, name)
             if os.path.isdir(d) and d not in sys.path:

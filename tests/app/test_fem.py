@@ -18,6 +18,11 @@ from freecad.mesopack.fem.gmsh import mesh_quality, parse_gmsh_log
 from freecad.mesopack.objects.mesostructure import outputs
 
 
+def by_suffix(d):
+    """{"Matrix": v, "Aggregates": v} from a dict keyed by group names "<material Name>_Matrix" etc."""
+    return {k.rsplit("_", 1)[-1]: v for k, v in d.items()}
+
+
 @pytest.fixture
 def built(doc, tmp_path):
     m = lattice(2, seed=5)
@@ -55,39 +60,53 @@ def test_analysis_objects(built):
 def test_gmsh_mesh_is_conforming_and_not_inverted(built, tmp_path):
     meso, m = built
     an = api.make_fem_analysis(meso, characteristic_length=12, order="1st")
-    res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"))
+    res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"), check=True)
     assert res["volumes"] > 0 and res["tetras"] == res["volumes"]
     assert res["gmsh"]["negative_jacobians"] == 0 and res["gmsh"]["errors"] == 0
     q = res["quality"]
     assert q["inverted"] == 0 and q["degenerate"] == 0
     # the physical groups came through, and they fill the box
-    assert set(q["group_volumes"]) == {"Matrix", "Aggregates"}
+    gv = by_suffix(q["group_volumes"])
+    assert set(gv) == {"Matrix", "Aggregates"}
     assert q["total_volume"] == pytest.approx(1e6, rel=1e-9)
     agg = sum(a.Volume for a in api.shapes(meso)["aggregates"].Solids)
-    assert q["group_volumes"]["Aggregates"] == pytest.approx(agg, rel=0.08)  # chords cut the curved surfaces
-    assert q["group_volumes"]["Matrix"] + q["group_volumes"]["Aggregates"] == pytest.approx(1e6, rel=1e-9)
+    assert gv["Aggregates"] == pytest.approx(agg, rel=0.08)  # straight chords cut the curved surfaces
+    assert gv["Matrix"] + gv["Aggregates"] == pytest.approx(1e6, rel=1e-9)
+    # MesoPack's own report (exact volumes from the .msh) agrees with the FemMesh
+    ph = by_suffix(res["phases"])
+    assert ph["Aggregates"]["volume"] == pytest.approx(gv["Aggregates"], rel=1e-9)
+    assert ph["Aggregates"]["cad_volume"] == pytest.approx(agg, rel=1e-9)
+    assert res["inverted"] == 0 and 0 < res["gamma_min"] <= res["gamma_mean"] <= 1
     # node to node: with CoherenceMesh off, matrix and aggregate elements share the interface nodes
-    assert q["shared_nodes"]["Aggregates|Matrix"] > 50 * len(m)
-    # nothing was fragmented: the .geo merges the BREP and meshes it, no Boolean
+    assert list(q["shared_nodes"].values())[0] > 50 * len(m)
+    # nothing was fragmented: the .geo merges the BREP and meshes it, no Boolean; one Gmsh thread
     geo = open(res["geo"]).read()
     assert "BooleanFragments" not in geo and "Coherence" not in geo.replace("// remove duplicate", "")
-    assert 'Physical Volume("Matrix") = {1};' in geo
+    mortar = [o for o in an.Group if o.Name.endswith("_Mortar")][0]
+    assert f'Physical Volume("{mortar.Name}_Matrix") = {{1}};' in geo
+    assert "General.NumThreads = 1;" in geo
 
 
 def test_second_order_default_and_plain_gmshtools(built):
-    """The FEM workbench's own GmshTools meshes the analysis as it is (2nd order, straight mid-side nodes)."""
+    """The FEM workbench's own GmshTools meshes the analysis as it is (2nd order, curved mid-side nodes; those
+    that would make an element invalid are moved back, so Gmsh's own count of negative Jacobians is at most
+    MesoPack's count before the repair, and none is left after it)."""
     meso, m = built
     an = api.make_fem_analysis(meso, characteristic_length=15)
     mesh = [o for o in an.Group if o.isDerivedFrom("Fem::FemMeshObject")][0]
     from femmesh.gmshtools import GmshTools
     err = GmshTools(mesh).create_mesh()
     log = parse_gmsh_log(err or "")
-    assert log["negative_jacobians"] == 0 and log["errors"] == 0, err
+    assert log["errors"] == 0, err
+    from freecad.mesopack.fem.gmshpatch import report
+    rep = report(mesh)
+    assert rep["inverted"] == 0
+    assert rep["repair"]["invalid_before"] >= log["negative_jacobians"]
     fm = mesh.FemMesh
     assert fm.VolumeCount > 0 and fm.NodeCount > fm.VolumeCount  # 10-node tetrahedra
     q = mesh_quality(fm)
     assert q["inverted"] == 0
-    names = {fm.getGroupName(g) for g in fm.Groups}
+    names = {fm.getGroupName(g).rsplit("_", 1)[-1] for g in fm.Groups}
     assert {"Matrix", "Aggregates"} <= names
 
 
@@ -97,7 +116,7 @@ def test_export_mesh_inp_unv(built, tmp_path):
     inp = api.export(meso, str(tmp_path / "m.inp"))
     unv = api.export(meso, str(tmp_path / "m.unv"))
     text = open(inp).read()
-    assert "*ELSET, ELSET=Aggregates" in text.replace("Elset", "ELSET") or "ELSET=Aggregates" in text
+    assert "_Aggregates" in text and "ELSET" in text.upper()
     assert "C3D4" in text
     import Fem
     back = Fem.read(unv)
@@ -157,13 +176,13 @@ def test_periodic_trimmed_compound_meshes_conforming(doc, tmp_path):
     meso = api.build(doc, str(p))
     assert meso.NumberOfAggregates > len(m)  # periodic images
     an = api.make_fem_analysis(meso, characteristic_length=6, order="1st")  # coarser fails on thin trimmed slivers
-    res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"))
+    res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"), check=True)
     q = res["quality"]
     assert q["inverted"] == 0 and q["degenerate"] == 0
     assert q["total_volume"] == pytest.approx(1e6, rel=1e-9)
-    assert q["shared_nodes"]["Aggregates|Matrix"] > 20 * meso.NumberOfAggregates
+    assert list(q["shared_nodes"].values())[0] > 20 * meso.NumberOfAggregates
     agg = sum(a.Volume for a in api.shapes(meso)["aggregates"].Solids)
-    assert q["group_volumes"]["Aggregates"] == pytest.approx(agg, rel=0.08)
+    assert by_suffix(q["group_volumes"])["Aggregates"] == pytest.approx(agg, rel=0.08)
 
 
 def test_paper_5_1_mix_packed_built_and_meshed(doc, examples):
@@ -175,13 +194,20 @@ def test_paper_5_1_mix_packed_built_and_meshed(doc, examples):
     mix["packing"]["volume_fraction"] = 0.25
     meso = api.generate(doc, mix, seed=2)
     assert meso.NumberOfAggregates > 30
-    an = api.make_fem_analysis(meso, characteristic_length=8, order="1st")
-    res = gmsh_mesh(an)
+    an = api.make_fem_analysis(meso, size="coarse")  # curved second-order elements, repaired where invalid
+    res = gmsh_mesh(an, check=True)
     q = res["quality"]
-    assert res["gmsh"]["negative_jacobians"] == 0 and res["gmsh"]["errors"] == 0
-    assert q["inverted"] == 0 and q["degenerate"] == 0
-    assert q["total_volume"] == pytest.approx(40.0 ** 3, rel=1e-9)
-    assert q["shared_nodes"]["Aggregates|Matrix"] > 20 * meso.NumberOfAggregates
+    assert res["gmsh"]["errors"] == 0
+    assert res["inverted"] == 0 and q["inverted"] == 0 and q["degenerate"] == 0
+    assert q["total_volume"] == pytest.approx(40.0 ** 3, rel=1e-9)  # corners: the box exactly
+    assert list(q["shared_nodes"].values())[0] > 20 * meso.NumberOfAggregates
     agg = sum(a.Volume for a in api.shapes(meso)["aggregates"].Solids)
     assert agg == pytest.approx(meso.AchievedFraction * 40.0 ** 3, rel=1e-6)
-    assert q["group_volumes"]["Aggregates"] == pytest.approx(agg, rel=0.1)
+    ph = by_suffix(res["phases"])
+    # curved elements: the exact mesh volumes add up to the box and are much closer to the CAD volumes than the
+    # straight corner tetrahedra
+    assert ph["Aggregates"]["volume"] + ph["Matrix"]["volume"] == pytest.approx(40.0 ** 3, rel=1e-9)
+    straight_err = abs(by_suffix(q["group_volumes"])["Aggregates"] / agg - 1)
+    assert abs(ph["Aggregates"]["volume_error"]) < 0.05 < straight_err
+    # the estimate made before meshing is close
+    assert 0.6 < res["elements"] / api.estimate_mesh(meso)["elements"] < 1.5

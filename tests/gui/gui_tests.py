@@ -149,6 +149,21 @@ SMALL_FULLER = dict(size_x=60.0, size_y=60.0, size_z=60.0, boundary="inside", vo
 SIEVE_TEXT = "Sieve [mm]\tPassing [%]\n16\t100\n12.5\t88\n10\t78.3\n8\t69.6\n"
 
 
+def state_diff(a, b):
+    """What differs between two doc_state() results (for messages)."""
+    out = []
+    for k in ("undo", "redo"):
+        if a[k] != b[k]:
+            out.append(f"{k}: {a[k]} -> {b[k]}")
+    ea, eb = {e["name"]: e for e in a["objects"]}, {e["name"]: e for e in b["objects"]}
+    out += [f"new {n}" for n in eb if n not in ea] + [f"gone {n}" for n in ea if n not in eb]
+    for n in ea:
+        if n in eb and ea[n] != eb[n]:
+            out.append(f"{n}: " + ", ".join(f"{k} {ea[n].get(k)!r} -> {eb[n].get(k)!r}" for k in ea[n]
+                                            if ea[n].get(k) != eb[n].get(k)))
+    return "; ".join(out)
+
+
 def doc_state(doc):
     """What must not change when a run is cancelled or fails."""
     objs = []
@@ -187,8 +202,8 @@ def test_commands_and_icons():
 
     wb = FakeWB()
     names = workbench.initialize(wb)
-    want = ["MesoPack_New", "MesoPack_Edit", "MesoPack_Rebuild", "MesoPack_FemAnalysis", "MesoPack_Export",
-            "MesoPack_GradingReport"]
+    want = ["MesoPack_New", "MesoPack_Edit", "MesoPack_Rebuild", "MesoPack_FemAnalysis", "MesoPack_Mesh",
+            "MesoPack_Export", "MesoPack_GradingReport"]
     check(names == want, f"commands {names}")
     check(list(wb.toolbars.values()) == [want] and list(wb.menus.values()) == [want], "toolbar/menu")
     listed = set(Gui.listCommands())
@@ -211,7 +226,7 @@ def test_workbench_toolbar():
     bars = [b for b in main_window().findChildren(QtWidgets.QToolBar) if b.windowTitle() == "MesoPack"]
     check(bars, "no MesoPack toolbar")
     texts = [a.text() for a in bars[0].actions()]
-    check(len([t for t in texts if t]) >= 6, f"toolbar actions {texts}")
+    check(len([t for t in texts if t]) >= 7 and "Mesh" in texts, f"toolbar actions {texts}")
     grab_window(os.path.join(SHOTS, "workbench_window.png"))
 
 
@@ -687,6 +702,367 @@ def test_save_reopen_double_click():
     pump()
 
 
+# ------------------------------------------------------------------------------------------------------------
+# Meshing: the MesoPack Mesh command (progress, Cancel, recorded line) and the FEM workbench's Gmsh task panel
+
+def lattice_packing(path, n=2, size=40.0, seed=1, fill=0.8):
+    """A mesostructure file with n^3 ellipsoids, one per lattice cell (non-overlapping by construction)."""
+    import numpy as np
+    from freecad.mesopack.core import Mesostructure
+    rng = np.random.default_rng(seed)
+    h = size / n
+    idx = np.stack(np.meshgrid(np.arange(n), np.arange(n), np.arange(n), indexing="ij"), -1).reshape(-1, 3)
+    a = rng.uniform(0.7, 1.0, len(idx)) * 0.5 * fill * h
+    semi = np.stack([a, 0.8 * a, 0.6 * a], 1)
+    q, _r = np.linalg.qr(rng.normal(size=(len(idx), 3, 3)))
+    axes = q * np.sign(np.linalg.det(q))[:, None, None]  # rows orthonormal, right-handed
+    sieve = np.round(2 * a)
+    lo, hi = float(sieve.min()), float(sieve.max()) + 1.0
+    phi = float((4.0 / 3.0 * np.pi * semi.prod(axis=1)).sum() / size ** 3)
+    target = {"volume_fraction": phi, "size_range": [lo, hi], "grading": [[lo, 0.0], [hi, 100.0]],
+              "interpolation": "linear"}
+    meso = Mesostructure([0.0, 0.0, 0.0], [size] * 3, "inside", 0.0, 0.0, target, sieve, (idx + 0.5) * h, semi,
+                         axes)
+    meso.validate().save(path)
+    return path
+
+
+class EventGaps:
+    """A QTimer ticking every ``interval`` ms; ``largest()`` is the longest time the event loop did not run."""
+
+    def __init__(self, interval=50):
+        self.timer = QtCore.QTimer()
+        self.timer.setInterval(interval)
+        self.timer.timeout.connect(self._tick)
+        self.ticks = []
+
+    def _tick(self):
+        self.ticks.append(time.monotonic())
+
+    def start(self):
+        self.ticks = [time.monotonic()]
+        self.timer.start()
+        return self
+
+    def stop(self):
+        self.timer.stop()
+        self.ticks.append(time.monotonic())
+        return self
+
+    def largest(self, start=None, end=None):
+        """The longest gap between ticks (clipped to [start, end] when given), in seconds."""
+        best = 0.0
+        for a, b in zip(self.ticks, self.ticks[1:]):
+            lo = a if start is None else max(a, start)
+            hi = b if end is None else min(b, end)
+            best = max(best, hi - lo)
+        return best
+
+
+def mesh_dialogs():
+    return [d for d in main_window().findChildren(QtWidgets.QProgressDialog)
+            if d.objectName() == "MesoPackMeshProgress" and d.isVisible()]
+
+
+def gmsh_children():
+    """Gmsh processes that are children of this FreeCAD."""
+    me, found = os.getpid(), []
+    for d in os.listdir("/proc"):
+        if not d.isdigit():
+            continue
+        try:
+            with open(f"/proc/{d}/stat") as f:
+                st = f.read()
+        except OSError:
+            continue
+        comm = st[st.index("(") + 1:st.rindex(")")]
+        ppid = int(st[st.rindex(")") + 2:].split()[1])
+        if ppid == me and "gmsh" in comm:
+            found.append(int(d))
+    return found
+
+
+def _mesh_members(analysis):
+    return [o for o in analysis.Group if o.isDerivedFrom("Fem::FemMeshObject") and
+            hasattr(o, "CharacteristicLengthMax")]
+
+
+def test_mesh_command():
+    """Mesh from the toolbar on a 40 mm cube with 8 aggregates: the event loop keeps running while Gmsh
+    runs, the analysis made by the command becomes the active one, the recorded line replays headless."""
+    import FemGui
+    from freecad.mesopack.gui import commands
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_mesh_lattice.json"), n=2, size=40.0, seed=5)
+    Gui.doCommand("FreeCAD.newDocument('GuiMesh')")
+    Gui.doCommand("from freecad.mesopack import api")
+    Gui.doCommand(f"api.build(FreeCAD.getDocument('GuiMesh'), {path!r})")
+    doc = FreeCAD.getDocument("GuiMesh")
+    FreeCAD.setActiveDocument(doc.Name)
+    metas = [o for o in doc.Objects if commands.is_mesostructure(o)]
+    check(len(metas) == 1, f"objects {[o.Name for o in doc.Objects]}")
+    meso = metas[0]
+    check(not [o for o in doc.Objects if o.isDerivedFrom("Fem::FemAnalysis")], "an analysis exists already")
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(meso)
+    pump()
+    check(Gui.isCommandActive("MesoPack_Mesh"), "Mesh not active with a Mesostructure selected")
+    before = {o.Name for o in doc.Objects}
+    console_before = console_text()
+    marks, seen = [], {}
+
+    def hook(done, msg, state):
+        now = time.monotonic()
+        marks.append((now, done, msg))
+        if "label" not in seen:
+            dl = mesh_dialogs()
+            seen["label"] = dl[0].labelText() if dl else ""
+            seen["modality"] = int(dl[0].windowModality()) if dl else None
+        if msg.startswith("Gmsh") and "shot" not in seen and mesh_dialogs():
+            seen["shot"] = os.path.join(SHOTS, "mesh_progress.png")
+            mesh_dialogs()[0].grab().save(seen["shot"])
+
+    gaps = EventGaps(50)
+    commands.mesh_with_progress.hook = hook
+    commands.MeshMesostructure.last_result = None
+    t0 = time.monotonic()
+    gaps.start()
+    try:
+        Gui.runCommand("MesoPack_Mesh")
+    finally:
+        gaps.stop()
+        commands.mesh_with_progress.hook = None
+    elapsed = time.monotonic() - t0
+    pump(5)
+    res = commands.MeshMesostructure.last_result
+    check(res is not None, f"the Mesh command failed: {report_text()[-400:]!r}")
+    gmsh_t = [t for t, _d, m in marks if m.startswith("Gmsh")]
+    read_t = [t for t, _d, m in marks if m.startswith("reading")]
+    g_start, g_end = (gmsh_t[0], (read_t or gmsh_t)[-1]) if gmsh_t else (t0, t0 + elapsed)
+    gap_gmsh = gaps.largest(g_start, g_end)
+    gap_all = gaps.largest()
+    # where the longest gap outside Gmsh is: before it (analysis, geometry) or after it (reading, checks)
+    gap_before = gaps.largest(None, g_start)
+    gap_after = gaps.largest(g_end, None)
+    log(f"mesh command: {res.get('elements')} elements, {res.get('nodes')} nodes in {elapsed:.1f} s "
+        f"(api time {res.get('time', 0):.1f} s, stages {res.get('times')}); {len(marks)} progress calls, "
+        f"{len(gaps.ticks)} timer ticks")
+    log(f"mesh command: largest event gap while Gmsh ran {gap_gmsh:.3f} s; whole command {gap_all:.3f} s "
+        f"(before Gmsh {gap_before:.3f} s, after Gmsh {gap_after:.3f} s)")
+    log(f"mesh command: dialog label {seen.get('label')!r}, modality {seen.get('modality')}")
+    STATE["mesh_gaps"] = (gap_gmsh, gap_all, gap_before, gap_after)
+    check(isinstance(res.get("elements"), int) and res["elements"] > 0, f"elements {res.get('elements')}")
+    for key in ("nodes", "time", "phases", "inverted", "gamma_min", "gamma_mean"):
+        check(key in res, f"the result has no {key!r}: {sorted(res)}")
+    check(res["inverted"] == 0, f"{res['inverted']} inverted elements")
+    new_an = [o for o in doc.Objects if o.isDerivedFrom("Fem::FemAnalysis") and o.Name not in before]
+    check(len(new_an) == 1, f"the command made {len(new_an)} analyses")
+    analysis = new_an[0]
+    mesh_obj = _mesh_members(analysis)[0]
+    check(mesh_obj.FemMesh.VolumeCount == res["elements"] > 0,
+          f"mesh object {mesh_obj.FemMesh.VolumeCount} volumes, result {res['elements']}")
+    active = FemGui.getActiveAnalysis()
+    check(active is not None and active.Name == analysis.Name,
+          f"active analysis {getattr(active, 'Name', None)}, the command made {analysis.Name}")
+    check(commands.mesostructure_of_analysis(analysis) == meso, "the analysis does not mesh the Mesostructure")
+    check(gmsh_t, f"no progress while Gmsh ran: {[m for _t, _d, m in marks]}")
+    check(seen.get("modality") == int(QtCore.Qt.WindowModal), f"dialog modality {seen.get('modality')}")
+    check("estimate" in seen.get("label", ""), f"no estimate in the dialog label: {seen.get('label')!r}")
+    check(gap_gmsh < 0.5, f"the event loop stopped for {gap_gmsh:.2f} s while Gmsh ran")
+    new_console = console_text()[len(console_before):]
+    line = "api.mesh(FreeCAD.getDocument('GuiMesh').getObject(%r))" % meso.Name
+    check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")
+    check(new_console.count("api.mesh(") == 1, f"recorded more than once: {new_console!r}")
+    check(mesh_obj.FemMesh.VolumeCount == res["elements"], "recording the line meshed again")
+    text = report_text()
+    check("Traceback" not in text, "traceback in the report view")
+    summary = [ln for ln in text.splitlines() if "elements" in ln and "gamma" in ln and meso.Label in ln]
+    check(summary and "inverted" in summary[-1], f"no summary line in the report view: {text[-400:]!r}")
+    log(f"mesh command: report line {summary[-1]!r}")
+    for o in doc.Objects:
+        if o.ViewObject is not None and o is not mesh_obj and o.isDerivedFrom("Part::Feature"):
+            o.ViewObject.Visibility = False
+    mesh_obj.ViewObject.Visibility = True
+    shot_3d("mesh_command")
+    Gui.Selection.clearSelection()
+    STATE["mesh"] = (doc.Name, meso.Name, analysis.Name)
+
+
+def _cancel_run(select, cancel_after_ms=500):
+    """Run the Mesh command on ``select`` and press the dialog's Cancel ``cancel_after_ms`` after Gmsh
+    started. Returns (seconds from the click to the command's return, messages, largest event gap)."""
+    from freecad.mesopack.gui import commands
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(select)
+    pump()
+    check(Gui.isCommandActive("MesoPack_Mesh"), f"Mesh not active on {select.Name}")
+    info = {"clicked": None, "gmsh_pids": []}
+    marks = []
+
+    def press_cancel():
+        info["gmsh_pids"] = gmsh_children()
+        for d in mesh_dialogs():
+            buttons = d.findChildren(QtWidgets.QPushButton)
+            if buttons:
+                info["clicked"] = time.monotonic()
+                buttons[0].click()
+                return
+        info["clicked"] = False
+
+    def hook(done, msg, state):
+        marks.append(msg)
+        if msg.startswith("Gmsh") and "timer" not in info:
+            info["timer"] = True
+            QtCore.QTimer.singleShot(cancel_after_ms, press_cancel)
+
+    commands.mesh_with_progress.hook = hook
+    commands.MeshMesostructure.last_result = None
+    gaps = EventGaps(50).start()
+    try:
+        Gui.runCommand("MesoPack_Mesh")
+    finally:
+        gaps.stop()
+        commands.mesh_with_progress.hook = None
+    done = time.monotonic()
+    pump(5)
+    check(info["clicked"], f"Cancel was never pressed (Gmsh finished first?): {marks[-3:]}")
+    check(info["gmsh_pids"], "no Gmsh process was running when Cancel was pressed")
+    check(commands.MeshMesostructure.last_result is None, "a cancelled mesh reported a result")
+    return done - info["clicked"], marks, gaps.largest(), info["gmsh_pids"]
+
+
+def test_mesh_cancel():
+    """Cancel while Gmsh runs (100 mm cube, 64 aggregates: Gmsh needs about half a minute): Gmsh is killed,
+    the mesh stays empty, the document is as it was, nothing is recorded, no traceback."""
+    from freecad.mesopack import api
+    from freecad.mesopack.gui import commands
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_mesh_cancel.json"), n=4, size=100.0, seed=2)
+    doc = FreeCAD.newDocument("GuiMeshCancel")  # not recorded: the macro must not hold this document
+    FreeCAD.setActiveDocument(doc.Name)
+    meso = api.build(doc, path)
+    pump(5)
+    console_before, report_before = console_text(), report_text()
+    # 1. a Mesostructure without analysis: the analysis api.mesh makes first does not stay behind
+    before = doc_state(doc)
+    took, marks, gap, pids = _cancel_run(meso)
+    log(f"mesh cancel (no analysis yet): returned {took:.2f} s after Cancel; Gmsh pids {pids}; "
+        f"largest event gap {gap:.3f} s; last messages {marks[-2:]}")
+    check(took < 2.0, f"the command returned {took:.1f} s after Cancel")
+    check(not gmsh_children(), f"Gmsh still running after Cancel: {gmsh_children()}")
+    after = doc_state(doc)
+    check(after == before, f"a cancelled mesh changed the document: {state_diff(before, after)}")
+    # 2. an existing analysis, selected: its mesh object stays empty
+    analysis = api.make_fem_analysis(meso)  # directly, not recorded, like the document
+    doc.recompute()
+    mesh_obj = _mesh_members(analysis)[0]
+    check(mesh_obj.FemMesh.VolumeCount == 0, "a new mesh object has elements")
+    pump(5)
+    before = doc_state(doc)
+    props = {p: str(getattr(mesh_obj, p)) for p in mesh_obj.PropertiesList if p not in ("FemMesh",)}
+    took, marks, gap, pids = _cancel_run(analysis)
+    log(f"mesh cancel (analysis selected): returned {took:.2f} s after Cancel; Gmsh pids {pids}; "
+        f"largest event gap {gap:.3f} s")
+    check(took < 2.0, f"the command returned {took:.1f} s after Cancel")
+    check(not gmsh_children(), f"Gmsh still running after Cancel: {gmsh_children()}")
+    check(mesh_obj.FemMesh.VolumeCount == 0 and mesh_obj.FemMesh.NodeCount == 0,
+          f"the cancelled mesh has {mesh_obj.FemMesh.VolumeCount} elements")
+    changed = [p for p, v in props.items() if str(getattr(mesh_obj, p)) != v]
+    check(not changed, f"a cancelled mesh changed {changed}")
+    after = doc_state(doc)
+    check(after == before, f"a cancelled mesh changed the document: {state_diff(before, after)}")
+    new_console = console_text()[len(console_before):]
+    check("api.mesh(" not in new_console, f"a cancelled mesh was recorded: {new_console!r}")
+    new_report = report_text()[len(report_before):]
+    check("Traceback" not in new_report, f"traceback: {new_report!r}")
+    cancelled = [ln for ln in new_report.splitlines() if "cancelled" in ln]
+    check(len(cancelled) == 2, f"expected one line per cancel: {new_report!r}")
+    check(commands.MeshMesostructure.last_result is None, "result after cancel")
+    Gui.Selection.clearSelection()
+    FreeCAD.closeDocument(doc.Name)
+    pump(5)
+
+
+def test_fem_gmsh_panel():
+    """The FEM workbench's own path: double-click the analysis' Gmsh mesh, press Apply in FreeCAD's Gmsh task
+    panel (0.20 runs Gmsh blocking: the event gap is measured, not asserted), then the mesh has volume
+    elements and the MesoPack mesh groups."""
+    from femtaskpanels import task_mesh_gmsh
+
+    from freecad.mesopack import api
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_gmsh_panel.json"), n=2, size=40.0, seed=7)
+    doc = FreeCAD.newDocument("GuiGmshPanel")  # not recorded: FreeCAD's panel records nothing either
+    FreeCAD.setActiveDocument(doc.Name)
+    meso = api.build(doc, path)
+    analysis = api.make_fem_analysis(meso)
+    doc.recompute()
+    mesh_obj = _mesh_members(analysis)[0]
+    check(mesh_obj.FemMesh.VolumeCount == 0, "mesh not empty before Apply")
+    want = {(g.Label if getattr(g, "UseLabel", False) else g.Name) for g in mesh_obj.MeshGroupList}
+    check(len(want) == 2, f"mesh groups {want}")
+    Gui.SendMsgToActiveView("ViewFit")
+    pump(5)
+    panels = []
+    orig_init = task_mesh_gmsh._TaskPanel.__init__
+
+    def init(self, obj):
+        orig_init(self, obj)
+        panels.append(self)
+
+    task_mesh_gmsh._TaskPanel.__init__ = init
+    try:
+        how = _open_by_double_click(mesh_obj)
+    finally:
+        task_mesh_gmsh._TaskPanel.__init__ = orig_init
+    log(f"gmsh panel opened via {how}")
+    check(Gui.Control.activeDialog() and panels, f"double-click ({how}) on the mesh opened no Gmsh panel")
+    panel = panels[-1]
+    widen_combo_view()
+    apply_buttons = []
+    for box in main_window().findChildren(QtWidgets.QDialogButtonBox):
+        b = box.button(QtWidgets.QDialogButtonBox.Apply)
+        if b is not None and b.isVisible():
+            apply_buttons.append(b)
+    gaps = EventGaps(50).start()
+    t0 = time.monotonic()
+    if apply_buttons:
+        apply_buttons[0].click()  # -> the panel's clicked(Apply): set_mesh_params(), run_gmsh()
+        pressed = "button"
+    else:
+        panel.clicked(QtWidgets.QDialogButtonBox.Apply)
+        pressed = "clicked()"
+    took = time.monotonic() - t0
+    pump(10)
+    gaps.stop()
+    fm = mesh_obj.FemMesh
+    names = {fm.getGroupName(g) for g in fm.Groups}
+    log(f"gmsh panel: Apply ({pressed}) took {took:.1f} s; {fm.VolumeCount} volumes, {fm.NodeCount} nodes; "
+        f"groups {sorted(names)}; largest event gap {gaps.largest():.2f} s (0.20's panel blocks)")
+    STATE["panel_gap"] = gaps.largest()
+    output = panel.form.te_output.toPlainText()
+    log(f"gmsh panel output: {output[-300:]!r}")
+    check(fm.VolumeCount > 0, f"Apply made no volume elements: {output[-300:]!r}")
+    check(want <= names, f"mesh groups {sorted(want)} not in the FemMesh groups {sorted(names)}")
+    check("Traceback" not in report_text(), "traceback in the report view")
+    pump(10)
+    target, w = None, panel.form
+    while w is not None:
+        KEEP.append(w)
+        if w.metaObject().className() == "Gui::TaskView::TaskPanel":
+            target = w
+            break
+        w = w.parentWidget()
+    (target or panel.form).grab().save(os.path.join(SHOTS, "gmsh_panel_applied_panel.png"))
+    grab_window(os.path.join(SHOTS, "gmsh_panel_applied_window.png"))
+    log(f"screenshot {SHOTS}/gmsh_panel_applied_*.png")
+    panel.accept()
+    pump(5)
+    close_dialog()
+    check(not Gui.Control.activeDialog(), "the Gmsh panel did not close")
+    check(mesh_obj.FemMesh.VolumeCount == fm.VolumeCount, "OK changed the mesh")
+
+
 def test_save_macro():
     text = console_text()
     check(MARK in text, "the recorded commands are not in the Python console")
@@ -725,8 +1101,8 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_fuller_run, test_
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,
          test_bad_values_clear_message, test_rebuild_command_and_cancel, test_fem_and_export_commands,
-         test_failed_run_message_and_restore, test_save_reopen_double_click, test_save_macro,
-         test_no_traceback_in_report_view]
+         test_failed_run_message_and_restore, test_save_reopen_double_click, test_mesh_command, test_mesh_cancel,
+         test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 
 
 def run_all():

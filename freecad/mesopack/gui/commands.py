@@ -356,6 +356,7 @@ def mesh_with_progress(target, size=None):
         res = api.mesh(target, size=size, progress=progress, cancel=cancel)
     except BaseException as e:  # noqa: BLE001
         dlg.close()
+        dlg.deleteLater()
         _remove_new(doc, before)
         if _is_cancel(e) or state["cancel"]:
             FreeCAD.Console.PrintMessage("MesoPack: " + tr("meshing cancelled; the mesh is unchanged.") + "\n")
@@ -366,6 +367,7 @@ def mesh_with_progress(target, size=None):
         return None
     dlg.setValue(1000)
     dlg.close()
+    dlg.deleteLater()
 
     # the analysis that was meshed: the target, else the one api.mesh made (or found) for the Mesostructure
     analysis = target if target.isDerivedFrom("Fem::FemAnalysis") else None
@@ -387,6 +389,7 @@ def mesh_with_progress(target, size=None):
         FreeCAD.Console.PrintWarning(f"MesoPack: the mesh command was not recorded: {_one_line(e)}\n")
     summary = _mesh_summary(label, res)
     FreeCAD.Console.PrintMessage(f"MesoPack: {summary}\n")
+    MeshMesostructure.last_result = res
     if not os.environ.get("MESOPACK_NO_MESSAGEBOX"):
         lines = [summary]
         for name, ph in (res.get("phases") or {}).items():
@@ -447,6 +450,8 @@ class MeshMesostructure(_Command):
         target = mesh_target()
         if target is not None:
             mesh_with_progress(target)
+
+    last_result = None  # the dict of the last successful mesh (tests, console)
 
 
 #: what ``api.export`` writes, by extension
