@@ -879,6 +879,17 @@ def test_mesh_command():
     summary = [ln for ln in text.splitlines() if "elements" in ln and "gamma" in ln and meso.Label in ln]
     check(summary and "inverted" in summary[-1], f"no summary line in the report view: {text[-400:]!r}")
     log(f"mesh command: report line {summary[-1]!r}")
+    # what the command meshes, by selection: outputs -> the Mesostructure; analysis members -> the analysis
+    fem_out = [o for o in meso.Group if getattr(o, "Role", "") == "fem"][0]
+    picks = {fem_out.Name: meso, mesh_obj.Name: analysis, analysis.Name: analysis,
+             mesh_obj.MeshGroupList[0].Name: analysis}
+    picks.update({o.Name: analysis for o in analysis.Group if o.isDerivedFrom("App::MaterialObjectPython")})
+    for name, want in picks.items():
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(doc.getObject(name))
+        got = commands.mesh_target()
+        check(got == want, f"selecting {name} targets {getattr(got, 'Name', None)}, not {want.Name}")
+    Gui.Selection.clearSelection()
     for o in doc.Objects:
         if o.ViewObject is not None and o is not mesh_obj and o.isDerivedFrom("Part::Feature"):
             o.ViewObject.Visibility = False
@@ -951,6 +962,8 @@ def test_mesh_cancel():
     check(took < 2.0, f"the command returned {took:.1f} s after Cancel")
     check(not gmsh_children(), f"Gmsh still running after Cancel: {gmsh_children()}")
     after = doc_state(doc)
+    log(f"mesh cancel (no analysis yet): redo stack after Cancel {after['redo']} (before {before['redo']})")
+    after["redo"] = before["redo"]  # the analysis api.mesh made and committed is undone: it can be redone
     check(after == before, f"a cancelled mesh changed the document: {state_diff(before, after)}")
     # 2. an existing analysis, selected: its mesh object stays empty
     analysis = api.make_fem_analysis(meso)  # directly, not recorded, like the document
@@ -978,6 +991,33 @@ def test_mesh_cancel():
     cancelled = [ln for ln in new_report.splitlines() if "cancelled" in ln]
     check(len(cancelled) == 2, f"expected one line per cancel: {new_report!r}")
     check(commands.MeshMesostructure.last_result is None, "result after cancel")
+    # 3. a failure (MeshError from api.mesh): one line, no traceback, nothing recorded, the document unchanged
+    from freecad.mesopack.fem.gmsh import MeshError
+    real_mesh = api.mesh
+
+    def failing_mesh(target, size=None, progress=None, cancel=None, **kw):
+        if progress:
+            progress(0.5, "Gmsh: half way (test)")
+        raise MeshError("Gmsh failed (exit 1): no volume elements (test)")
+
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(analysis)
+    console_before, report_before = console_text(), report_text()
+    api.mesh = failing_mesh
+    try:
+        Gui.runCommand("MesoPack_Mesh")
+    finally:
+        api.mesh = real_mesh
+    pump(5)
+    after = doc_state(doc)
+    check(after == before, f"a failed mesh changed the document: {state_diff(before, after)}")
+    new_report = report_text()[len(report_before):]
+    lines = [ln for ln in new_report.splitlines() if ln.strip()]
+    check("Traceback" not in new_report and len(lines) == 1 and "no volume elements (test)" in lines[0],
+          f"report view after a failure: {new_report!r}")
+    check("api.mesh(" not in console_text()[len(console_before):], "a failed mesh was recorded")
+    check(not mesh_dialogs(), "the progress dialog stayed open")
+    log(f"mesh failure: {lines[0]!r}")
     Gui.Selection.clearSelection()
     FreeCAD.closeDocument(doc.Name)
     pump(5)
@@ -1053,6 +1093,8 @@ def test_fem_gmsh_panel():
             target = w
             break
         w = w.parentWidget()
+    Gui.ActiveDocument.ActiveView.viewIsometric()
+    Gui.ActiveDocument.ActiveView.fitAll()
     (target or panel.form).grab().save(os.path.join(SHOTS, "gmsh_panel_applied_panel.png"))
     grab_window(os.path.join(SHOTS, "gmsh_panel_applied_window.png"))
     log(f"screenshot {SHOTS}/gmsh_panel_applied_*.png")

@@ -153,14 +153,16 @@ def invalid(p, sign=1.0, rel_tol=1e-9, depth=2):
     return bad
 
 
-def repair_curved(nodes, tets, sign=None, factors=(0.5, 0.25, 0.0), max_rounds=30):
-    """Flatten the mid-side nodes of quadratic elements that are not provably valid, as little as needed.
+def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_rounds=60):
+    """Move curved mid-side nodes back towards their straight edges, as few and as little as needed, until
+    every quadratic element is provably valid.
 
-    The mid-side nodes of an invalid element are moved towards their edge midpoints: first to ``factors[0]``
-    of their curved offset, then, where that is not enough, to the next factor, down to 0 (straight). A mid-side
-    node shared by several elements takes the smallest factor any of them needs. Only the elements touching a
-    moved node are checked again. A straight-sided element has the positive Jacobian of its corners, so the
-    repair ends with a valid mesh whenever the corner mesh is valid.
+    Each mid-side node has a level: its curved offset from the edge midpoint is scaled by ``factors[level]``
+    (untouched: 1). In each round, every invalid element lowers by one step the one mid-side node whose lowering
+    raises its Jacobian bound most; the elements around the moved nodes are checked again. Elements that are
+    still invalid after ``max_rounds`` (or whose nodes are all straight) are made straight. A straight-sided
+    element has the (positive) Jacobian of its corners, so the repair ends with a valid mesh whenever the
+    corner mesh is valid. Shared mid-side nodes keep the mesh conforming.
 
     Parameters
     ----------
@@ -170,58 +172,78 @@ def repair_curved(nodes, tets, sign=None, factors=(0.5, 0.25, 0.0), max_rounds=3
 
     Returns
     -------
-    dict: ``invalid_before``, ``invalid_after`` (elements not provably valid), ``flattened`` (elements whose
-    mid-side nodes were moved), ``straight`` (elements made fully straight), ``moved`` (mid-side nodes moved),
+    dict: ``invalid_before``, ``invalid_after`` (elements not provably valid), ``flattened`` (elements with a
+    moved mid-side node), ``straight`` (elements made fully straight), ``moved`` (mid-side nodes moved),
     ``rounds``, ``sign``."""
     tets = np.asarray(tets)
+    factors = np.asarray(factors, dtype=float)
+    top = len(factors) - 1
     if sign is None:
         v = linear_volumes(nodes[tets[:, :4]])
         sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
     mids = tets[:, 4:]
-    corner_a = tets[:, [a for a, _ in EDGES10]]
-    corner_b = tets[:, [b for _, b in EDGES10]]
-    # each mid-side node's edge midpoint and curved offset (taken from the first element that has it)
-    first = np.full(len(nodes), -1, dtype=np.int64)
     flat = mids.ravel()
+    # each mid-side node's edge midpoint and curved offset
+    first = np.full(len(nodes), -1, dtype=np.int64)
     first[flat[::-1]] = np.arange(len(flat))[::-1]
     has = first >= 0
-    base = np.zeros_like(nodes)
-    base[has] = 0.5 * (nodes[corner_a.ravel()[first[has]]] + nodes[corner_b.ravel()[first[has]]])
-    offset = np.where(has[:, None], nodes - base, 0.0)
-    level = np.full(len(nodes), -1, dtype=np.int64)  # index into factors; -1 = untouched
-    elem_level = np.full(len(tets), -1, dtype=np.int64)
-    bad = invalid(nodes[tets], sign)
-    before = int(bad.sum())
-    todo = np.flatnonzero(bad)
+    ea = tets[:, [a for a, _ in EDGES10]].ravel()
+    eb = tets[:, [b for _, b in EDGES10]].ravel()
+    base = nodes.copy()
+    base[has] = 0.5 * (nodes[ea[first[has]]] + nodes[eb[first[has]]])
+    offset = nodes - base
+    curved = np.linalg.norm(offset, axis=1) > 0.0
+    level = np.full(len(nodes), -1, dtype=np.int64)
     order = np.argsort(flat, kind="stable")
     keys, elems = flat[order], order // 6
+
+    def place(ids):
+        f = np.where(level[ids] < 0, 1.0, factors[np.maximum(level[ids], 0)])
+        nodes[ids] = base[ids] + f[:, None] * offset[ids]
+
+    def around(ids):
+        lo = np.searchsorted(keys, ids, "left")
+        hi = np.searchsorted(keys, ids, "right")
+        return np.unique(np.concatenate([elems[x:y] for x, y in zip(lo, hi)])) if len(ids) else ids
+
+    todo = np.flatnonzero(invalid(nodes[tets], sign))
+    before = len(todo)
     rounds = 0
     while len(todo) and rounds < max_rounds:
         rounds += 1
-        elem_level[todo] = np.minimum(elem_level[todo] + 1, len(factors) - 1)
-        touched = mids[todo].ravel()
-        np.maximum.at(level, touched, np.repeat(elem_level[todo], 6))
-        touched = np.unique(touched)
-        nodes[touched] = base[touched] + np.asarray(factors)[level[touched]][:, None] * offset[touched]
-        lo = np.searchsorted(keys, touched, "left")
-        hi = np.searchsorted(keys, touched, "right")
-        cand = np.unique(np.concatenate([elems[x:y] for x, y in zip(lo, hi)]))
-        # an element is done when all its mid-side nodes are straight
-        cand = cand[(level[mids[cand]] < len(factors) - 1).any(axis=1) | (elem_level[cand] < 0)]
-        if not len(cand):
-            break
-        still = invalid(nodes[tets[cand]], sign)
-        todo = cand[still]
-        # an element that was not flattened itself but got invalid through a neighbour starts at its nodes' level
-        fresh = todo[elem_level[todo] < 0]
-        elem_level[fresh] = level[mids[fresh]].max(axis=1) - 1 if len(fresh) else elem_level[fresh]
+        p = nodes[tets[todo]]
+        m = tets[todo, 4:]
+        score = np.full((len(todo), 6), -np.inf)
+        for k in range(6):
+            ids = m[:, k]
+            ok = curved[ids] & (level[ids] < top)
+            if not ok.any():
+                continue
+            q = p[ok].copy()
+            nxt = factors[level[ids[ok]] + 1]
+            q[:, 4 + k] = base[ids[ok]] + nxt[:, None] * offset[ids[ok]]
+            score[ok, k] = (jacobian_bernstein(q) * sign).min(axis=1)
+        stuck = ~np.isfinite(score).any(axis=1)
+        pick = m[np.arange(len(todo)), np.argmax(score, axis=1)][~stuck]
+        pick = np.unique(pick)
+        level[pick] = np.minimum(level[pick] + 1, top)
+        if stuck.any():  # nothing left to lower: straighten what is still curved
+            rest = np.unique(m[stuck])
+            level[rest] = top
+            pick = np.union1d(pick, rest)
+        place(pick)
+        cand = around(pick)
+        todo = cand[invalid(nodes[tets[cand]], sign)]
+    if len(todo):  # fallback: straight elements
+        ids = np.unique(mids[todo])
+        level[ids] = top
+        place(ids)
     after = int(invalid(nodes[tets], sign).sum())
-    moved = level >= 0
-    straight = (level[mids] == len(factors) - 1) | ~(np.abs(offset[mids]).sum(axis=2) > 0)
-    return {"invalid_before": before, "invalid_after": after,
-            "flattened": int((level[mids] >= 0).any(axis=1).sum()),
-            "straight": int(((level[mids] >= 0).any(axis=1) & straight.all(axis=1)).sum()),
-            "moved": int(moved.sum()), "rounds": rounds, "sign": sign}
+    lv = level[mids]
+    touched = (lv >= 0).any(axis=1)
+    straight_el = touched & ((lv == top) | ~curved[mids]).all(axis=1)
+    return {"invalid_before": int(before), "invalid_after": after, "flattened": int(touched.sum()),
+            "straight": int(straight_el.sum()), "moved": int((level >= 0).sum()), "rounds": rounds, "sign": sign}
 
 
 def gamma(p):

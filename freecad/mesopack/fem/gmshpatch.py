@@ -2,8 +2,11 @@
 
 A MesoPack mesh object is FreeCAD's own Gmsh mesh object (``ObjectsFem.makeMeshGmsh``) with MesoPack's
 properties added (group "MesoPack", :data:`MARK` among them). The FEM workbench meshes it exactly as any
-other: the Gmsh task panel's Apply, ``GmshTools(mesh).create_mesh()``, a macro. :func:`patch` wraps two
-methods of FreeCAD's ``GmshTools`` class; for every other mesh object they do exactly what they did.
+other: the Gmsh task panel's Apply, ``GmshTools(mesh).create_mesh()``, a macro. :func:`patch` wraps
+methods of FreeCAD's ``GmshTools`` class; for every other mesh object they do exactly what they did. The
+.geo is written by ``write_geo`` in FreeCAD 0.20 and 1.x; the mesh is read by ``read_and_set_new_mesh``
+(0.20, and ``create_mesh`` in 1.x) or by ``update_properties`` (the 1.x task panel, which runs Gmsh in a
+QProcess).
 
 For a MesoPack mesh object:
 
@@ -64,11 +67,15 @@ def _rewrite_geo(tools):
     save_all = "0" if getattr(tools, "group_elements", None) else "1"
     block = ("// MesoPack: the mesh also as ASCII .msh, for the validity repair and the quality report\n"
              f"Mesh.Format = 1;\nMesh.MshFileVersion = 2.2;\nMesh.Binary = 0;\nMesh.SaveAll = {save_all};\n"
-             f'Save "{msh}";\n')
-    marker = "Mesh.Format = 2;"
-    if marker not in text:
-        raise MeshError(f"unexpected .geo from FreeCAD's GmshTools (no '{marker}'): {path}")
-    text = text.replace(marker, block + marker, 1)
+             f'Save "{msh}";\nMesh.Format = 10; // back to: by the file extension\n')
+    # before FreeCAD's own save block ("// save", then Save "<name>.unv"), in 0.20 and in 1.x
+    m = re.search(r"^// save\s*$", text, re.M) or re.search(r'^Mesh\.Format = 2;', text, re.M)
+    if m is None:
+        saves = list(re.finditer(r'^Save "', text, re.M))
+        if not saves:
+            raise MeshError(f"unexpected .geo from FreeCAD's GmshTools (no Save line): {path}")
+        m = saves[-1]
+    text = text[:m.start()] + block + text[m.start():]
     with open(path, "w") as f:
         f.write(text)
     try:
@@ -77,9 +84,10 @@ def _rewrite_geo(tools):
         pass
 
 
-def _rewrite_unv_nodes(path, tags, coords):
-    """Replace the coordinates of the nodes ``tags`` in the .unv file (dataset 2411)."""
-    want = {int(t): c for t, c in zip(tags, coords)}
+def _rewrite_unv_nodes(path, tags, coords, old):
+    """Replace the coordinates of the nodes ``tags`` in the .unv file (dataset 2411); ``old`` are the
+    coordinates they must have there now (the .msh and the .unv number the nodes alike: checked)."""
+    want = {int(t): (c, o) for t, c, o in zip(tags, coords, old)}
     with open(path) as f:
         lines = f.readlines()
     i, n = 0, len(lines)
@@ -93,8 +101,12 @@ def _rewrite_unv_nodes(path, tags, coords):
     done = 0
     while i < n - 1 and lines[i].strip() != "-1":
         tag = int(lines[i].split(None, 1)[0])
-        c = want.get(tag)
-        if c is not None:
+        hit = want.get(tag)
+        if hit is not None:
+            c, o = hit
+            was = [float(x.replace("D", "E")) for x in lines[i + 1].split()]
+            if max(abs(a - b) for a, b in zip(was, o)) > 1e-9 * (1.0 + max(abs(x) for x in o)):
+                raise MeshError(f"{path}: node {tag} is not the node of the same number in the .msh")
             lines[i + 1] = "%25.16E%25.16E%25.16E\n" % (c[0], c[1], c[2])
             done += 1
         i += 2
@@ -125,7 +137,7 @@ def _before_read(tools):
         r = tetmesh.repair_curved(nodes, tets)
         moved = np.flatnonzero(np.any(nodes != before, axis=1))
         if len(moved):
-            _rewrite_unv_nodes(tools.temp_file_mesh, tags[moved], nodes[moved])
+            _rewrite_unv_nodes(tools.temp_file_mesh, tags[moved], nodes[moved], before[moved])
         rep["repair"] = r
     s = tetmesh.summary(nodes, tets, phys, names)
     rep.update(s)
@@ -177,35 +189,44 @@ def _cad_volumes(tools):
     return out
 
 
+def _wrap_read(orig_read):
+    def read(self, *args, **kwargs):
+        if not is_mesopack_mesh(self.mesh_obj) or getattr(self, "error", False):
+            return orig_read(self, *args, **kwargs)
+        if not os.path.exists(getattr(self, "temp_file_mesh", "")):
+            return orig_read(self, *args, **kwargs)  # Gmsh failed: FreeCAD reports it
+        rep = _before_read(self)
+        if rep.get("inverted"):
+            _after_read(self, rep)  # stores the report and raises: an invalid mesh is never set
+        result = orig_read(self, *args, **kwargs)
+        _after_read(self, rep)
+        return result
+    read.__doc__ = orig_read.__doc__
+    read._mesopack_original = orig_read
+    return read
+
+
 def patch(gmshtools):
-    """Wrap ``GmshTools.write_geo`` and ``GmshTools.read_and_set_new_mesh`` (idempotent)."""
+    """Wrap ``GmshTools.write_geo`` and the methods that read Gmsh's mesh (idempotent)."""
     cls = getattr(gmshtools, "GmshTools", None)
     if cls is None:
         return False
     if getattr(cls, "_mesopack_patched", False):
         return True
-    orig_write, orig_read = getattr(cls, "write_geo", None), getattr(cls, "read_and_set_new_mesh", None)
-    if not (callable(orig_write) and callable(orig_read)):
+    orig_write = getattr(cls, "write_geo", None)
+    readers = [n for n in ("read_and_set_new_mesh", "update_properties") if callable(getattr(cls, n, None))]
+    if not callable(orig_write) or not readers:
         return False
 
-    def write_geo(self):
-        orig_write(self)
+    def write_geo(self, *args, **kwargs):
+        result = orig_write(self, *args, **kwargs)
         if is_mesopack_mesh(self.mesh_obj):
             _rewrite_geo(self)
-
-    def read_and_set_new_mesh(self):
-        if not is_mesopack_mesh(self.mesh_obj) or getattr(self, "error", False):
-            return orig_read(self)
-        rep = _before_read(self)
-        if rep.get("inverted"):
-            _after_read(self, rep)  # stores the report and raises: an invalid mesh is never set
-        orig_read(self)
-        _after_read(self, rep)
-        return None
+        return result
 
     write_geo.__doc__ = orig_write.__doc__
-    read_and_set_new_mesh.__doc__ = orig_read.__doc__
     cls.write_geo = write_geo
-    cls.read_and_set_new_mesh = read_and_set_new_mesh
+    for n in readers:
+        setattr(cls, n, _wrap_read(getattr(cls, n)))
     cls._mesopack_patched = True
     return True

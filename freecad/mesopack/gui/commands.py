@@ -97,8 +97,9 @@ def run_with_progress(obj, title=None):
     try:
         runner.run_recorded(obj, progress, cancel)
     except BaseException as e:  # noqa: BLE001
+        cancelled = type(e).__name__ == "PackCancelled" or state["cancel"]  # (closing emits canceled())
         dlg.close()
-        if type(e).__name__ == "PackCancelled" or state["cancel"]:
+        if cancelled:
             FreeCAD.Console.PrintMessage("MesoPack: " + tr("cancelled; the document is unchanged.") + "\n")
             return False
         _message(tr("MesoPack"), tr("The run failed, the document is unchanged:") + " " + _one_line(e))
@@ -244,8 +245,9 @@ def _analysis_of(o):
     for p in o.InList:
         if p.isDerivedFrom("Fem::FemAnalysis"):
             return p
-    for p in o.InList:  # a mesh group or region: member of the mesh object
-        if _is_gmsh_mesh(p):
+    for p in o.InList:  # a mesh group or region: member of the mesh object (not the shape it meshes)
+        if _is_gmsh_mesh(p) and (o in list(getattr(p, "MeshGroupList", []) or []) or
+                                 o in list(getattr(p, "MeshRegionList", []) or [])):
             for q in p.InList:
                 if q.isDerivedFrom("Fem::FemAnalysis"):
                     return q
@@ -351,14 +353,16 @@ def mesh_with_progress(target, size=None):
         return state["cancel"]
 
     before = {o.Name for o in doc.Objects}
+    undo_before = list(doc.UndoNames)
     analyses_before = {o.Name for o in _analyses(doc)}
     try:
         res = api.mesh(target, size=size, progress=progress, cancel=cancel)
     except BaseException as e:  # noqa: BLE001
+        cancelled = _is_cancel(e) or state["cancel"]  # before close(): QProgressDialog emits canceled() then
         dlg.close()
         dlg.deleteLater()
-        _remove_new(doc, before)
-        if _is_cancel(e) or state["cancel"]:
+        _roll_back(doc, before, undo_before)
+        if cancelled:
             FreeCAD.Console.PrintMessage("MesoPack: " + tr("meshing cancelled; the mesh is unchanged.") + "\n")
         else:
             _message(tr("MesoPack"), tr("Meshing failed, the mesh is unchanged:") + " " + _one_line(e))
@@ -418,9 +422,21 @@ def _record_done(api, line, result):
             api.mesh = saved
 
 
-def _remove_new(doc, before):
-    """Remove objects a failed or cancelled call left behind (nothing is recorded, so nothing may remain)."""
+def _roll_back(doc, before, undo_before):
+    """Take back what a failed or cancelled call left behind (nothing is recorded, so nothing may remain):
+    the transactions it committed (e.g. the analysis ``api.mesh`` makes first) are undone, and objects added
+    outside a transaction are removed."""
     new = [o.Name for o in doc.Objects if o.Name not in before]
+    undo_now = list(doc.UndoNames)
+    added = len(undo_now) - len(undo_before)
+    if new and added > 0 and undo_now[added:] == undo_before:
+        FreeCAD.Console.PrintLog(f"MesoPack: undoing {undo_now[:added]} of the cancelled/failed mesh\n")
+        try:
+            for _ in range(added):
+                doc.undo()
+        except Exception as e:  # noqa: BLE001
+            FreeCAD.Console.PrintWarning(f"MesoPack: cannot undo: {_one_line(e)}\n")
+        new = [o.Name for o in doc.Objects if o.Name not in before]
     if not new:
         return
     FreeCAD.Console.PrintLog(f"MesoPack: removing {new} left by the cancelled/failed mesh\n")
