@@ -67,7 +67,8 @@ def test_init_hook_patches_fem_in_fresh_freecadcmd(tmp_path, fc_run):
     script = tmp_path / "hook.py"
     script.write_text(
         "import sys\n"
-        "assert not any(k.startswith('freecad.mesopack.fem.') and k != 'freecad.mesopack.fem.fastrefs' "
+        "light = {'freecad.mesopack.fem.fastrefs', 'freecad.mesopack.fem.sizing', 'freecad.mesopack.fem.gmshpatch'}\n"
+        "assert not any(k.startswith('freecad.mesopack.fem.') and k not in light "
         "for k in sys.modules), sorted(k for k in sys.modules if 'mesopack' in k)\n"
         "from femtools import geomtools\n"
         "from femmesh import gmshtools\n"
@@ -97,6 +98,11 @@ def test_analysis_members(built):
     assert mesh.MesoPackEstimate == api.estimate_mesh(meso)["elements"] > 0
     with pytest.raises(ValueError, match="unknown mesh size"):
         api.make_fem_analysis(meso, size="huge")
+    # the property editor: a named setting applies itself, a hand-edited size makes it "custom"
+    mesh.MesoPackSize = "fine"
+    assert mesh.MeshSizeFromCurvature == 18 and mesh.MesoPackEstimate > api.estimate_mesh(meso, "coarse")["elements"]
+    mesh.MeshSizeFromCurvature = 9
+    assert mesh.MesoPackSize == "custom" and mesh.MesoPackEstimate == api.estimate_mesh(meso)["elements"]
 
 
 def test_fem_create_mesh_repairs_and_reports(built, tmp_path):

@@ -869,6 +869,8 @@ def test_mesh_command():
     check(seen.get("modality") == int(QtCore.Qt.WindowModal), f"dialog modality {seen.get('modality')}")
     check("estimate" in seen.get("label", ""), f"no estimate in the dialog label: {seen.get('label')!r}")
     check(gap_gmsh < 0.5, f"the event loop stopped for {gap_gmsh:.2f} s while Gmsh ran")
+    # the whole command on this small structure: reading, checking and repairing run in a worker thread
+    check(gap_all < 0.5, f"the event loop stopped for {gap_all:.2f} s during the mesh command")
     new_console = console_text()[len(console_before):]
     line = "api.mesh(FreeCAD.getDocument('GuiMesh').getObject(%r))" % meso.Name
     check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")

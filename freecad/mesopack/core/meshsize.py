@@ -11,9 +11,10 @@ The size model (what Gmsh is told, see ``fem.sizing``):
 :func:`estimate_elements` integrates that size over every aggregate surface (the exact curvature of each
 ellipsoid) to get the number of surface triangles T, and counts tetrahedra as ``K_TRI * T`` (the layers of
 tetrahedra on both sides of each interface triangle) plus ``K_BULK * V_matrix / max_size^3`` (the matrix
-away from the interfaces). The two constants were fitted on Gmsh meshes of Example 5.1's mix in a 40 mm cube
-at curvature 0, 6, 8 and 12 (first order; second order has the same tetrahedra); ``bench/bench_mesh.py``
-prints estimate and count side by side for the paper's examples. Expect it within about +-30 %.
+away from the interfaces). The two constants were fitted (relative least squares) on Gmsh 4.8 meshes of
+Example 5.1's mix in a 40 mm cube at curvature 0, 6, 8 and 12 and of Example 5.2 at curvature 6, all with
+max_size 5 mm (second order has the same tetrahedra as first order); the fit is within -20 % / +32 % of
+those counts. ``bench/bench_mesh.py`` prints estimate and count side by side for the paper's examples.
 """
 
 from __future__ import annotations
@@ -23,9 +24,9 @@ import numpy as np
 __all__ = ["surface_triangles", "estimate_elements", "K_TRI", "K_BULK"]
 
 #: tetrahedra per surface triangle (fitted, see the module docstring)
-K_TRI = 6.2
+K_TRI = 6.8
 #: tetrahedra per max_size^3 of matrix volume (fitted; a regular tetrahedron of edge h has h^3 / 8.5)
-K_BULK = 44.0
+K_BULK = 15.0
 
 _NT, _NP = 24, 48
 

@@ -66,15 +66,26 @@ def _setup():
 _GRADS, _TO_BERNSTEIN = _setup()
 
 
+def _det3(j):
+    """Determinants of (..., 3, 3) matrices (explicit: much faster than LU for many small matrices)."""
+    return (j[..., 0, 0] * (j[..., 1, 1] * j[..., 2, 2] - j[..., 1, 2] * j[..., 2, 1])
+            - j[..., 0, 1] * (j[..., 1, 0] * j[..., 2, 2] - j[..., 1, 2] * j[..., 2, 0])
+            + j[..., 0, 2] * (j[..., 1, 0] * j[..., 2, 1] - j[..., 1, 1] * j[..., 2, 0]))
+
+
+def _jacobians(q, grads):
+    """d x / d(r, s, t) of elements q (m, 10, 3) at points with shape gradients grads (..., 10, 3)."""
+    g = grads.reshape(-1, 10, 3)
+    jac = np.matmul(q.transpose(0, 2, 1)[:, None], g[None])  # (m, points, 3, 3)
+    return jac.reshape((len(q),) + grads.shape[:-2] + (3, 3))
+
+
 def jacobian_bernstein(p):
     """Bernstein coefficients of det J of quadratic tetrahedra. p: (n, 10, 3). Returns (n, 20)."""
     p = np.asarray(p, dtype=float)
     out = np.empty((len(p), 20))
     for s in range(0, len(p), _CHUNK):
-        q = p[s:s + _CHUNK]
-        jac = np.einsum("enx,pnk->epxk", q, _GRADS)  # (m, 20, 3, 3): d x / d(r,s,t)
-        det = np.linalg.det(jac)
-        out[s:s + _CHUNK] = det @ _TO_BERNSTEIN.T
+        out[s:s + _CHUNK] = _det3(_jacobians(p[s:s + _CHUNK], _GRADS)) @ _TO_BERNSTEIN.T
     return out
 
 
@@ -123,13 +134,13 @@ def _min_bernstein(p, depth):
     step = max(1, _CHUNK // (20 * len(g)))
     for s in range(0, len(p), step):
         q = p[s:s + step]
-        det = np.linalg.det(np.einsum("enx,spnk->espxk", q, g))  # (m, sub, 20)
+        det = _det3(_jacobians(q, g))  # (m, sub, 20)
         bmin[s:s + step] = (det @ _TO_BERNSTEIN.T).min(axis=(1, 2))
         smin[s:s + step] = det.min(axis=(1, 2))
     return bmin, smin
 
 
-def invalid(p, sign=1.0, rel_tol=1e-9, depth=2):
+def invalid(p, sign=1.0, rel_tol=1e-9, depth=2, bernstein=None):
     """(n,) bool: elements whose Jacobian is not proved of ``sign`` everywhere, or whose corner tetrahedron is
     flat or of the wrong sign. The proof is the Bernstein bound, sharpened by subdividing the element (up to
     ``depth`` times) where the bound of the whole element is not conclusive."""
@@ -139,7 +150,8 @@ def invalid(p, sign=1.0, rel_tol=1e-9, depth=2):
     bad = v <= rel_tol * scale
     if p.shape[1] == 10:
         tol = rel_tol * 6.0 * scale
-        unsure = (jacobian_bernstein(p) * sign).min(axis=1) <= tol
+        b = jacobian_bernstein(p) if bernstein is None else bernstein
+        unsure = (b * sign).min(axis=1) <= tol
         for level in range(1, depth + 1):
             idx = np.flatnonzero(unsure & ~bad)
             if not len(idx):
@@ -269,11 +281,12 @@ def summary(nodes, tets, phases=None, names=None):
     "volume", "phases": {name: {"elements", "volume"}}}."""
     tets = np.asarray(tets)
     p = nodes[tets]
-    vol = element_volumes(p)
+    b = jacobian_bernstein(p) if tets.shape[1] == 10 else None
+    vol = b.mean(axis=1) / 6.0 if b is not None else linear_volumes(p)
     sign = 1.0 if (vol > 0).sum() >= (vol < 0).sum() else -1.0
     g = gamma(p)
     out = {"elements": int(len(tets)), "nodes": int(len(np.unique(tets))), "order": 2 if tets.shape[1] == 10 else 1,
-           "inverted": int(invalid(p, sign).sum()),
+           "inverted": int(invalid(p, sign, bernstein=b).sum()),
            "gamma_min": float(g.min()) if len(g) else 0.0, "gamma_mean": float(g.mean()) if len(g) else 0.0,
            "volume": float(np.abs(vol).sum()), "phases": {}}
     if phases is not None:
@@ -284,6 +297,18 @@ def summary(nodes, tets, phases=None, names=None):
             out["phases"][name] = {"elements": int(sel.sum()), "volume": float(np.abs(vol[sel]).sum()),
                                    "gamma_min": float(g[sel].min())}
     return out
+
+
+def _numbers(body, dtype, chunk=1 << 20):
+    """All whitespace-separated numbers of ``body`` (bytes), parsed in slices of about ``chunk`` bytes (each
+    slice is one short call, so a thread reading a large file lets the others run in between)."""
+    parts, start, n = [], 0, len(body)
+    while start < n:
+        end = body.find(b"\n", min(start + chunk, n))
+        end = n if end < 0 else end + 1
+        parts.append(np.array(body[start:end].split(), dtype=dtype))
+        start = end
+    return np.concatenate(parts) if parts else np.zeros(0, dtype=dtype)
 
 
 def read_msh2_tets(path, names=False):
@@ -304,19 +329,35 @@ def read_msh2_tets(path, names=False):
         return int(data[a:head]), data[head + 1:b]
 
     n_nodes, body = section("Nodes")
-    arr = np.array(body.split(), dtype=float).reshape(n_nodes, 4)
+    arr = _numbers(body, float).reshape(n_nodes, 4)
     tags = arr[:, 0].astype(np.int64)
     nodes = arr[:, 1:].copy()
     index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
     index[tags] = np.arange(len(tags))
-    _, body = section("Elements")
+    n_el, body = section("Elements")
     tets, phys = [], []
-    for kind, nn in ((4, 4), (11, 10)):
-        rows = [line.split() for line in body.splitlines() if line.split()[1:2] == [str(kind).encode()]]
-        if not rows:
+    tokens = _numbers(body, np.int64)
+    if n_el and len(tokens) % n_el == 0 and len(tokens) // n_el >= 4:
+        a = tokens.reshape(n_el, -1)  # one element type and tag count (Mesh.SaveAll = 0 on volumes): vectorised
+        if not (np.all(a[:, 1] == a[0, 1]) and np.all(a[:, 2] == a[0, 2])):
+            a = None
+    else:
+        a = None
+    if a is not None:
+        blocks = [a]
+    else:  # mixed element types: line by line
+        rows = [ln.split() for ln in body.splitlines() if ln.split()[1:2] in ([b"4"], [b"11"])]
+        by = {}
+        for r in rows:
+            by.setdefault(len(r), []).append(r)
+        blocks = [np.array(v, dtype=np.int64) for v in by.values()]
+    for a in blocks:
+        if not len(a):
             continue
-        ntag = int(rows[0][2])
-        a = np.array(rows, dtype=np.int64)
+        kind, ntag = int(a[0, 1]), int(a[0, 2])
+        nn = {4: 4, 11: 10}.get(kind)
+        if nn is None:
+            continue
         tets.append(index[a[:, 3 + ntag:3 + ntag + nn]])
         phys.append(a[:, 3] if ntag else np.zeros(len(a), dtype=np.int64))
     pnames = {}

@@ -1,11 +1,18 @@
 """FEM helpers: ``make_fem_analysis`` (Analysis, Gmsh mesh, groups, materials, solver) and Gmsh meshing.
 
-Importing this package makes FreeCAD's FEM tools resolve references in linear time (:mod:`.fastrefs`).
+Importing this package (MesoPack's ``Init.py`` does) makes FreeCAD's FEM tools resolve references in linear
+time (:mod:`.fastrefs`) and keeps the named mesh-size setting of MesoPack mesh objects in step with their
+size properties (:mod:`.sizing`).
 """
 
 from . import fastrefs as _fastrefs
 
 _fastrefs.install_import_hook()
+try:  # the named mesh-size setting follows edits in the property editor (fem.sizing)
+    from .sizing import install_observer as _install_observer
+    _install_observer()
+except Exception:  # noqa: BLE001 - never break an import (e.g. at FreeCAD's start-up)
+    pass
 
 
 def make_fem_analysis(meso_obj, **kw):

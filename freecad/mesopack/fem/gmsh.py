@@ -135,6 +135,45 @@ def _run_gmsh(tools, progress, cancel, poll=0.2):
     return error
 
 
+def _read_polled(tools, mesh_obj, progress, cancel, poll=0.1):
+    """Check, repair and read Gmsh's mesh in a worker thread (numpy and FreeCAD's reader: no document
+    access) while this thread keeps calling ``progress``; then set it on the mesh object here."""
+    import Fem
+
+    from .gmshpatch import finish_read, prepare_read
+    box = {}
+
+    def work():
+        try:
+            if is_mesopack_mesh(mesh_obj):
+                box["rep"] = prepare_read(tools)
+            if not box.get("rep", {}).get("inverted"):
+                box["mesh"] = Fem.read(tools.temp_file_mesh)
+        except BaseException as e:  # noqa: BLE001 - handed to the caller below
+            box["error"] = e
+
+    if not os.path.exists(getattr(tools, "temp_file_mesh", "")):
+        raise MeshError("Gmsh wrote no mesh (see its log)")
+    worker = threading.Thread(target=work, name="MesoPack mesh reader", daemon=True)
+    worker.start()
+    t0 = time.perf_counter()
+    cancelled = False
+    while worker.is_alive():
+        if progress:
+            progress(0.92, f"checking and reading the mesh ({time.perf_counter() - t0:.0f} s)")
+        if cancel is not None and not cancelled and cancel():
+            cancelled = True  # the reader cannot be interrupted: its result is dropped
+        worker.join(poll)
+    if cancelled:
+        raise MeshCancelled("meshing cancelled")
+    if "error" in box:
+        raise box["error"]
+    if is_mesopack_mesh(mesh_obj):
+        finish_read(tools, box["rep"], box.get("mesh"))
+    else:
+        mesh_obj.FemMesh = box["mesh"]
+
+
 def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=False, **size_kw):
     """Mesh an analysis made by ``make_fem_analysis`` (or its Gmsh mesh object) with Gmsh.
 
@@ -150,7 +189,7 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
 
     Returns
     -------
-    dict: ``time`` and ``times`` (s, per stage), ``nodes``, ``elements``, ``volumes``, ``tetras``, ``groups``
+    dict: ``analysis`` and ``mesh_object`` (names), ``time`` and ``times`` (s, per stage), ``nodes``, ``elements``, ``volumes``, ``tetras``, ``groups``
     ({name: elements}), ``log`` (Gmsh's stderr), ``gmsh`` (:func:`parse_gmsh_log`), ``geo`` (path), and for
     a MesoPack mesh object its report (``phases`` with mesh and CAD volumes, ``inverted``, ``gamma_min``,
     ``gamma_mean``, ``repair``). Raises :class:`MeshError` (no mesh, invalid elements, stale references) and
@@ -184,14 +223,13 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
     times["gmsh"] = time.perf_counter() - t
     if cancel is not None and cancel():
         raise MeshCancelled("meshing cancelled")
-    if progress:
-        progress(0.92, "reading the mesh")
     t = time.perf_counter()
-    tools.read_and_set_new_mesh()
+    _read_polled(tools, mesh_obj, progress, cancel)
     times["read"] = time.perf_counter() - t
     fm = mesh_obj.FemMesh
     groups = {fm.getGroupName(g): len(fm.getGroupElements(g)) for g in fm.Groups}
-    res = {"nodes": fm.NodeCount, "elements": fm.VolumeCount, "volumes": fm.VolumeCount,
+    res = {"analysis": analysis.Name if analysis is not None else None, "mesh_object": mesh_obj.Name,
+           "nodes": fm.NodeCount, "elements": fm.VolumeCount, "volumes": fm.VolumeCount,
            "tetras": fm.TetraCount, "groups": groups, "log": log or "", "gmsh": parse_gmsh_log(log or ""),
            "geo": getattr(tools, "temp_file_geo", "")}
     if fm.VolumeCount == 0:

@@ -30,7 +30,7 @@ import os
 import re
 import time
 
-__all__ = ["MARK", "MeshError", "is_mesopack_mesh", "patch", "report"]
+__all__ = ["MARK", "MeshError", "is_mesopack_mesh", "patch", "report", "prepare_read", "finish_read"]
 
 #: the property that marks a MesoPack Gmsh mesh object
 MARK = "MesoPackSize"
@@ -143,6 +143,20 @@ def _before_read(tools):
     rep.update(s)
     rep["check_time"] = time.perf_counter() - t0
     return rep
+
+
+def prepare_read(tools):
+    """The work before FreeCAD reads the mesh (repair, report): files only, safe in a worker thread."""
+    return _before_read(tools)
+
+
+def finish_read(tools, rep, fem_mesh):
+    """Set ``fem_mesh`` (FreeCAD's ``Fem.read`` of the repaired ``.unv``) on the mesh object and store the
+    report; raises :class:`MeshError` without setting anything when an element is invalid."""
+    if rep.get("inverted"):
+        _after_read(tools, rep)  # raises
+    tools.mesh_obj.FemMesh = fem_mesh
+    _after_read(tools, rep)
 
 
 def _after_read(tools, rep):

@@ -22,7 +22,8 @@ from __future__ import annotations
 
 from .gmshpatch import MARK
 
-__all__ = ["PRESETS", "SETTINGS", "resolve", "apply_size", "add_properties", "estimate", "current"]
+__all__ = ["PRESETS", "SETTINGS", "resolve", "apply_size", "add_properties", "estimate", "current",
+           "install_observer"]
 
 PRESETS = {"coarse": {"curvature": 6}, "default": {"curvature": 12}, "fine": {"curvature": 18}}
 SETTINGS = ["coarse", "default", "fine", "custom"]
@@ -81,6 +82,7 @@ def _add(obj, ptype, name, doc, mode=0):
 
 def add_properties(mesh_obj):
     """Add MesoPack's properties to a Gmsh mesh object (idempotent): it then is a MesoPack mesh object."""
+    install_observer()
     _add(mesh_obj, "App::PropertyEnumeration", MARK, "Named mesh-size setting (coarse, default, fine; custom)")
     if list(mesh_obj.getEnumerationsOfProperty(MARK) or []) != SETTINGS:
         mesh_obj.__setattr__(MARK, SETTINGS)
@@ -145,3 +147,57 @@ def estimate(mesh_obj, meso_obj=None):
         mesh_obj.MesoPackEstimate = int(min(e["elements"], 2 ** 31 - 1))
     e["setting"] = s
     return e
+
+
+class _SizeObserver:
+    """Keeps a MesoPack mesh object's named setting and FreeCAD's own size properties in step: choosing
+    coarse/default/fine in ``MesoPackSize`` (the property editor) applies that setting; changing one of the
+    size properties by hand makes it "custom" (unless the values are those of the named setting)."""
+
+    WATCH = ("MeshSizeFromCurvature", "CharacteristicLengthMax", "CharacteristicLengthMin", "ElementOrder",
+             "SecondOrderLinear")
+
+    def __init__(self):
+        self.busy = False
+
+    def slotChangedObject(self, obj, prop):  # noqa: N802 - FreeCAD API
+        if self.busy or (prop != MARK and prop not in self.WATCH):
+            return
+        try:
+            if MARK not in obj.PropertiesList or "Restore" in obj.State or obj.Document.Restoring:
+                return
+        except Exception:  # noqa: BLE001
+            return
+        self.busy = True
+        try:
+            name = str(getattr(obj, MARK))
+            if prop == MARK:
+                if name in PRESETS:
+                    apply_size(obj, name)
+            elif name in PRESETS:
+                want = resolve(name, _mesostructure_of(obj))
+                have = current(obj)
+                if any(have[k] != want[k] for k in ("curvature", "max_size", "min_size", "order", "curved")):
+                    setattr(obj, MARK, "custom")
+            try:
+                estimate(obj)
+            except Exception:  # noqa: BLE001 - no packing to estimate from: leave the estimate
+                pass
+        except Exception as e:  # noqa: BLE001 - an observer must never break an edit
+            import FreeCAD
+            FreeCAD.Console.PrintWarning(f"MesoPack: mesh size of {obj.Label} not updated: {e}\n")
+        finally:
+            self.busy = False
+
+
+_OBSERVER = None
+
+
+def install_observer():
+    """Register the document observer (once per session)."""
+    global _OBSERVER
+    if _OBSERVER is None:
+        import FreeCAD
+        _OBSERVER = _SizeObserver()
+        FreeCAD.addDocumentObserver(_OBSERVER)
+    return _OBSERVER
