@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import os
 
-__all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "estimate_mesh", "export", "load_mix"]
+__all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "estimate_mesh", "solve_elastic", "export", "load_mix"]
 
 
 def load_mix(mix):
@@ -169,6 +169,66 @@ def estimate_mesh(target, size=None, **kw):
     e = estimate_elements(m.semi_axes, float(m.size.prod()), s["curvature"], s["min_size"], s["max_size"])
     e["setting"] = s
     return e
+
+
+def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
+                  size=None, progress=None, cancel=None, work_dir=None):
+    """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
+    ``nu``, ``C`` (6x6 list for ``bc="kubc"``, else None), ``fraction`` (aggregate volume fraction of the
+    mesh), ``elements``, ``times`` (s per stage).
+
+    ``bc``: "uniaxial" (fixed base, prescribed top displacement ``strain * Lz``, free sides, minimal
+    restraints: apparent modulus) or "kubc" (u = eps . x on the whole boundary, six load cases: apparent
+    stiffness tensor and its isotropic fit). ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
+    analysis' material cards. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
+    with that setting. See :mod:`freecad.mesopack.fem.elastic`."""
+    import time
+    from FreeCAD import Units
+
+    from .fem.analysis import gmsh_mesh_of
+    from .fem.elastic import ElasticError, solve
+    from .fem.gmshpatch import mesh_arrays, report
+    obj = _meso_obj(meso)
+    times = {}
+    t = time.perf_counter()
+    an = _analysis_for(obj)
+    mesh_obj = gmsh_mesh_of(an)
+    arrays = mesh_arrays(mesh_obj)
+    if arrays is None or characteristic_length or size is not None:
+        kw = {"characteristic_length": characteristic_length} if characteristic_length else {}
+        mesh(an, size=size, progress=progress, cancel=cancel, **kw)
+        arrays = mesh_arrays(mesh_obj)
+        if arrays is None:
+            raise ElasticError(f"{mesh_obj.Label}: no mesh arrays after meshing")
+    times["mesh"] = time.perf_counter() - t
+    roles = {g.Name: getattr(g, "MesoPackRole", "") for g in mesh_obj.MeshGroupList}
+    cards = {getattr(o, "MesoPackRole", ""): o.Material for o in an.Group if hasattr(o, "MesoPackRole")
+             and hasattr(o, "Material")}
+    override = {"matrix": mortar, "aggregates": aggregate}
+    materials = {}
+    for name in set(arrays["names"].values()):
+        role = roles.get(name)
+        if role not in ("matrix", "aggregates"):
+            raise ElasticError(f"mesh group {name} is not a MesoPack phase group (matrix or aggregates)")
+        if override.get(role):
+            m = override[role]
+            materials[name] = (float(m["E"]), float(m["nu"]))
+        else:
+            card = cards.get(role)
+            if card is None:
+                raise ElasticError(f"{an.Label} has no material for the {role}")
+            materials[name] = (Units.Quantity(card["YoungsModulus"]).getValueAs("MPa").Value,
+                               float(card["PoissonRatio"]))
+    m = obj.Proxy.mesostructure(obj)
+    res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir, progress=progress,
+                cancel=cancel)
+    rep = report(mesh_obj)
+    agg = sum(v["volume"] for k, v in rep.get("phases", {}).items() if roles.get(k) == "aggregates")
+    res["fraction"] = float(agg / float(m.size.prod()))
+    res["elements"] = int(len(arrays["tets"]))
+    res["materials"] = {roles[k]: {"E": v[0], "nu": v[1]} for k, v in materials.items()}
+    res["times"] = dict(times, **res["times"])
+    return res
 
 
 def export(meso, path):

@@ -204,3 +204,17 @@ def test_rebuild_updates_references_and_empties_mesh(doc, tmp_path):
     doc.removeObject(user.Name)
     res = api.mesh(an)
     assert res["elements"] > 0 and sum(res["groups"].values()) == res["elements"]
+
+
+def test_recompute_keeps_references(built):
+    """A recompute that rebuilds the same shapes leaves the references as they were (FreeCAD 1.x marks the
+    references of a reassigned shape missing, "?Solid2") and the analysis still meshes."""
+    meso, m = built
+    an = api.make_fem_analysis(meso, characteristic_length=15, order="1st")
+    mesh = gmsh_mesh_of(an)
+    owners = [o for o in an.Group if hasattr(o, "MesoPackRole")] + list(mesh.MeshGroupList)
+    before = [list(o.References) for o in owners]
+    meso.touch()
+    meso.Document.recompute()
+    assert [list(o.References) for o in owners] == before
+    assert api.mesh(an)["elements"] > 0

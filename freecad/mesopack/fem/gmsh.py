@@ -63,13 +63,18 @@ def check_references(mesh_obj):
             if ref_obj is None or ref_obj.Shape.isNull():
                 continue
             for sub in subs:
-                kind, number = _split(str(sub))
+                # FreeCAD 1.x prefixes "?" to a reference whose element it lost when the shape changed
+                missing = str(sub).startswith("?")
+                kind, number = _split(str(sub).lstrip("?"))
                 if kind is None:
                     continue
                 n = len(subshapes(ref_obj.Shape, _TYPES[kind]))
                 if number > n:
                     raise MeshError(f"{o.Label} references {ref_obj.Label}.{sub}, which does not exist "
                                     f"({ref_obj.Label} has {n} {_TYPES[kind].lower()}): the analysis is stale")
+                if missing:
+                    raise MeshError(f"{o.Label} references {ref_obj.Label}.{sub}, which FreeCAD marks missing "
+                                    f"(the shape was rebuilt): the analysis is stale")
 
 
 def _resolve(target):

@@ -30,7 +30,8 @@ import os
 import re
 import time
 
-__all__ = ["MARK", "MeshError", "is_mesopack_mesh", "patch", "report", "prepare_read", "finish_read"]
+__all__ = ["MARK", "MeshError", "is_mesopack_mesh", "patch", "report", "prepare_read", "finish_read",
+           "mesh_arrays"]
 
 #: the property that marks a MesoPack Gmsh mesh object
 MARK = "MesoPackSize"
@@ -141,8 +142,29 @@ def _before_read(tools):
         rep["repair"] = r
     s = tetmesh.summary(nodes, tets, phys, names)
     rep.update(s)
+    # the mesh as arrays (repaired coordinates, Gmsh node order), for MesoPack's own solver input
+    arrays = os.path.splitext(msh)[0] + "_arrays.npz"
+    np.savez(arrays, tags=tags, nodes=nodes, tets=tets, phys=phys,
+             names=np.array(json.dumps({str(k): v for k, v in names.items()})))
+    rep["arrays"] = arrays
     rep["check_time"] = time.perf_counter() - t0
     return rep
+
+
+def mesh_arrays(mesh_obj):
+    """The last mesh of a MesoPack mesh object as arrays: dict ``tags`` (m,), ``nodes`` (m, 3), ``tets``
+    (n, 4 | 10) indices (Gmsh order), ``phys`` (n,), ``names`` {phys: group name}; None when it is not
+    available (no mesh, or its files are gone)."""
+    import numpy as np
+    path = report(mesh_obj).get("arrays")
+    if not path or not os.path.exists(path) or mesh_obj.FemMesh.VolumeCount == 0:
+        return None
+    with np.load(path) as z:
+        out = {k: z[k] for k in ("tags", "nodes", "tets", "phys")}
+        out["names"] = {int(k): v for k, v in json.loads(str(z["names"])).items()}
+    if len(out["tets"]) != mesh_obj.FemMesh.VolumeCount:
+        return None
+    return out
 
 
 def prepare_read(tools):

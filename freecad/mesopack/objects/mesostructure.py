@@ -477,7 +477,10 @@ def _update_outputs(obj, geo, create=True):
             group.append(o)
         shape = _output_shape(geo, role, sieve)
         old_id = getattr(o, "PackingId", "")
-        o.Shape = shape
+        if not o.Shape.isSame(shape):
+            # FreeCAD 1.x re-maps the element names of every shape assigned, which marks the references of the
+            # FEM objects to it missing ("?Solid2"): assign only a shape that really changed
+            o.Shape = shape
         o.Count = len(shape.Solids)
         if "PackingId" not in o.PropertiesList:
             _add(o, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
@@ -542,8 +545,9 @@ def follow_fem_compound(fem_obj):
             o.References = others + ([(fem_obj, names)] if names else [])
             out["updated"].append(o.Name)
             continue
-        missing = [sub for r in refs if r[0] == fem_obj for sub in r[1]
-                   if str(sub).startswith("Solid") and str(sub)[5:].isdigit() and int(str(sub)[5:]) > n]
+        # FreeCAD 1.x marks a reference whose element it lost "?Solid7"
+        missing = [sub for r in refs if r[0] == fem_obj for sub in r[1] if str(sub).startswith("?") or (
+                   str(sub).startswith("Solid") and str(sub)[5:].isdigit() and int(str(sub)[5:]) > n)]
         if missing:
             out["stale"].append(o.Name)
             FreeCAD.Console.PrintWarning(

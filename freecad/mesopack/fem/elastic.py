@@ -1,0 +1,261 @@
+"""Elastic analyses of a MesoPack mesh with CalculiX: apparent modulus (uniaxial) and the 6x6 stiffness (KUBC).
+
+The input file is written from the mesh arrays that MesoPack keeps of its last Gmsh run (repaired coordinates,
+see :func:`.gmshpatch.mesh_arrays`), one element set per phase (the mesh groups), the phase materials, and
+boundary conditions on the nodes of the six box faces, found by their coordinates (the box faces are planes).
+
+* ``uniaxial``: the base (z = z0) held in z, one base corner in x and y, a second base corner in y (no rigid
+  motion, free contraction); the top (z = z1) displaced by ``strain * Lz``; the sides free. E is the total
+  reaction force on the top over the top area over the strain; nu from the lateral faces' mean displacements
+  (exact face integrals of the nodal displacements over the boundary triangles).
+* ``kubc``: kinematic uniform boundary conditions, six steps: on every boundary node u = eps . x for the six
+  unit strains (times ``strain``). The volume-averaged stress of each step is exact from the boundary reactions,
+  ``sigma_ij = (1 / V) sum_b RF_i x_j`` (equilibrium and the divergence theorem), which gives one column of C.
+
+Units: mm, N, MPa.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import time
+
+import numpy as np
+
+__all__ = ["ElasticError", "solve", "write_inp", "VOIGT", "box_faces", "ccx_binary"]
+
+#: Voigt order with engineering shear strains
+VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
+#: Abaqus/CalculiX C3D10 node order from Gmsh's 10-node tetrahedron
+_GMSH_TO_CCX10 = [0, 1, 2, 3, 4, 5, 6, 7, 9, 8]
+
+
+class ElasticError(RuntimeError):
+    """The elastic analysis could not be set up or CalculiX failed (one line naming the reason)."""
+
+
+def ccx_binary():
+    exe = shutil.which("ccx") or shutil.which("ccx_2.20") or shutil.which("calculix")
+    if exe is None:
+        raise ElasticError("CalculiX (ccx) not found: install it (Debian: calculix-ccx)")
+    return exe
+
+
+def box_faces(nodes, origin, size, tol=None):
+    """Node indices on each box face: {"x0", "x1", "y0", "y1", "z0", "z1"}."""
+    origin, size = np.asarray(origin, float), np.asarray(size, float)
+    tol = 1e-6 * float(size.max()) if tol is None else tol
+    out = {}
+    for k, ax in enumerate("xyz"):
+        out[ax + "0"] = np.flatnonzero(np.abs(nodes[:, k] - origin[k]) <= tol)
+        out[ax + "1"] = np.flatnonzero(np.abs(nodes[:, k] - origin[k] - size[k]) <= tol)
+    return out
+
+
+def _face_triangles(tets, on_face):
+    """Boundary triangles (corner indices, and for quadratic elements the 3 mid-side indices) of the tets
+    whose three corners are all on a face (``on_face``: bool per node)."""
+    faces = ((0, 1, 2), (0, 1, 3), (1, 2, 3), (0, 2, 3))
+    mids = {(0, 1): 4, (1, 2): 5, (0, 2): 6, (0, 3): 7, (2, 3): 8, (1, 3): 9}
+    tri, tmid = [], []
+    for f in faces:
+        sel = on_face[tets[:, list(f)]].all(axis=1)
+        if not sel.any():
+            continue
+        tri.append(tets[sel][:, list(f)])
+        if tets.shape[1] == 10:
+            e = [mids[tuple(sorted(p))] for p in ((f[0], f[1]), (f[1], f[2]), (f[0], f[2]))]
+            tmid.append(tets[sel][:, e])
+    if not tri:
+        return np.zeros((0, 3), int), None
+    return np.concatenate(tri), (np.concatenate(tmid) if tmid else None)
+
+
+def _face_mean(values, nodes, tri, tmid):
+    """Area-weighted mean of a nodal field over triangles: exact for the quadratic field of 6-node triangles
+    (weights 1/3 at the mid-side nodes), for linear triangles the mean of the corners."""
+    area = 0.5 * np.linalg.norm(np.cross(nodes[tri[:, 1]] - nodes[tri[:, 0]], nodes[tri[:, 2]] - nodes[tri[:, 0]]),
+                                axis=1)
+    pts = tmid if tmid is not None else tri
+    return float((area * values[pts].mean(axis=1)).sum() / area.sum())
+
+
+def _set_name(name):
+    s = re.sub(r"[^A-Za-z0-9_]", "_", str(name))[:60]
+    return s if s and s[0].isalpha() else "S" + s
+
+
+def _ids_lines(ids, per=16):
+    ids = list(ids)
+    return "\n".join(", ".join(str(i) for i in ids[k:k + per]) for k in range(0, len(ids), per))
+
+
+def write_inp(path, arrays, materials, origin, size, bc, strain):
+    """Write the CalculiX input. ``materials``: {group name: (E MPa, nu)}. Returns the node sets used."""
+    tags, nodes, tets, phys, names = (arrays[k] for k in ("tags", "nodes", "tets", "phys", "names"))
+    quad = tets.shape[1] == 10
+    faces = box_faces(nodes, origin, size)
+    boundary = np.unique(np.concatenate(list(faces.values())))
+    lines = ["*HEADING", f"MesoPack elastic analysis, bc = {bc}", "*NODE, NSET=NALL"]
+    lines += [f"{t}, {x:.12g}, {y:.12g}, {z:.12g}" for t, (x, y, z) in zip(tags, nodes)]
+    conn = tets[:, _GMSH_TO_CCX10] if quad else tets
+    etype = "C3D10" if quad else "C3D4"
+    eid = np.arange(1, len(tets) + 1)
+    for lab in np.unique(phys):
+        name = names.get(int(lab), f"PHASE{int(lab)}")
+        if name not in materials:
+            raise ElasticError(f"no material for the mesh group {name}")
+        sel = phys == lab
+        lines.append(f"*ELEMENT, TYPE={etype}, ELSET={_set_name(name)}")
+        rows = np.column_stack([eid[sel], tags[conn[sel]]])
+        lines += [", ".join(map(str, r)) for r in rows.tolist()]
+    for lab in np.unique(phys):
+        name = names.get(int(lab), f"PHASE{int(lab)}")
+        e, nu = materials[name]
+        lines += [f"*MATERIAL, NAME=M_{_set_name(name)}"[:80], "*ELASTIC", f"{float(e):.12g}, {float(nu):.12g}",
+                  f"*SOLID SECTION, ELSET={_set_name(name)}, MATERIAL=M_{_set_name(name)}"[:200]]
+    sets = {"NBOUND": boundary}
+    sets.update({"N" + k.upper(): v for k, v in faces.items()})
+    for n, ids in sets.items():
+        lines += [f"*NSET, NSET={n}", _ids_lines(tags[ids])]
+    L = np.asarray(size, float)
+    o = np.asarray(origin, float)
+    if bc == "uniaxial":
+        z0 = faces["z0"]
+        base = nodes[z0]
+        a = z0[np.argmin(np.abs(base[:, 0] - o[0]) + np.abs(base[:, 1] - o[1]))]
+        b = z0[np.argmin(np.abs(base[:, 0] - o[0] - L[0]) + np.abs(base[:, 1] - o[1]))]
+        lines += ["*STEP", "*STATIC", "*BOUNDARY", "NZ0, 3, 3, 0.0", f"{tags[a]}, 1, 2, 0.0", f"{tags[b]}, 2, 2, 0.0",
+                  f"NZ1, 3, 3, {strain * L[2]:.12g}", "*NODE PRINT, NSET=NZ1, TOTALS=ONLY", "RF",
+                  "*NODE PRINT, NSET=NBOUND", "U", "*END STEP"]
+    elif bc == "kubc":
+        x = nodes[boundary] - o - 0.5 * L
+        for col, (i, j) in enumerate(VOIGT):
+            eps = np.zeros((3, 3))
+            eps[i, j] = eps[j, i] = strain if i == j else 0.5 * strain  # engineering shear = strain
+            u = x @ eps.T
+            lines += ["*STEP", "*STATIC", "*BOUNDARY, OP=NEW"]
+            for t, uu in zip(tags[boundary], u):
+                lines += [f"{t}, {d + 1}, {d + 1}, {uu[d]:.12g}" for d in range(3)]
+            lines += ["*NODE PRINT, NSET=NBOUND", "RF", "*END STEP"]
+    else:
+        raise ElasticError(f"unknown boundary condition {bc!r}: use 'uniaxial' or 'kubc' (periodic: not yet)")
+    with open(path, "w") as f:
+        f.write("\n".join(lines) + "\n")
+    return sets
+
+
+def _read_dat_blocks(path, what):
+    """Blocks of a CalculiX .dat file: list of {node tag: (3,)} for "forces" or "displacements"."""
+    key = {"RF": "forces", "U": "displacements"}[what]
+    blocks, cur = [], None
+    with open(path) as f:
+        for line in f:
+            s = line.strip()
+            if not s:
+                continue
+            if s.startswith(key):
+                cur = {}
+                blocks.append(cur)
+                continue
+            if s[0].isalpha():
+                cur = None
+                continue
+            if cur is not None:
+                parts = s.split()
+                if len(parts) == 4:
+                    cur[int(parts[0])] = np.array([float(v) for v in parts[1:]])
+    return blocks
+
+
+def _read_totals(path):
+    out = []
+    with open(path) as f:
+        lines = f.readlines()
+    for k, line in enumerate(lines):
+        if line.strip().startswith("total force"):
+            for nxt in lines[k + 1:k + 4]:
+                parts = nxt.split()
+                if len(parts) == 3:
+                    out.append(np.array([float(v) for v in parts]))
+                    break
+    return out
+
+
+def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=2, progress=None,
+          cancel=None):
+    """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}."""
+    import tempfile
+    work = work_dir or tempfile.mkdtemp(prefix="mesopack_ccx_")
+    os.makedirs(work, exist_ok=True)
+    stem = os.path.join(work, f"elastic_{bc}")
+    times = {}
+    t = time.perf_counter()
+    sets = write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain)
+    times["write_input"] = time.perf_counter() - t
+    env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
+    t = time.perf_counter()
+    proc = subprocess.Popen([ccx_binary(), "-i", os.path.basename(stem)], cwd=work, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, env=env)
+    while proc.poll() is None:
+        if cancel is not None and cancel():
+            proc.kill()
+            proc.wait()
+            raise ElasticError("cancelled")
+        if progress:
+            progress(0.5, f"CalculiX ({time.perf_counter() - t:.0f} s)")
+        time.sleep(0.2)
+    out = proc.stdout.read()
+    times["ccx"] = time.perf_counter() - t
+    with open(stem + ".log", "w") as f:
+        f.write(out)
+    if proc.returncode != 0 or "*ERROR" in out or not os.path.exists(stem + ".dat"):
+        err = [ln for ln in out.splitlines() if "ERROR" in ln] or out.strip().splitlines()[-1:]
+        raise ElasticError(f"CalculiX failed (exit {proc.returncode}): {err[0] if err else ''} (see {stem}.log)")
+    nodes, tags, tets = arrays["nodes"], arrays["tags"], arrays["tets"]
+    index = {int(tg): k for k, tg in enumerate(tags)}
+    L = np.asarray(size, float)
+    volume = float(L.prod())
+    res = {"bc": bc, "strain": strain, "work_dir": work, "inp": stem + ".inp", "times": times}
+    if bc == "uniaxial":
+        total = _read_totals(stem + ".dat")
+        if not total:
+            raise ElasticError(f"no reaction force in {stem}.dat")
+        fz = total[0][2]
+        e_app = fz / (L[0] * L[1]) / strain
+        disp = _read_dat_blocks(stem + ".dat", "U")[0]
+        u = np.zeros((len(nodes), 3))
+        for tg, v in disp.items():
+            u[index[tg]] = v
+        lat = []
+        for k, ax in ((0, "x"), (1, "y")):
+            means = []
+            for side in "01":
+                ids = np.zeros(len(nodes), bool)
+                ids[sets[f"N{ax.upper()}{side}"]] = True
+                tri, tmid = _face_triangles(tets, ids)
+                means.append(_face_mean(u[:, k], nodes, tri, tmid))
+            lat.append((means[1] - means[0]) / L[k])
+        res.update(E=float(e_app), nu=float(-0.5 * (lat[0] + lat[1]) / strain), C=None)
+    else:
+        blocks = _read_dat_blocks(stem + ".dat", "RF")
+        if len(blocks) != 6:
+            raise ElasticError(f"expected 6 load cases in {stem}.dat, found {len(blocks)}")
+        o = np.asarray(origin, float)
+        C = np.zeros((6, 6))
+        for col, block in enumerate(blocks):
+            ids = np.array([index[tg] for tg in block])
+            rf = np.array(list(block.values()))
+            x = nodes[ids] - o - 0.5 * L
+            sig = rf.T @ x / volume
+            sig = 0.5 * (sig + sig.T)
+            C[:, col] = [sig[i, j] for i, j in VOIGT]
+        C /= strain
+        C = 0.5 * (C + C.T)
+        from ..core.micromech import isotropic_fit
+        fit = isotropic_fit(C)
+        res.update(E=float(fit["E"]), nu=float(fit["nu"]), C=C.tolist(), isotropic=fit)
+    return res

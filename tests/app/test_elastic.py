@@ -1,0 +1,70 @@
+"""Elastic analyses with CalculiX on MesoPack meshes: exact on a homogeneous specimen, bounded on composites,
+clear errors."""
+
+import shutil
+
+import pytest
+
+from lattice import lattice
+
+from freecad.mesopack import api
+from freecad.mesopack.fem.elastic import ElasticError
+
+pytestmark = pytest.mark.skipif(shutil.which("ccx") is None, reason="CalculiX (ccx) is not installed")
+
+SAME = {"E": 30000.0, "nu": 0.2}
+
+
+@pytest.fixture
+def meshed(doc, tmp_path):
+    m = lattice(2, seed=5)
+    p = tmp_path / "lat.json"
+    m.save(str(p))
+    meso = api.build(doc, str(p))
+    api.make_fem_analysis(meso, size="coarse", characteristic_length=15)
+    return meso
+
+
+@pytest.mark.parametrize("bc", ["uniaxial", "kubc"])
+def test_homogeneous_specimen_gives_the_material(meshed, bc, tmp_path):
+    """Both phases of the same material: the apparent E and nu are the material's (the mesh, the boundary
+    conditions and the averaging are then exact up to the solver's precision)."""
+    r = api.solve_elastic(meshed, bc=bc, mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / bc))
+    assert r["E"] == pytest.approx(SAME["E"], rel=5e-3)
+    assert r["nu"] == pytest.approx(SAME["nu"], rel=5e-3)
+    assert r["elements"] > 1000 and 0 < r["fraction"] < 0.3
+    if bc == "kubc":
+        import numpy as np
+        from freecad.mesopack.core.micromech import iso_stiffness
+        np.testing.assert_allclose(np.array(r["C"]), iso_stiffness(SAME["E"], SAME["nu"]), atol=1e-3 * SAME["E"])
+
+
+def test_composite_within_bounds(meshed, tmp_path):
+    """Stiffer aggregates: the apparent moduli lie between the Reuss and Voigt averages at the mesh's own
+    fraction (a theorem for these boundary conditions), and close to the Hashin-Shtrikman range (the
+    effective modulus; an apparent one of a small specimen may leave it slightly)."""
+    agg = {"E": 70000.0, "nu": 0.2}
+    mor = {"E": 25000.0, "nu": 0.2}
+    u = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "u"))
+    k = api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "k"))
+    f = u["fraction"]
+    voigt = (1 - f) * mor["E"] + f * agg["E"]
+    reuss = 1 / ((1 - f) / mor["E"] + f / agg["E"])
+    from freecad.mesopack.core.micromech import bulk_shear, hashin_shtrikman
+    hs = hashin_shtrikman(*bulk_shear(mor["E"], mor["nu"]), *bulk_shear(agg["E"], agg["nu"]), f)
+    for r in (u, k):
+        assert reuss < r["E"] < voigt, (r["E"], reuss, voigt)
+        assert 0.99 * hs["E_lower"] < r["E"] < 1.01 * hs["E_upper"], (r["E"], hs)
+    assert k["C"] is not None and u["C"] is None
+
+
+def test_missing_material_is_a_clear_error(meshed, tmp_path):
+    from freecad.mesopack.fem.analysis import find_analysis
+    an = find_analysis(meshed)[-1]
+    for o in list(an.Group):
+        if getattr(o, "MesoPackRole", "") == "aggregates" and hasattr(o, "Material"):
+            an.Document.removeObject(o.Name)
+    with pytest.raises(ElasticError, match="no material for the aggregates"):
+        api.solve_elastic(meshed, bc="uniaxial", work_dir=str(tmp_path / "x"))
+    with pytest.raises(ElasticError, match="unknown boundary condition"):
+        api.solve_elastic(meshed, bc="periodic-ish", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "y"))
