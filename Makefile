@@ -6,7 +6,9 @@ DEBS = freecad python3-numpy python3-scipy python3-matplotlib python3-pytest gms
 MODDIR ?= $(HOME)/.local/share/FreeCAD/Mod
 export PYTHONDONTWRITEBYTECODE = 1
 
-.PHONY: deps install demo test test-core test-app test-gui bench clean
+FC1ROOT ?= /var/cache/mesopack/trixie
+
+.PHONY: deps install demo test test-core test-app test-gui test-fc1 bench clean
 
 # Install the Debian packages that are missing (needs root or sudo; skipped when all are present).
 deps:
@@ -36,7 +38,7 @@ demo: deps install
 	MESOPACK_OUT=$(CURDIR)/$(OUT) $(PYTHON) tests/fc_run.py examples/macro_paper_5_1.FCMacro
 	@echo "results in $(CURDIR)/$(OUT)/"
 
-test: deps install test-core test-app test-gui
+test: deps install test-core test-app test-gui test-fc1
 
 test-core:
 	$(PYTHON) -m pytest -q tests/core
@@ -46,6 +48,14 @@ test-app: install
 
 test-gui:
 	@if [ -x tests/gui/run.sh ]; then tests/gui/run.sh; fi
+
+# The core and app tests again on FreeCAD 1.0: a Debian 13 root made (once, then reused) by tools/fc1root.sh
+# (about 4 minutes and 2 GB the first time; set FC1ROOT to place it elsewhere, SKIP_FC1=1 to skip).
+test-fc1:
+	@if [ -n "$(SKIP_FC1)" ]; then echo "FreeCAD 1.0 tests skipped (SKIP_FC1)"; else \
+	  bash tools/fc1root.sh $(FC1ROOT) && \
+	  echo "== FreeCAD 1.0 (Debian 13 root $(FC1ROOT)): core and app tests" && \
+	  tools/fc1run.sh $(FC1ROOT) env PYTHONDONTWRITEBYTECODE=1 python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning tests/core tests/app; fi
 
 bench: deps
 	$(PYTHON) bench/run_all.py

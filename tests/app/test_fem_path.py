@@ -218,3 +218,31 @@ def test_recompute_keeps_references(built):
     meso.Document.recompute()
     assert [list(o.References) for o in owners] == before
     assert api.mesh(an)["elements"] > 0
+
+
+def test_named_boundaries(built):
+    """The FEM compound names its six box faces and eight corners; the faces are planar, on the box planes,
+    and their areas add up to the box faces'."""
+    from freecad.mesopack.objects.mesostructure import boundary_elements
+    meso, m = built
+    fem = outputs(meso)["fem"]
+    shape = fem.Shape
+    lo, hi = m.origin, m.origin + m.size
+    for a, ax in enumerate("xyz"):
+        for s, plane in (("0", lo[a]), ("1", hi[a])):
+            names = boundary_elements(fem, ax + s)
+            assert names, ax + s
+            faces = [shape.getElement(n) for n in names]
+            area = sum(f.Area for f in faces)
+            other = [m.size[b] for b in range(3) if b != a]
+            assert area == pytest.approx(other[0] * other[1], rel=1e-9)
+            for f in faces:
+                assert all(abs([v.X, v.Y, v.Z][a] - plane) < 1e-9 for v in f.Vertexes)
+                assert f.Surface.__class__.__name__ == "Plane"
+    for i in "01":
+        for j in "01":
+            for k in "01":
+                (v,) = boundary_elements(fem, f"c{i}{j}{k}")
+                p = shape.getElement(v).Point
+                want = [lo[0] if i == "0" else hi[0], lo[1] if j == "0" else hi[1], lo[2] if k == "0" else hi[2]]
+                assert [p.x, p.y, p.z] == pytest.approx(want, abs=1e-9)

@@ -86,21 +86,21 @@ def _scalar(name, x):
 
 def _check_positive(name, a):
     if not np.all(a > 0):
-        raise ValueError(f"{name} must be positive, got {np.min(a)!r}")
+        raise ValueError(f"{name} must be positive, got {float(np.min(a))!r}")
     return a
 
 
 def _check_poisson(name, a):
     if not np.all((a > -1.0) & (a < 0.5)):
         bad = a[(a <= -1.0) | (a >= 0.5)] if a.ndim else a
-        raise ValueError(f"{name} must lie in the open interval (-1, 0.5), got {np.ravel(bad)[0]!r}")
+        raise ValueError(f"{name} must lie in the open interval (-1, 0.5), got {float(np.ravel(bad)[0])!r}")
     return a
 
 
 def _check_fraction(name, a):
     if not np.all((a >= 0.0) & (a <= 1.0)):
         bad = a[(a < 0.0) | (a > 1.0)] if a.ndim else a
-        raise ValueError(f"volume fraction {name} must lie in [0, 1], got {np.ravel(bad)[0]!r}")
+        raise ValueError(f"volume fraction {name} must lie in [0, 1], got {float(np.ravel(bad)[0])!r}")
     return a
 
 
@@ -292,7 +292,7 @@ def isotropic_fit(C):
     K = float(np.sum(_J * Cm)) / 3.0
     G = float(np.sum(_K * Cm)) / 10.0
     if not (K > 0 and G > 0):
-        raise ValueError(f"the isotropic part of C is not positive definite (K = {K!r}, G = {G!r})")
+        raise ValueError(f"the isotropic part of C is not positive definite (K = {float(K)!r}, G = {float(G)!r})")
     norm = np.linalg.norm(Cm)
     aniso = float(np.linalg.norm(Cm - _iso_mandel(K, G)) / norm)
     E, nu = _E_nu(K, G)

@@ -18,6 +18,7 @@ Public entry point: :func:`build_geometry` (returns a :class:`MesoGeometry`).
 
 from __future__ import annotations
 
+import itertools
 import math
 import re
 import time
@@ -30,7 +31,7 @@ import Part
 
 __all__ = [
     "GeometryError", "MesoGeometry", "build_geometry", "unit_sphere", "inclusion_matrix", "make_inclusion",
-    "make_box", "periodic_copies", "shared_face_count",
+    "make_box", "periodic_copies", "shared_face_count", "boundary_names",
 ]
 
 #: absolute length tolerance (mm) below which an inclusion is taken as not crossing a box face
@@ -378,3 +379,34 @@ def shared_face_count(a, b):
         if any(f.isSame(g) for g in buckets.get(f.hashCode(), ())):
             count += 1
     return count
+
+
+def boundary_names(shape, origin, size, tol=None):
+    """Names of the box faces and corners in ``shape`` (the FEM compound): {"x0": ["Face3", ...], ...,
+    "z1": [...], "c000": "Vertex5", ..., "c111": ...}. A face belongs to side x0 when it is planar and all its
+    vertices lie on the plane x = origin_x (within ``tol``, default 1e-7 of the largest edge); periodic
+    structures have several faces per side (the trimmed aggregates' cut faces too). Corners c<ijk> are the
+    vertices at origin + (i, j, k) * size."""
+    origin = np.asarray(origin, dtype=float)
+    size = np.asarray(size, dtype=float)
+    tol = 1e-7 * float(size.max()) if tol is None else tol
+    out = {f"{ax}{s}": [] for ax in "xyz" for s in "01"}
+    for k, face in enumerate(shape.Faces, start=1):
+        bb = face.BoundBox
+        lo = np.array([bb.XMin, bb.YMin, bb.ZMin])
+        hi = np.array([bb.XMax, bb.YMax, bb.ZMax])
+        for a, ax in enumerate("xyz"):
+            if hi[a] - lo[a] > tol:
+                continue
+            for s, plane in (("0", origin[a]), ("1", origin[a] + size[a])):
+                if abs(lo[a] - plane) <= tol and abs(hi[a] - plane) <= tol:
+                    out[f"{ax}{s}"].append(f"Face{k}")
+    corners = {}
+    for i, j, l in itertools.product((0, 1), repeat=3):
+        corners[(i, j, l)] = origin + np.array([i, j, l]) * size
+    for k, v in enumerate(shape.Vertexes, start=1):
+        p = np.array([v.X, v.Y, v.Z])
+        for key, c in corners.items():
+            if np.abs(p - c).max() <= tol:
+                out["c%d%d%d" % key] = f"Vertex{k}"
+    return out

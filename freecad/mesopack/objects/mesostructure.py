@@ -477,10 +477,13 @@ def _update_outputs(obj, geo, create=True):
             group.append(o)
         shape = _output_shape(geo, role, sieve)
         old_id = getattr(o, "PackingId", "")
-        if not o.Shape.isSame(shape):
+        changed = not o.Shape.isSame(shape)
+        if changed:
             # FreeCAD 1.x re-maps the element names of every shape assigned, which marks the references of the
             # FEM objects to it missing ("?Solid2"): assign only a shape that really changed
             o.Shape = shape
+        if role == "fem" and (changed or not getattr(o, "Boundaries", None)):
+            _set_boundaries(obj, o)
         o.Count = len(shape.Solids)
         if "PackingId" not in o.PropertiesList:
             _add(o, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
@@ -500,6 +503,25 @@ def _update_outputs(obj, geo, create=True):
 
 def is_mesostructure(obj):
     return getattr(getattr(obj, "Proxy", None), "Type", None) == TYPE
+
+
+def _set_boundaries(meso_obj, fem_obj):
+    """Name the box faces and corners of the FEM compound (property ``Boundaries``: x0..z1 -> "Face3,Face8",
+    c000..c111 -> "Vertex5"), for constraints and mesh groups."""
+    from ..geometry import boundary_names
+    _add(fem_obj, "App::PropertyMap", "Boundaries", "Base",
+         "Box faces (x0, x1, y0, y1, z0, z1) and corners (c000..c111) of the compound: their element names", 1)
+    m = meso_obj.Proxy.mesostructure(meso_obj)
+    if m is None:
+        return
+    names = boundary_names(fem_obj.Shape, m.origin, m.size)
+    fem_obj.Boundaries = {k: (",".join(v) if isinstance(v, list) else v) for k, v in names.items()}
+
+
+def boundary_elements(fem_obj, name):
+    """The element names of a named boundary of a FEM compound ("x0", ..., "c000", ...) as a tuple."""
+    text = dict(getattr(fem_obj, "Boundaries", {}) or {}).get(name, "")
+    return tuple(e for e in text.split(",") if e)
 
 
 def packing_id(obj):
