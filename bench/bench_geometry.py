@@ -18,16 +18,7 @@ import os
 import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
-for p in ("/usr/lib/freecad/lib", "/usr/lib/freecad-python3/lib"):
-    if os.path.isdir(p) and p not in sys.path:
-        sys.path.append(p)
-        for m in ("Fem", "Part", "Material"):
-            d = os.path.join(os.path.dirname(p), "Mod", m)
-            if os.path.isdir(d):
-                sys.path.append(d)
-        break
+from fcpath import ROOT  # noqa: E402  (sys.path: this checkout and FreeCAD)
 
 import FreeCAD  # noqa: E402
 import Part  # noqa: E402

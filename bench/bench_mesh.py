@@ -18,27 +18,14 @@ Prints a table at the end and writes DIR/bench_mesh.json.
 import argparse
 import json
 import os
-import sys
 import time
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, ROOT)
-for p in ("/usr/lib/freecad/lib", "/usr/lib/freecad-python3/lib"):
-    if os.path.isdir(p) and p not in sys.path:
-        sys.path.append(p)
-        ext = os.path.join(os.path.dirname(p), "Ext")  # FreeCAD's PySide shim (FEM's ccxtools imports it)
-        if os.path.isdir(ext):
-            sys.path.append(ext)
-        for m in ("Fem", "Part", "Material"):
-            d = os.path.join(os.path.dirname(p), "Mod", m)
-            if os.path.isdir(d):
-                sys.path.append(d)
-        break
+from fcpath import ROOT  # noqa: E402  (sys.path: this checkout and FreeCAD)
 
 import FreeCAD  # noqa: E402
 
 from freecad.mesopack import api  # noqa: E402
-from freecad.mesopack.core import load_mesostructure, load_mix, pack  # noqa: E402
+from bench_geometry import packing  # noqa: E402  (the same packings: out/bench/paper_5_x.json, seed 1)
 from freecad.mesopack.fem import fastrefs  # noqa: E402
 from freecad.mesopack.fem.analysis import gmsh_mesh_of  # noqa: E402
 from freecad.mesopack.fem.gmshpatch import report  # noqa: E402
@@ -46,19 +33,6 @@ from freecad.mesopack.fem.gmshpatch import report  # noqa: E402
 
 def line(text=""):
     print(text, flush=True)
-
-
-def packing(name, out):
-    path = os.path.join(out, f"{name}.json")
-    mix = load_mix(os.path.join(ROOT, "examples", f"{name}.toml"))
-    if os.path.exists(path):
-        m = load_mesostructure(path)
-        if m.extra.get("mix") == mix.to_dict():
-            return path
-    res = pack(mix, seed=1)
-    os.makedirs(out, exist_ok=True)
-    res.meso.save(path)
-    return path
 
 
 def bench_refs(an, skip_original):
@@ -142,7 +116,7 @@ def main():
         name = "paper_" + ex.replace(".", "_")
         doc = FreeCAD.newDocument("Bench" + ex.replace(".", ""))
         t = time.perf_counter()
-        meso = api.build(doc, packing(name, a.out))
+        meso = api.build(doc, packing(name, a.out)[2])
         line(f"[{ex}] {meso.NumberOfAggregates} aggregates, built in {time.perf_counter() - t:.1f} s")
         an = api.make_fem_analysis(meso)
         r = {"aggregates": meso.NumberOfAggregates, "refs": bench_refs(an, a.skip_original), "meshes": []}

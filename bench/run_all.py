@@ -20,6 +20,9 @@ def main():
     geo = os.path.join(HERE, "bench_geometry.py")
     if os.path.exists(geo):
         rc |= run([sys.executable, geo, *quick])
+    if not quick:  # FEM: meshing the paper's examples through FEM's own path (~20 min), elastic validation
+        rc |= run([sys.executable, os.path.join(HERE, "bench_mesh.py")])
+        rc |= run([sys.executable, os.path.join(HERE, "bench_elastic.py")])
     return rc
 
 

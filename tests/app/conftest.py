@@ -51,3 +51,15 @@ def fc_run():
         return subprocess.run([sys.executable, os.path.join(ROOT, "tests", "fc_run.py"), script, *map(str, args)],
                               capture_output=True, text=True, env=e, timeout=timeout)
     return run
+
+
+@pytest.fixture
+def built(doc, tmp_path):
+    """A Mesostructure built from 8 ellipsoids on a jittered lattice in a 100 mm cube: (object, packing)."""
+    from lattice import lattice
+
+    from freecad.mesopack import api
+    m = lattice(2, seed=5)
+    p = tmp_path / "lat.json"
+    m.save(str(p))
+    return api.build(doc, str(p)), m

@@ -23,14 +23,6 @@ def by_suffix(d):
     return {k.rsplit("_", 1)[-1]: v for k, v in d.items()}
 
 
-@pytest.fixture
-def built(doc, tmp_path):
-    m = lattice(2, seed=5)
-    p = tmp_path / "lat.json"
-    m.save(str(p))
-    return api.build(doc, str(p)), m
-
-
 def test_analysis_objects(built):
     meso, m = built
     an = api.make_fem_analysis(meso, characteristic_length=12)

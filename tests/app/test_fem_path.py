@@ -9,7 +9,6 @@ import pytest
 
 import FreeCAD
 
-from lattice import lattice
 
 from freecad.mesopack import api
 from freecad.mesopack.core import tetmesh
@@ -18,14 +17,6 @@ from freecad.mesopack.fem.analysis import gmsh_mesh_of, mesh_shape
 from freecad.mesopack.fem.gmsh import MeshError, check_references
 from freecad.mesopack.fem.gmshpatch import report
 from freecad.mesopack.objects.mesostructure import outputs
-
-
-@pytest.fixture
-def built(doc, tmp_path):
-    m = lattice(2, seed=5)
-    p = tmp_path / "lat.json"
-    m.save(str(p))
-    return api.build(doc, str(p)), m
 
 
 def test_fast_references_give_freecads_answers(built):

@@ -40,6 +40,11 @@ def selected_mesostructure():
         for p in getattr(o, "InList", []):
             if is_mesostructure(p):
                 return p
+    return _only_mesostructure()
+
+
+def _only_mesostructure():
+    """The only Mesostructure of the active document, else None."""
     doc = FreeCAD.ActiveDocument
     if doc is not None:
         found = [o for o in doc.Objects if is_mesostructure(o)]
@@ -266,12 +271,7 @@ def mesh_target():
         for p in getattr(o, "InList", []):
             if is_mesostructure(p):
                 return p
-    doc = FreeCAD.ActiveDocument
-    if doc is not None:
-        found = [o for o in doc.Objects if is_mesostructure(o)]
-        if len(found) == 1:
-            return found[0]
-    return None
+    return _only_mesostructure()
 
 
 def _is_cancel(e):

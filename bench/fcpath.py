@@ -1,0 +1,17 @@
+"""Put this checkout and FreeCAD (Debian's lib folder, its Fem/Part/Material Mod folders and its PySide shim)
+on sys.path, so that the benchmarks run with Debian's /usr/bin/python3. Import it before FreeCAD."""
+
+import os
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+if ROOT not in sys.path:
+    sys.path.insert(0, ROOT)
+for _lib in ("/usr/lib/freecad/lib", "/usr/lib/freecad-python3/lib"):
+    if os.path.isdir(_lib) and _lib not in sys.path:
+        sys.path.append(_lib)
+        _base = os.path.dirname(_lib)
+        for _sub in ("Ext", "Mod/Fem", "Mod/Part", "Mod/Material"):
+            if os.path.isdir(os.path.join(_base, _sub)):
+                sys.path.append(os.path.join(_base, _sub))
+        break
