@@ -172,7 +172,7 @@ def estimate_mesh(target, size=None, **kw):
 
 
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
-                  size=None, progress=None, cancel=None, work_dir=None):
+                  size=None, progress=None, cancel=None, work_dir=None, solver="auto"):
     """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
     ``nu``, ``C`` (6x6 list for ``bc="kubc"``, else None), ``fraction`` (aggregate volume fraction of the
     mesh), ``elements``, ``times`` (s per stage).
@@ -181,7 +181,8 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     restraints: apparent modulus) or "kubc" (u = eps . x on the whole boundary, six load cases: apparent
     stiffness tensor and its isotropic fit). ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
     analysis' material cards. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
-    with that setting. See :mod:`freecad.mesopack.fem.elastic`."""
+    with that setting. ``solver``: "auto" (the direct solver up to 200,000 unknowns, CalculiX's iterative
+    Cholesky-preconditioned CG above), "SPOOLES" or "ITERATIVE CHOLESKY". See :mod:`freecad.mesopack.fem.elastic`."""
     import time
     from FreeCAD import Units
 
@@ -221,7 +222,7 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
                                float(card["PoissonRatio"]))
     m = obj.Proxy.mesostructure(obj)
     res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir, progress=progress,
-                cancel=cancel)
+                cancel=cancel, solver=solver)
     rep = report(mesh_obj)
     agg = sum(v["volume"] for k, v in rep.get("phases", {}).items() if roles.get(k) == "aggregates")
     res["fraction"] = float(agg / float(m.size.prod()))

@@ -68,3 +68,14 @@ def test_missing_material_is_a_clear_error(meshed, tmp_path):
         api.solve_elastic(meshed, bc="uniaxial", work_dir=str(tmp_path / "x"))
     with pytest.raises(ElasticError, match="unknown boundary condition"):
         api.solve_elastic(meshed, bc="periodic-ish", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "y"))
+
+
+def test_iterative_solver_agrees_with_the_direct_one(meshed, tmp_path):
+    agg = {"E": 70000.0, "nu": 0.2}
+    mor = {"E": 25000.0, "nu": 0.2}
+    d = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=agg, solver="SPOOLES", work_dir=str(tmp_path / "d"))
+    i = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=agg, solver="ITERATIVE CHOLESKY",
+                          work_dir=str(tmp_path / "i"))
+    assert d["solver"] == "SPOOLES" and i["solver"] == "ITERATIVE CHOLESKY"
+    # CalculiX's CG stops at its own tolerance: 4e-4 apart here
+    assert i["E"] == pytest.approx(d["E"], rel=1e-3) and i["nu"] == pytest.approx(d["nu"], rel=5e-3)

@@ -93,8 +93,21 @@ def _ids_lines(ids, per=16):
     return "\n".join(", ".join(str(i) for i in ids[k:k + per]) for k in range(0, len(ids), per))
 
 
-def write_inp(path, arrays, materials, origin, size, bc, strain):
-    """Write the CalculiX input. ``materials``: {group name: (E MPa, nu)}. Returns the node sets used."""
+#: above this many unknowns the direct solver (SPOOLES) is replaced by CalculiX's preconditioned conjugate
+#: gradients (``ITERATIVE CHOLESKY``): SPOOLES took 5 GB and more than 7 minutes for ~450,000 unknowns here
+ITERATIVE_ABOVE = 200_000
+
+
+def solver_for(n_nodes, solver="auto"):
+    """The CalculiX ``*STATIC, SOLVER=`` for a mesh of ``n_nodes`` nodes."""
+    if solver != "auto":
+        return solver
+    return "ITERATIVE CHOLESKY" if 3 * n_nodes > ITERATIVE_ABOVE else "SPOOLES"
+
+
+def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto"):
+    """Write the CalculiX input. ``materials``: {group name: (E MPa, nu)}; ``solver``: "auto" (see
+    :func:`solver_for`), "SPOOLES" or "ITERATIVE CHOLESKY". Returns the node sets used."""
     tags, nodes, tets, phys, names = (arrays[k] for k in ("tags", "nodes", "tets", "phys", "names"))
     quad = tets.shape[1] == 10
     faces = box_faces(nodes, origin, size)
@@ -123,12 +136,13 @@ def write_inp(path, arrays, materials, origin, size, bc, strain):
         lines += [f"*NSET, NSET={n}", _ids_lines(tags[ids])]
     L = np.asarray(size, float)
     o = np.asarray(origin, float)
+    static = f"*STATIC, SOLVER={solver_for(len(nodes), solver)}"
     if bc == "uniaxial":
         z0 = faces["z0"]
         base = nodes[z0]
         a = z0[np.argmin(np.abs(base[:, 0] - o[0]) + np.abs(base[:, 1] - o[1]))]
         b = z0[np.argmin(np.abs(base[:, 0] - o[0] - L[0]) + np.abs(base[:, 1] - o[1]))]
-        lines += ["*STEP", "*STATIC", "*BOUNDARY", "NZ0, 3, 3, 0.0", f"{tags[a]}, 1, 2, 0.0", f"{tags[b]}, 2, 2, 0.0",
+        lines += ["*STEP", static, "*BOUNDARY", "NZ0, 3, 3, 0.0", f"{tags[a]}, 1, 2, 0.0", f"{tags[b]}, 2, 2, 0.0",
                   f"NZ1, 3, 3, {strain * L[2]:.12g}", "*NODE PRINT, NSET=NZ1, TOTALS=ONLY", "RF",
                   "*NODE PRINT, NSET=NBOUND", "U", "*END STEP"]
     elif bc == "kubc":
@@ -137,7 +151,7 @@ def write_inp(path, arrays, materials, origin, size, bc, strain):
             eps = np.zeros((3, 3))
             eps[i, j] = eps[j, i] = strain if i == j else 0.5 * strain  # engineering shear = strain
             u = x @ eps.T
-            lines += ["*STEP", "*STATIC", "*BOUNDARY, OP=NEW"]
+            lines += ["*STEP", static, "*BOUNDARY, OP=NEW"]
             for t, uu in zip(tags[boundary], u):
                 lines += [f"{t}, {d + 1}, {d + 1}, {uu[d]:.12g}" for d in range(3)]
             lines += ["*NODE PRINT, NSET=NBOUND", "RF", "*END STEP"]
@@ -186,7 +200,7 @@ def _read_totals(path):
 
 
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=2, progress=None,
-          cancel=None):
+          cancel=None, solver="auto"):
     """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}."""
     import tempfile
     work = work_dir or tempfile.mkdtemp(prefix="mesopack_ccx_")
@@ -194,7 +208,7 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     stem = os.path.join(work, f"elastic_{bc}")
     times = {}
     t = time.perf_counter()
-    sets = write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain)
+    sets = write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver)
     times["write_input"] = time.perf_counter() - t
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
     t = time.perf_counter()
@@ -219,7 +233,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     index = {int(tg): k for k, tg in enumerate(tags)}
     L = np.asarray(size, float)
     volume = float(L.prod())
-    res = {"bc": bc, "strain": strain, "work_dir": work, "inp": stem + ".inp", "times": times}
+    res = {"bc": bc, "strain": strain, "work_dir": work, "inp": stem + ".inp", "times": times,
+           "solver": solver_for(len(nodes), solver)}
     if bc == "uniaxial":
         total = _read_totals(stem + ".dat")
         if not total:
