@@ -228,6 +228,10 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     res["fraction"] = float(agg / float(m.size.prod()))
     res["elements"] = int(len(arrays["tets"]))
     res["materials"] = {roles[k]: {"E": v[0], "nu": v[1]} for k, v in materials.items()}
+    if "phases" in res:  # per phase and load case: volume, averaged stress and strain (tensor components)
+        from .fem.elastic import _set_name
+        by_set = {_set_name(k): roles[k] for k in materials}
+        res["phases"] = {by_set.get(k, k): v for k, v in res["phases"].items()}
     res["times"] = dict(times, **res["times"])
     return res
 

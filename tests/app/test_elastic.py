@@ -79,3 +79,31 @@ def test_iterative_solver_agrees_with_the_direct_one(meshed, tmp_path):
     assert d["solver"] == "SPOOLES" and i["solver"] == "ITERATIVE CHOLESKY"
     # CalculiX's CG stops at its own tolerance: 4e-4 apart here
     assert i["E"] == pytest.approx(d["E"], rel=1e-3) and i["nu"] == pytest.approx(d["nu"], rel=5e-3)
+
+
+def test_phase_averages(meshed, tmp_path):
+    """KUBC: on a homogeneous specimen every phase's mean strain is the imposed strain; on a composite the
+    volume-weighted phase means of the stress add up to the mean stress from the boundary reactions (two
+    independent computations), and the aggregates carry more stress than the mortar."""
+    import numpy as np
+    h = api.solve_elastic(meshed, bc="kubc", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "h"))
+    eps = 1e-4
+    for role in ("matrix", "aggregates"):
+        for case, (i, j) in enumerate(((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))):
+            want = np.zeros(6)
+            col = {(0, 0): 0, (1, 1): 1, (2, 2): 2, (0, 1): 3, (0, 2): 4, (1, 2): 5}[(i, j)]  # CalculiX order
+            want[col] = eps if i == j else eps / 2
+            np.testing.assert_allclose(h["phases"][role][case]["strain"], want, atol=2e-3 * eps)
+    c = api.solve_elastic(meshed, bc="kubc", mortar={"E": 25000.0, "nu": 0.2}, aggregate={"E": 70000.0, "nu": 0.2},
+                          work_dir=str(tmp_path / "c"))
+    C = np.array(c["C"])
+    V = sum(c["phases"][r][0]["volume"] for r in ("matrix", "aggregates"))
+    assert V == pytest.approx(1e6, rel=1e-6)
+    ccx_order = [0, 1, 2, 5, 4, 3]  # CalculiX xx yy zz xy xz yz -> Voigt xx yy zz yz xz xy
+    for case in range(6):
+        mean = sum(np.array(c["phases"][r][case]["stress"]) * c["phases"][r][case]["volume"]
+                   for r in ("matrix", "aggregates")) / V
+        np.testing.assert_allclose(mean[ccx_order], C[:, case] * eps, rtol=0, atol=5e-3 * abs(C[case, case]) * eps)
+    s_agg = c["phases"]["aggregates"][0]["stress"][0]
+    s_mor = c["phases"]["matrix"][0]["stress"][0]
+    assert s_agg > s_mor > 0

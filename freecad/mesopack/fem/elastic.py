@@ -105,9 +105,10 @@ def solver_for(n_nodes, solver="auto"):
     return "ITERATIVE CHOLESKY" if 3 * n_nodes > ITERATIVE_ABOVE else "SPOOLES"
 
 
-def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto"):
+def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", phase_averages=False):
     """Write the CalculiX input. ``materials``: {group name: (E MPa, nu)}; ``solver``: "auto" (see
-    :func:`solver_for`), "SPOOLES" or "ITERATIVE CHOLESKY". Returns the node sets used."""
+    :func:`solver_for`), "SPOOLES" or "ITERATIVE CHOLESKY"; ``phase_averages``: also print every element's
+    integration-point stresses and strains and its volume, per phase. Returns the node sets used."""
     tags, nodes, tets, phys, names = (arrays[k] for k in ("tags", "nodes", "tets", "phys", "names"))
     quad = tets.shape[1] == 10
     faces = box_faces(nodes, origin, size)
@@ -137,6 +138,10 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto"):
     L = np.asarray(size, float)
     o = np.asarray(origin, float)
     static = f"*STATIC, SOLVER={solver_for(len(nodes), solver)}"
+    el_print = []
+    if phase_averages:
+        for lab in np.unique(phys):
+            el_print += [f"*EL PRINT, ELSET={_set_name(names.get(int(lab), f'PHASE{int(lab)}'))}", "S, E, EVOL"]
     if bc == "uniaxial":
         z0 = faces["z0"]
         base = nodes[z0]
@@ -144,7 +149,7 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto"):
         b = z0[np.argmin(np.abs(base[:, 0] - o[0] - L[0]) + np.abs(base[:, 1] - o[1]))]
         lines += ["*STEP", static, "*BOUNDARY", "NZ0, 3, 3, 0.0", f"{tags[a]}, 1, 2, 0.0", f"{tags[b]}, 2, 2, 0.0",
                   f"NZ1, 3, 3, {strain * L[2]:.12g}", "*NODE PRINT, NSET=NZ1, TOTALS=ONLY", "RF",
-                  "*NODE PRINT, NSET=NBOUND", "U", "*END STEP"]
+                  "*NODE PRINT, NSET=NBOUND", "U"] + el_print + ["*END STEP"]
     elif bc == "kubc":
         x = nodes[boundary] - o - 0.5 * L
         for col, (i, j) in enumerate(VOIGT):
@@ -154,7 +159,7 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto"):
             lines += ["*STEP", static, "*BOUNDARY, OP=NEW"]
             for t, uu in zip(tags[boundary], u):
                 lines += [f"{t}, {d + 1}, {d + 1}, {uu[d]:.12g}" for d in range(3)]
-            lines += ["*NODE PRINT, NSET=NBOUND", "RF", "*END STEP"]
+            lines += ["*NODE PRINT, NSET=NBOUND", "RF"] + el_print + ["*END STEP"]
     else:
         raise ElasticError(f"unknown boundary condition {bc!r}: use 'uniaxial' or 'kubc' (periodic: not yet)")
     with open(path, "w") as f:
@@ -185,6 +190,54 @@ def _read_dat_blocks(path, what):
     return blocks
 
 
+def _read_phase_averages(path, set_names):
+    """Volume averages per element set and step from ``*EL PRINT`` S, E, EVOL blocks of a .dat file:
+    {set name: [{"volume": V, "stress": (6,), "strain": (6,)} per step]} (stress and strain in the order
+    xx, yy, zz, xy, xz, yz as CalculiX prints them: tensor shear strains). An element's value is the mean
+    of its integration points (exact for straight elements, whose Jacobian is constant)."""
+    want = {n.upper(): n for n in set_names}
+    acc = {}  # (set, step) -> per element sums
+    step_of = {}
+    kind = cur = None
+    with open(path) as f:
+        for line in f:
+            s = line.strip()
+            if not s:
+                continue
+            if s[0].isalpha():
+                kind = cur = None
+                m = re.match(r"(stresses|strains|volume) \(.*\) for set (\S+) and time", s)
+                if m and m.group(2).upper() in want:
+                    kind = m.group(1)
+                    name = want[m.group(2).upper()]
+                    k = (name, kind)
+                    step_of[k] = step_of.get(k, -1) + 1
+                    cur = acc.setdefault((name, step_of[k]), {"stresses": {}, "strains": {}, "volume": {}})[kind]
+                continue
+            if cur is None:
+                continue
+            parts = s.split()
+            if kind == "volume":
+                cur[int(parts[0])] = float(parts[1])
+            else:
+                e = int(parts[0])
+                v = np.array([float(x) for x in parts[2:8]])
+                if e in cur:
+                    cur[e][0] += v
+                    cur[e][1] += 1
+                else:
+                    cur[e] = [v, 1]
+    out = {}
+    for (name, step), d in sorted(acc.items(), key=lambda kv: kv[0][1]):
+        ids = list(d["volume"])
+        vol = np.array([d["volume"][e] for e in ids])
+        sig = np.array([d["stresses"][e][0] / d["stresses"][e][1] for e in ids])
+        eps = np.array([d["strains"][e][0] / d["strains"][e][1] for e in ids])
+        out.setdefault(name, []).append({"volume": float(vol.sum()), "stress": (vol @ sig / vol.sum()).tolist(),
+                                         "strain": (vol @ eps / vol.sum()).tolist()})
+    return out
+
+
 def _read_totals(path):
     out = []
     with open(path) as f:
@@ -199,8 +252,13 @@ def _read_totals(path):
     return out
 
 
+#: phase averages are printed by default up to this many elements (the .dat grows by ~8 lines per element
+#: and load case)
+PHASE_AVERAGES_UP_TO = 100_000
+
+
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=2, progress=None,
-          cancel=None, solver="auto"):
+          cancel=None, solver="auto", phase_averages=None):
     """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}."""
     import tempfile
     work = work_dir or tempfile.mkdtemp(prefix="mesopack_ccx_")
@@ -208,7 +266,9 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     stem = os.path.join(work, f"elastic_{bc}")
     times = {}
     t = time.perf_counter()
-    sets = write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver)
+    if phase_averages is None:
+        phase_averages = len(arrays["tets"]) <= PHASE_AVERAGES_UP_TO
+    sets = write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages)
     times["write_input"] = time.perf_counter() - t
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
     t = time.perf_counter()
@@ -273,4 +333,6 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
         from ..core.micromech import isotropic_fit
         fit = isotropic_fit(C)
         res.update(E=float(fit["E"]), nu=float(fit["nu"]), C=C.tolist(), isotropic=fit)
+    if phase_averages:
+        res["phases"] = _read_phase_averages(stem + ".dat", set(_set_name(n) for n in materials))
     return res
