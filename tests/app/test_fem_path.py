@@ -91,7 +91,7 @@ def test_analysis_members(built):
         api.make_fem_analysis(meso, size="huge")
     # the property editor: a named setting applies itself, a hand-edited size makes it "custom"
     mesh.MesoPackSize = "fine"
-    assert mesh.MeshSizeFromCurvature == 18 and mesh.MesoPackEstimate > api.estimate_mesh(meso, "coarse")["elements"]
+    assert mesh.MeshSizeFromCurvature == 16 and mesh.MesoPackEstimate > api.estimate_mesh(meso, "coarse")["elements"]
     mesh.MeshSizeFromCurvature = 9
     assert mesh.MesoPackSize == "custom" and mesh.MesoPackEstimate == api.estimate_mesh(meso)["elements"]
 

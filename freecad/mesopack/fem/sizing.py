@@ -10,8 +10,8 @@ and the report of the last mesh (``MesoPackReport``). The size model is in :mod:
 setting    curvature  use
 =========  =========  ==========================================================================
 coarse     6          the smallest mesh that is still valid: quick solves, the paper's specimens
-default    12         interfaces to about 1 % in volume with curved second-order elements
-fine       18         convergence checks
+default    10         interfaces to about 1 % in volume with curved second-order elements
+fine       16         convergence checks
 =========  =========  ==========================================================================
 
 All three: maximum size = the smallest size class (at least 1 mm), no minimum, second-order tetrahedra with
@@ -25,7 +25,7 @@ from .gmshpatch import MARK
 __all__ = ["PRESETS", "SETTINGS", "resolve", "apply_size", "add_properties", "estimate", "current",
            "install_observer"]
 
-PRESETS = {"coarse": {"curvature": 6}, "default": {"curvature": 12}, "fine": {"curvature": 18}}
+PRESETS = {"coarse": {"curvature": 6}, "default": {"curvature": 10}, "fine": {"curvature": 16}}
 SETTINGS = ["coarse", "default", "fine", "custom"]
 _KEYS = ("curvature", "max_size", "min_size", "order", "curved", "repair")
 
@@ -56,7 +56,7 @@ def resolve(size=None, meso_obj=None, **kw):
         if name not in PRESETS:
             raise ValueError(f"unknown mesh size {size!r}: use one of {', '.join(PRESETS)} or a dict")
         base, extra = dict(PRESETS[name]), {}
-    out = {"curvature": 12, "max_size": _smallest_class(meso_obj), "min_size": 0.0, "order": "2nd",
+    out = {"curvature": 10, "max_size": _smallest_class(meso_obj), "min_size": 0.0, "order": "2nd",
            "curved": True, "repair": True}
     out.update(base)
     out.update(extra)
