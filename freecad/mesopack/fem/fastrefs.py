@@ -76,7 +76,10 @@ def get_element(part, element):
     shape = getattr(part, "Shape", None)
     if kind is None or shape is None or shape.isNull():
         return ORIGINAL["get_element"](part, element)
-    subs = subshapes(shape, _TYPES[kind])
+    try:
+        subs = subshapes(shape, _TYPES[kind])
+    except Exception:  # noqa: BLE001 - never worse than FreeCAD's own lookup
+        return ORIGINAL["get_element"](part, element)
     if not 1 <= number <= len(subs):
         import FreeCAD
         FreeCAD.Console.PrintError(
