@@ -182,7 +182,8 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     stiffness tensor and its isotropic fit). ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
     analysis' material cards. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
     with that setting. ``solver``: "auto" (the direct solver up to 200,000 unknowns, CalculiX's iterative
-    Cholesky-preconditioned CG above), "SPOOLES" or "ITERATIVE CHOLESKY". See :mod:`freecad.mesopack.fem.elastic`."""
+    Cholesky-preconditioned CG above: it stops at its own tolerance, E to about 1e-3, nu to about 1e-2),
+    "SPOOLES" or "ITERATIVE CHOLESKY". See :mod:`freecad.mesopack.fem.elastic`."""
     import time
     from FreeCAD import Units
 
