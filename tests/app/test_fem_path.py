@@ -209,6 +209,12 @@ def test_recompute_keeps_references(built):
     meso.Document.recompute()
     assert [list(o.References) for o in owners] == before
     assert api.mesh(an)["elements"] > 0
+    # as after reopening a document: the geometry cache is gone, the solids are built anew from the packing
+    meso.Proxy._geometry = None
+    meso.touch()
+    meso.Document.recompute()
+    assert [list(o.References) for o in owners] == before
+    assert api.mesh(an)["elements"] > 0
 
 
 def test_named_boundaries(built):

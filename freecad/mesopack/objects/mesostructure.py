@@ -477,17 +477,22 @@ def _update_outputs(obj, geo, create=True):
             group.append(o)
         shape = _output_shape(geo, role, sieve)
         old_id = getattr(o, "PackingId", "")
-        changed = not o.Shape.isSame(shape)
+        new_id = packing_id(obj)
+        # FreeCAD 1.x re-maps the element names of every shape assigned, which marks the references of the FEM
+        # objects to it missing ("?Solid2"): assign only a shape that really changed. A shape built from the
+        # packing it was built from before (a recompute, a reopened document) is the same geometry: kept.
+        if o.Shape.isNull() or not old_id:
+            changed = not o.Shape.isSame(shape)
+        else:
+            changed = old_id != new_id
         if changed:
-            # FreeCAD 1.x re-maps the element names of every shape assigned, which marks the references of the
-            # FEM objects to it missing ("?Solid2"): assign only a shape that really changed
             o.Shape = shape
         if role == "fem" and (changed or not getattr(o, "Boundaries", None)):
             _set_boundaries(obj, o)
-        o.Count = len(shape.Solids)
+        o.Count = len(o.Shape.Solids)
         if "PackingId" not in o.PropertiesList:
             _add(o, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
-        o.PackingId = packing_id(obj)
+        o.PackingId = new_id
         o.purgeTouched()
         if role == "fem" and old_id and old_id != o.PackingId:
             follow_fem_compound(o)
