@@ -150,9 +150,8 @@ def mesh(target, size=None, progress=None, cancel=None, **kw):
 def estimate_mesh(target, size=None, **kw):
     """The estimated element count (``elements``) of meshing ``target`` (as for :func:`mesh`) with ``size``
     (default: its analysis' current setting, or "default" when it has no analysis yet). Changes nothing."""
-    from .core.meshsize import estimate_elements
     from .fem.analysis import gmsh_mesh_of
-    from .fem.sizing import current, resolve
+    from .fem.sizing import current, estimate_setting, resolve
     from .objects.mesostructure import is_mesostructure, source_of
     an = _analysis_for(target, create=False)
     meso = target if is_mesostructure(target) else source_of(target)
@@ -165,10 +164,7 @@ def estimate_mesh(target, size=None, **kw):
     if meso is None:
         raise TypeError(f"{getattr(target, 'Label', target)!r} is not (part of) a MesoPack Mesostructure")
     s = current(mesh_obj) if (mesh_obj is not None and size is None and not kw) else resolve(size, meso, **kw)
-    m = _meso_obj(meso).Proxy.mesostructure(meso)
-    e = estimate_elements(m.semi_axes, float(m.size.prod()), s["curvature"], s["min_size"], s["max_size"])
-    e["setting"] = s
-    return e
+    return estimate_setting(_meso_obj(meso), s)
 
 
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,

@@ -195,7 +195,8 @@ def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_ro
         sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
     mids = tets[:, 4:]
     flat = mids.ravel()
-    # each mid-side node's edge midpoint and curved offset
+    # each mid-side node's edge midpoint and curved offset (from any element that has it: the elements sharing
+    # a mid-side node share its edge)
     first = np.full(len(nodes), -1, dtype=np.int64)
     first[flat[::-1]] = np.arange(len(flat))[::-1]
     has = first >= 0
@@ -220,6 +221,7 @@ def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_ro
 
     todo = np.flatnonzero(invalid(nodes[tets], sign))
     before = len(todo)
+    initially_invalid = todo
     rounds = 0
     while len(todo) and rounds < max_rounds:
         rounds += 1
@@ -250,9 +252,12 @@ def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_ro
         ids = np.unique(mids[todo])
         level[ids] = top
         place(ids)
-    after = int(invalid(nodes[tets], sign).sum())
     lv = level[mids]
     touched = (lv >= 0).any(axis=1)
+    # only elements with a moved node, or invalid from the start, can be invalid now
+    check = touched.copy()
+    check[initially_invalid] = True
+    after = int(invalid(nodes[tets[check]], sign).sum())
     straight_el = touched & ((lv == top) | ~curved[mids]).all(axis=1)
     return {"invalid_before": int(before), "invalid_after": after, "flattened": int(touched.sum()),
             "straight": int(straight_el.sum()), "moved": int((level >= 0).sum()), "rounds": rounds, "sign": sign}

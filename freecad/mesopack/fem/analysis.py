@@ -63,9 +63,6 @@ def gmsh_mesh_of(analysis):
     return found[0] if found else None
 
 
-_gmsh_mesh_of = gmsh_mesh_of  # the name used before
-
-
 def _role(obj, role):
     if "MesoPackRole" not in obj.PropertiesList:
         obj.addProperty("App::PropertyString", "MesoPackRole", "MesoPack",

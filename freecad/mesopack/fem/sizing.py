@@ -23,7 +23,7 @@ from __future__ import annotations
 from .gmshpatch import MARK
 
 __all__ = ["PRESETS", "SETTINGS", "resolve", "apply_size", "add_properties", "estimate", "current",
-           "install_observer"]
+           "install_observer", "estimate_setting"]
 
 PRESETS = {"coarse": {"curvature": 6}, "default": {"curvature": 10}, "fine": {"curvature": 16}}
 SETTINGS = ["coarse", "default", "fine", "custom"]
@@ -135,17 +135,26 @@ def _mesostructure_of(mesh_obj):
 def estimate(mesh_obj, meso_obj=None):
     """Estimated tetrahedra for the mesh object's current setting (:func:`core.meshsize.estimate_elements`);
     stored in ``MesoPackEstimate``. Returns the estimate dict (``elements``, ``surface_triangles``, ``bulk``)."""
-    from ..core.meshsize import estimate_elements
     if meso_obj is None:
         meso_obj = _mesostructure_of(mesh_obj)
-    m = meso_obj.Proxy.mesostructure(meso_obj) if meso_obj is not None else None
-    if m is None:
+    if meso_obj is None:
         raise ValueError(f"{mesh_obj.Label} does not mesh a built MesoPack Mesostructure")
-    s = current(mesh_obj)
-    e = estimate_elements(m.semi_axes, float(m.size.prod()), s["curvature"], s["min_size"], s["max_size"])
+    e = estimate_setting(meso_obj, current(mesh_obj))
     if "MesoPackEstimate" in mesh_obj.PropertiesList:
         mesh_obj.MesoPackEstimate = int(min(e["elements"], 2 ** 31 - 1))
-    e["setting"] = s
+    return e
+
+
+def estimate_setting(meso_obj, setting):
+    """Estimated tetrahedra of the Mesostructure ``meso_obj`` meshed with ``setting`` (a dict as from
+    :func:`resolve` or :func:`current`): the dict of ``core.meshsize.estimate_elements`` plus ``setting``."""
+    from ..core.meshsize import estimate_elements
+    m = meso_obj.Proxy.mesostructure(meso_obj)
+    if m is None:
+        raise ValueError(f"{meso_obj.Label} has not been built yet")
+    e = estimate_elements(m.semi_axes, float(m.size.prod()), setting["curvature"], setting["min_size"],
+                          setting["max_size"])
+    e["setting"] = setting
     return e
 
 

@@ -69,14 +69,14 @@ def _message(title, text, error=True):
         box(Gui.getMainWindow(), title, text)
 
 
-def run_with_progress(obj, title=None):
-    """``obj.Proxy.run(obj)`` with a modal progress dialog and Cancel, recorded as a macro line when it succeeds
-    (see :mod:`freecad.mesopack.gui.runner`).
+def _progress_dialog(label, title, owner, prefix=""):
+    """A window-modal progress dialog with Cancel and its callbacks: ``(dlg, state, progress, cancel)``.
 
-    Returns True on success; False on cancel or error (the document is as it was; the reason is reported)."""
-    dlg = QtWidgets.QProgressDialog(title or tr("Packing and building..."), tr("Cancel"), 0, 1000,
-                                    Gui.getMainWindow())
-    dlg.setWindowTitle(tr("MesoPack"))
+    ``progress(done, message)`` sets the bar and the label (``prefix + message``) and processes events;
+    ``cancel()`` processes events at most every 50 ms and returns whether Cancel was pressed (``state``).
+    ``owner.hook`` (tests), when set, is called from ``progress`` with (done, message, state)."""
+    dlg = QtWidgets.QProgressDialog(label, tr("Cancel"), 0, 1000, Gui.getMainWindow())
+    dlg.setWindowTitle(title)
     dlg.setWindowModality(QtCore.Qt.WindowModal)
     dlg.setMinimumDuration(0)
     dlg.setValue(0)
@@ -86,17 +86,29 @@ def run_with_progress(obj, title=None):
     def progress(done, message=""):
         dlg.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
         if message:
-            dlg.setLabelText(str(message))
+            dlg.setLabelText(prefix + str(message))
+        state["events"] = time.monotonic()
         QtWidgets.QApplication.processEvents()
-        if run_with_progress.hook is not None:
-            run_with_progress.hook(done, message, state)
+        if owner.hook is not None:
+            owner.hook(done, message, state)
 
     def cancel():
         now = time.monotonic()
-        if now - state["events"] > 0.05:  # keep the GUI responsive, but not at every poll of the packer
+        if now - state["events"] > 0.05:  # keep the GUI responsive, but not at every poll
             state["events"] = now
             QtWidgets.QApplication.processEvents()
         return state["cancel"]
+
+    return dlg, state, progress, cancel
+
+
+def run_with_progress(obj, title=None):
+    """``obj.Proxy.run(obj)`` with a modal progress dialog and Cancel, recorded as a macro line when it succeeds
+    (see :mod:`freecad.mesopack.gui.runner`).
+
+    Returns True on success; False on cancel or error (the document is as it was; the reason is reported)."""
+    dlg, state, progress, cancel = _progress_dialog(title or tr("Packing and building..."), tr("MesoPack"),
+                                                    run_with_progress)
 
     from . import runner
     try:
@@ -287,18 +299,6 @@ def _mesh_summary(label, res):
             f"mean {num('gamma_mean', '{:.3f}')}")
 
 
-def _analyses(doc):
-    return [o for o in doc.Objects if o.isDerivedFrom("Fem::FemAnalysis")]
-
-
-def _set_active_analysis(analysis):
-    try:
-        import FemGui
-        FemGui.setActiveAnalysis(analysis)
-    except Exception as e:  # noqa: BLE001
-        FreeCAD.Console.PrintWarning(f"MesoPack: cannot activate {analysis.Label}: {_one_line(e)}\n")
-
-
 def mesh_with_progress(target, size=None):
     """``api.mesh(target, size, progress, cancel)`` with a window-modal progress dialog and Cancel.
 
@@ -325,36 +325,14 @@ def mesh_with_progress(target, size=None):
                 head += ": " + tr("about") + f" {int(n):,} " + tr("tetrahedra (estimate)")
         except Exception as e:  # noqa: BLE001
             FreeCAD.Console.PrintLog(f"MesoPack: no mesh estimate: {_one_line(e)}\n")
-    dlg = QtWidgets.QProgressDialog(head + "\n" + tr("starting..."), tr("Cancel"), 0, 1000, Gui.getMainWindow())
+    dlg, state, progress, cancel = _progress_dialog(head + "\n" + tr("starting..."), tr("MesoPack: Mesh"),
+                                                    mesh_with_progress, prefix=head + "\n")
     dlg.setObjectName("MesoPackMeshProgress")
-    dlg.setWindowTitle(tr("MesoPack: Mesh"))
-    dlg.setWindowModality(QtCore.Qt.WindowModal)
-    dlg.setMinimumDuration(0)
-    dlg.setValue(0)
     dlg.show()
     QtWidgets.QApplication.processEvents()
-    state = {"cancel": False, "events": 0.0}
-    dlg.canceled.connect(lambda: state.update(cancel=True))
-
-    def progress(done, message=""):
-        dlg.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
-        if message:
-            dlg.setLabelText(head + "\n" + str(message))
-        state["events"] = time.monotonic()
-        QtWidgets.QApplication.processEvents()
-        if mesh_with_progress.hook is not None:
-            mesh_with_progress.hook(done, message, state)
-
-    def cancel():
-        now = time.monotonic()
-        if now - state["events"] > 0.05:
-            state["events"] = now
-            QtWidgets.QApplication.processEvents()
-        return state["cancel"]
 
     before = {o.Name for o in doc.Objects}
     undo_before = list(doc.UndoNames)
-    analyses_before = {o.Name for o in _analyses(doc)}
     try:
         res = api.mesh(target, size=size, progress=progress, cancel=cancel)
     except BaseException as e:  # noqa: BLE001
@@ -373,16 +351,11 @@ def mesh_with_progress(target, size=None):
     dlg.close()
     dlg.deleteLater()
 
-    # the analysis that was meshed: the target, else the one api.mesh made (or found) for the Mesostructure
-    analysis = target if target.isDerivedFrom("Fem::FemAnalysis") else None
-    if analysis is None and hasattr(res.get("analysis"), "isDerivedFrom"):
-        analysis = res["analysis"]
-    if analysis is None and meso is not None:
-        mine = [a for a in _analyses(doc) if mesostructure_of_analysis(a) == meso]
-        new = [a for a in mine if a.Name not in analyses_before]
-        analysis = (new or mine or [None])[-1]
+    # the analysis that was meshed (api.mesh names it: the target, or the one it made or found)
+    analysis = doc.getObject(res["analysis"]) if res.get("analysis") else None
     if analysis is not None:
-        _set_active_analysis(analysis)
+        from ..fem.analysis import activate
+        activate(analysis)
 
     args = "" if size is None else f", size={size!r}"
     try:
