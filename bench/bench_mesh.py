@@ -79,21 +79,34 @@ def bench_mesh(an, setting, repeat):
     mesh = gmsh_mesh_of(an)
     from freecad.mesopack.fem.sizing import apply_size
     s = apply_size(mesh, setting)
+    tools = GmshTools(mesh, an)
+    stage = {}
+    run = tools.run_gmsh_with_geo
+
+    def timed_run():  # Gmsh's own time, apart from FreeCAD's steps before and after it
+        t0 = time.perf_counter()
+        try:
+            return run()
+        finally:
+            stage["gmsh_s"] = time.perf_counter() - t0
+    tools.run_gmsh_with_geo = timed_run
     t = time.perf_counter()
-    err = GmshTools(mesh, an).create_mesh()
+    err = tools.create_mesh()
     dt = time.perf_counter() - t
     rep = report(mesh)
     res = {"setting": setting, "estimate": s["elements"], "time_s": dt, "elements": mesh.FemMesh.VolumeCount,
            "nodes": mesh.FemMesh.NodeCount, "inverted": rep.get("inverted"), "gamma_min": rep.get("gamma_min"),
            "gamma_mean": rep.get("gamma_mean"), "repair": rep.get("repair"), "phases": rep.get("phases"),
-           "gmsh_warnings": (err or "").count("Warning")}
+           "gmsh_warnings": (err or "").count("Warning"), "gmsh_s": stage.get("gmsh_s"),
+           "check_s": rep.get("check_time")}
     if repeat:
         GmshTools(mesh, an).create_mesh()
         res["repeat_elements"] = mesh.FemMesh.VolumeCount
         res["repeat_same"] = report(mesh).get("phases") == rep.get("phases")
     ph = ", ".join(f"{k.rsplit('_', 1)[-1]} {v['elements']} el, vol {100 * v.get('volume_error', float('nan')):+.2f} %"
                    for k, v in (rep.get("phases") or {}).items())
-    line(f"  {setting}: estimate {s['elements']:,}, FEM create_mesh {dt:.0f} s, {res['elements']:,} tetrahedra, "
+    line(f"  {setting}: estimate {s['elements']:,}, FEM create_mesh {dt:.0f} s (Gmsh {res['gmsh_s'] or 0:.0f} s, "
+         f"repair and check {res['check_s'] or 0:.0f} s), {res['elements']:,} tetrahedra, "
          f"{res['nodes']:,} nodes, invalid {res['inverted']}, gamma min {res['gamma_min']:.4f} mean "
          f"{res['gamma_mean']:.3f}; {ph}; repair {rep.get('repair')}")
     return res
@@ -130,13 +143,13 @@ def main():
         FreeCAD.closeDocument(doc.Name)
         with open(os.path.join(a.out, "bench_mesh.json"), "w") as f:
             json.dump(results, f, indent=1, default=str)
-    line("\n| example | setting | estimate | tetrahedra | time (FEM create_mesh) | gamma min / mean | invalid | "
-         "aggregate vol. err. | matrix vol. err. | .inp written |")
-    line("|---|---|---|---|---|---|---|---|---|---|")
+    line("\n| example | setting | estimate | tetrahedra | time (FEM create_mesh) | of which Gmsh | gamma min / mean | "
+         "invalid | aggregate vol. err. | matrix vol. err. | .inp written |")
+    line("|---|---|---|---|---|---|---|---|---|---|---|")
     for ex, r in results.items():
         for m in r["meshes"]:
             errs = {k.rsplit("_", 1)[-1]: v.get("volume_error", float("nan")) for k, v in (m["phases"] or {}).items()}
-            line(f"| {ex} | {m['setting']} | {m['estimate']:,} | {m['elements']:,} | {m['time_s']:.0f} s | "
+            line(f"| {ex} | {m['setting']} | {m['estimate']:,} | {m['elements']:,} | {m['time_s']:.0f} s | {m.get('gmsh_s') or float('nan'):.0f} s | "
                  f"{m['gamma_min']:.4f} / {m['gamma_mean']:.3f} | {m['inverted']} | "
                  f"{100 * errs.get('Aggregates', float('nan')):+.2f} % | {100 * errs.get('Matrix', float('nan')):+.2f} % | "
                  f"{m.get('ccx', {}).get('write_inp_s', float('nan')):.1f} s |")

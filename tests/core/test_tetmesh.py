@@ -173,3 +173,11 @@ def test_surface_triangles_closed_forms():
     assert surface_triangles([[2.0, 2.0, 0.5]], 12)[0] > surface_triangles([[1.26, 1.26, 1.26]], 12)[0]
     e = estimate_elements([[5.0, 5.0, 5.0]] * 10, 1e5, 12, 0, 5)
     assert e["elements"] > e["bulk"] > 0 and e["surface_triangles"] == pytest.approx(10 * 4 * 144 / (np.sqrt(3) * np.pi), rel=1e-3)
+
+
+def test_read_msh2_without_nodes(tmp_path):
+    """Gmsh failed (it still saves an empty mesh): no tetrahedra, not a numpy error."""
+    p = tmp_path / "empty.msh"
+    p.write_text("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n0\n$EndNodes\n$Elements\n0\n$EndElements\n")
+    tags, nodes, tets, phys = tm.read_msh2_tets(str(p))
+    assert len(tags) == 0 and nodes.shape == (0, 3) and tets.shape == (0, 4) and len(phys) == 0

@@ -337,7 +337,7 @@ def read_msh2_tets(path, names=False):
     arr = _numbers(body, float).reshape(n_nodes, 4)
     tags = arr[:, 0].astype(np.int64)
     nodes = arr[:, 1:].copy()
-    index = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
+    index = np.full(int(tags.max()) + 1 if len(tags) else 1, -1, dtype=np.int64)  # no nodes: Gmsh failed
     index[tags] = np.arange(len(tags))
     n_el, body = section("Elements")
     tets, phys = [], []

@@ -229,7 +229,13 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
     if cancel is not None and cancel():
         raise MeshCancelled("meshing cancelled")
     t = time.perf_counter()
-    _read_polled(tools, mesh_obj, progress, cancel)
+    try:
+        _read_polled(tools, mesh_obj, progress, cancel)
+    except MeshError as e:
+        first = first_gmsh_error(log or "")
+        if first and first not in str(e):
+            raise MeshError(f"{e}; Gmsh: {first}") from None
+        raise
     times["read"] = time.perf_counter() - t
     fm = mesh_obj.FemMesh
     groups = {fm.getGroupName(g): len(fm.getGroupElements(g)) for g in fm.Groups}
@@ -238,8 +244,8 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
            "tetras": fm.TetraCount, "groups": groups, "log": log or "", "gmsh": parse_gmsh_log(log or ""),
            "geo": getattr(tools, "temp_file_geo", "")}
     if fm.VolumeCount == 0:
-        lines = (log or "").strip().splitlines()
-        raise MeshError("Gmsh made no volume elements" + (": " + lines[-1] if lines else ""))
+        first = first_gmsh_error(log or "")
+        raise MeshError("Gmsh made no volume elements" + (": " + first if first else ""))
     if is_mesopack_mesh(mesh_obj):
         rep = report(mesh_obj)
         for k in ("phases", "inverted", "gamma_min", "gamma_mean", "repair", "order", "check_time"):
@@ -260,6 +266,16 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
     if progress:
         progress(1.0, f"{res['elements']} elements, {res['nodes']} nodes")
     return res
+
+
+def first_gmsh_error(text):
+    """The first of Gmsh's own error lines (not its summary box), without the "Error   :" prefix, or ""."""
+    for line in text.splitlines():
+        m = re.match(r"\s*Error\s*:\s*(.*\S)", line)
+        if m and not re.match(r"(-+|Mesh generation error summary|\d+ (errors?|warnings?)|Check the full log.*)$",
+                              m.group(1)):
+            return m.group(1)
+    return ""
 
 
 def parse_gmsh_log(text):
