@@ -170,12 +170,14 @@ def estimate_mesh(target, size=None, **kw):
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
                   size=None, progress=None, cancel=None, work_dir=None, solver="auto"):
     """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
-    ``nu``, ``C`` (6x6 list for ``bc="kubc"``, else None), ``fraction`` (aggregate volume fraction of the
+    ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume fraction of the
     mesh), ``elements``, ``times`` (s per stage).
 
     ``bc``: "uniaxial" (fixed base, prescribed top displacement ``strain * Lz``, free sides, minimal
-    restraints: apparent modulus) or "kubc" (u = eps . x on the whole boundary, six load cases: apparent
-    stiffness tensor and its isotropic fit). ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
+    restraints: apparent modulus), "kubc" (u = eps . x on the whole boundary, six load cases: apparent
+    stiffness tensor and its isotropic fit) or "pbc" (periodic boundary conditions, six load cases: the
+    effective stiffness of a periodic structure, ``specimen.boundary = "periodic"``; on any other structure
+    an apparent one). ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
     analysis' material cards. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
     with that setting. ``solver``: "auto" (the direct solver up to 200,000 unknowns, CalculiX's iterative
     Cholesky-preconditioned CG above: it stops at its own tolerance, E to about 1e-3, nu to about 1e-2),

@@ -108,3 +108,42 @@ def test_phase_averages(meshed, tmp_path):
     s_agg = c["phases"]["aggregates"][0]["stress"][0]
     s_mor = c["phases"]["matrix"][0]["stress"][0]
     assert s_agg > s_mor > 0
+
+
+@pytest.fixture
+def periodic_meshed(doc, tmp_path):
+    """A periodic structure whose aggregates cross the box faces (trimmed, with their periodic images), meshed
+    through MesoPack's mesh object: opposite faces meshed alike."""
+    m = lattice(2, boundary="periodic", shift=0.5, seed=12)
+    p = tmp_path / "per.json"
+    m.save(str(p))
+    meso = api.build(doc, str(p))
+    assert meso.NumberOfAggregates > len(m)  # trimmed periodic images
+    an = api.make_fem_analysis(meso, size="coarse", characteristic_length=15, order="1st")
+    api.mesh(an)
+    return meso
+
+
+def test_pbc_homogeneous_exact_and_composite_ordered(periodic_meshed, tmp_path):
+    """Periodic boundary conditions: the mesh is periodic (every tie node to node); a homogeneous specimen gives
+    the material's stiffness tensor; on the composite the phase-averaged stress equals the stress from the
+    boundary forces, and the moduli are ordered KUBC >= PBC, inside the Hashin-Shtrikman bounds."""
+    import numpy as np
+    from freecad.mesopack.core.micromech import bulk_shear, hashin_shtrikman, iso_stiffness
+    h = api.solve_elastic(periodic_meshed, bc="pbc", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "h"))
+    assert h["ties"] > 1000 and h["ties_interpolated"] == 0 and not h.get("warnings")
+    np.testing.assert_allclose(np.array(h["C"]), iso_stiffness(SAME["E"], SAME["nu"]), atol=1e-4 * SAME["E"])
+    mor, agg = {"E": 25000.0, "nu": 0.2}, {"E": 70000.0, "nu": 0.2}
+    p = api.solve_elastic(periodic_meshed, bc="pbc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "p"))
+    k = api.solve_elastic(periodic_meshed, bc="kubc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "k"))
+    C = np.array(p["C"])
+    V = sum(p["phases"][r][0]["volume"] for r in ("matrix", "aggregates"))
+    assert V == pytest.approx(1e6, rel=1e-6)
+    ccx_order = [0, 1, 2, 5, 4, 3]
+    for case in range(6):
+        mean = sum(np.array(p["phases"][r][case]["stress"]) * p["phases"][r][case]["volume"]
+                   for r in ("matrix", "aggregates")) / V
+        np.testing.assert_allclose(mean[ccx_order], C[:, case] * 1e-4, rtol=0, atol=5e-3 * abs(C[case, case]) * 1e-4)
+    hs = hashin_shtrikman(*bulk_shear(mor["E"], mor["nu"]), *bulk_shear(agg["E"], agg["nu"]), p["fraction"])
+    assert hs["E_lower"] < p["E"] < hs["E_upper"]
+    assert k["E"] > p["E"]

@@ -4,6 +4,7 @@ elements), mesh export, and saved documents reopened in a fresh freecadcmd."""
 import hashlib
 import json
 import os
+import re
 
 import pytest
 
@@ -77,6 +78,11 @@ def test_gmsh_mesh_is_conforming_and_not_inverted(built, tmp_path):
     mortar = [o for o in an.Group if o.Name.endswith("_Mortar")][0]
     assert f'Physical Volume("{mortar.Name}_Matrix") = {{1}};' in geo
     assert "General.NumThreads = 1;" in geo
+    # the curve-integration tolerance and the periodic box faces, set before Gmsh meshes
+    from freecad.mesopack.fem.gmshpatch import LC_INTEGRATION
+    mesh_at = re.search(r"^Mesh\s+3;", geo, re.M).start()
+    assert 0 <= geo.find(f"Mesh.LcIntegrationPrecision = {LC_INTEGRATION:g};") < mesh_at
+    assert 0 <= geo.find("Periodic Surface") < mesh_at
 
 
 def test_second_order_default_and_plain_gmshtools(built):

@@ -1,4 +1,4 @@
-"""Elastic analyses of a MesoPack mesh with CalculiX: apparent modulus (uniaxial) and the 6x6 stiffness (KUBC).
+"""Elastic analyses of a MesoPack mesh with CalculiX: apparent modulus (uniaxial), the 6x6 stiffness (KUBC, PBC).
 
 The input file is written from the mesh arrays that MesoPack keeps of its last Gmsh run (repaired coordinates,
 see :func:`.gmshpatch.mesh_arrays`), one element set per phase (the mesh groups), the phase materials, and
@@ -11,6 +11,14 @@ boundary conditions on the nodes of the six box faces, found by their coordinate
 * ``kubc``: kinematic uniform boundary conditions, six steps: on every boundary node u = eps . x for the six
   unit strains (times ``strain``). The volume-averaged stress of each step is exact from the boundary reactions,
   ``sigma_ij = (1 / V) sum_b RF_i x_j`` (equilibrium and the divergence theorem), which gives one column of C.
+* ``pbc``: periodic boundary conditions, six steps: every node of the faces x1, y1, z1 is tied by ``*EQUATION``
+  to its periodic image on x0, y0, z0 (interpolated in the opposite face's triangle when the face meshes do
+  not match), and the macroscopic strain is prescribed on three corner nodes (:mod:`..core.pbc`). The
+  volume-averaged stress is the same sum as for KUBC over the boundary nodes' forces (CalculiX's RF is the
+  internal nodal force, also on the tied nodes; the corners' RF alone lacks what the ties carry). The
+  effective stiffness of a periodic
+  structure; on a structure with inclusions wholly inside it is an apparent one, between KUBC and the
+  static (traction) bound.
 
 Units: mm, N, MPa.
 """
@@ -160,8 +168,32 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", 
             for t, uu in zip(tags[boundary], u):
                 lines += [f"{t}, {d + 1}, {d + 1}, {uu[d]:.12g}" for d in range(3)]
             lines += ["*NODE PRINT, NSET=NBOUND", "RF"] + el_print + ["*END STEP"]
+    elif bc == "pbc":
+        from ..core.pbc import PeriodicError, periodic_ties
+        try:
+            r = periodic_ties(nodes, tets, o, L)
+        except PeriodicError as e:
+            raise ElasticError(f"periodic boundary conditions: {e}") from None
+        c = r["corners"]
+        sets["NREF"] = np.array([c["cx"], c["cy"], c["cz"]])
+        lines += ["*NSET, NSET=NREF", _ids_lines(tags[sets["NREF"]]), "*EQUATION"]
+        for sl, idx, w in r["ties"]:
+            for d in range(1, 4):
+                terms = [(tags[sl], 1.0)] + [(tags[k], -wk) for k, wk in zip(idx, w)]
+                lines.append(str(len(terms)))
+                cells = [f"{t}, {d}, {cf:.15g}" for t, cf in terms]
+                lines += [", ".join(cells[k:k + 4]) for k in range(0, len(cells), 4)]
+        for col, (i, j) in enumerate(VOIGT):
+            eps = np.zeros((3, 3))
+            eps[i, j] = eps[j, i] = strain if i == j else 0.5 * strain
+            lines += ["*STEP", static, "*BOUNDARY, OP=NEW", f"{tags[c['c0']]}, 1, 3, 0.0"]
+            for a, key in enumerate(("cx", "cy", "cz")):
+                u = eps[:, a] * L[a]  # u(c_a) - u(c0) = E . (L_a e_a)
+                lines += [f"{tags[c[key]]}, {d + 1}, {d + 1}, {u[d]:.12g}" for d in range(3)]
+            lines += ["*NODE PRINT, NSET=NBOUND", "RF"] + el_print + ["*END STEP"]
+        sets["ties"] = (len(r["ties"]), r["interpolated"])
     else:
-        raise ElasticError(f"unknown boundary condition {bc!r}: use 'uniaxial' or 'kubc' (periodic: not yet)")
+        raise ElasticError(f"unknown boundary condition {bc!r}: use 'uniaxial', 'kubc' or 'pbc'")
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
     return sets
@@ -295,6 +327,12 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     volume = float(L.prod())
     res = {"bc": bc, "strain": strain, "work_dir": work, "inp": stem + ".inp", "times": times,
            "solver": solver_for(len(nodes), solver)}
+    if bc == "pbc":
+        res["ties"], res["ties_interpolated"] = (int(v) for v in sets["ties"])
+        if res["ties_interpolated"]:
+            res.setdefault("warnings", []).append(
+                f"{res['ties_interpolated']} of {res['ties']} periodic ties are interpolated (the opposite faces' "
+                "meshes do not match): the stiffness is slightly low; remesh with MesoPackPeriodic on")
     if bc == "uniaxial":
         total = _read_totals(stem + ".dat")
         if not total:

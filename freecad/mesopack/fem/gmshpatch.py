@@ -11,8 +11,10 @@ QProcess).
 For a MesoPack mesh object:
 
 * ``write_geo``: the ``.geo`` that FreeCAD wrote gets ``General.NumThreads = 1`` (Gmsh's parallel meshing
-  gives a different mesh on every run; the same input must give the same mesh), and also saves the mesh as
-  an ASCII ``.msh`` beside FreeCAD's ``.unv`` (for the repair and the report below).
+  gives a different mesh on every run; the same input must give the same mesh) and a curve-integration
+  tolerance of 1e-5 (:data:`LC_INTEGRATION`: Gmsh's default spent half of its time on the curves), meshes
+  opposite box faces alike (:func:`periodic_block`; property ``MesoPackPeriodic``), and also saves the mesh
+  as an ASCII ``.msh`` beside FreeCAD's ``.unv`` (for the repair and the report below).
 * ``read_and_set_new_mesh``: before FreeCAD reads Gmsh's ``.unv``,
   - curved quadratic elements that are not provably valid (Gmsh's "negative Jacobians": in the 0.1 mm gaps
     between aggregates the curved mid-side nodes of one surface reach across the gap) have their mid-side
@@ -57,6 +59,63 @@ def _msh_path(tools):
     return os.path.splitext(tools.temp_file_geo)[0] + "_mesopack.msh"
 
 
+#: Gmsh's tolerance for integrating the element size along each curve (default 1e-9). The curves of the
+#: ellipsoids are B-spline arcs whose size comes from their curvature; at 1e-9, meshing the 21,871 curves of
+#: Ex. 5.2 alone took 84 s of Gmsh's 177 s, at 1e-5 it takes 7 s and gives the same number of nodes on every
+#: curve, moved by at most 2e-5 mm (``bench/bench_gmsh_stages.py``).
+LC_INTEGRATION = 1e-5
+LC_INTEGRATION_LINE = f"Mesh.LcIntegrationPrecision = {LC_INTEGRATION:g}; // MesoPack: see fem/gmshpatch.py\n"
+
+
+def periodic_block(origin, size, eps=None):
+    """.geo lines that mesh the box faces x1, y1, z1 as translates of x0, y0, z0 (``Periodic Surface``):
+    every surface on a "-" face is paired with the surface on the opposite face whose bounding box is its
+    translate (as in Gmsh's tutorial t18), so that periodic boundary conditions tie node to node. Prints how
+    many surfaces were paired."""
+    o, L = [float(v) for v in origin], [float(v) for v in size]
+    eps = 1e-4 * max(L) if eps is None else float(eps)
+    g = "{:.12g}".format
+    out = ["// MesoPack: a periodic mesh (opposite box faces meshed alike, for periodic boundary conditions)",
+           f"mpEps = {g(eps)};", "mpPairs = 0;", "mpFaces = 0;"]
+    for a in range(3):
+        lo = [o[k] - eps for k in range(3)]
+        hi = [o[k] + L[k] + eps for k in range(3)]
+        hi[a] = o[a] + eps
+        d = [0.0, 0.0, 0.0]
+        d[a] = L[a]
+        sh = [f"mpBB({k})-mpEps+{g(d[k])}" for k in range(3)] + [f"mpBB({k + 3})+mpEps+{g(d[k])}" for k in range(3)]
+        same = " && ".join(f"Fabs(mpBB2({k})-{g(d[k % 3])}-mpBB({k})) < mpEps" for k in range(6))
+        out += [f"mpLo() = Surface In BoundingBox {{{', '.join(g(v) for v in lo + hi)}}};",
+                "mpFaces += #mpLo();",
+                "For mpI In {0:#mpLo()-1}",
+                "  mpBB() = BoundingBox Surface {mpLo(mpI)};",
+                f"  mpHi() = Surface In BoundingBox {{{', '.join(sh)}}};",
+                "  For mpJ In {0:#mpHi()-1}",
+                "    mpBB2() = BoundingBox Surface {mpHi(mpJ)};",
+                f"    If ({same})",
+                f"      Periodic Surface {{mpHi(mpJ)}} = {{mpLo(mpI)}} Translate {{{', '.join(g(v) for v in d)}}};",
+                "      mpPairs += 1;",
+                "    EndIf",
+                "  EndFor",
+                "EndFor"]
+    out.append('Printf("MesoPack periodic mesh: %g of %g box-face surfaces paired", mpPairs, mpFaces);')
+    return "\n".join(out) + "\n"
+
+
+def _box_of(mesh_obj):
+    """(origin, size) of the Mesostructure whose FEM compound the mesh object meshes, or None."""
+    src = _meshed_object(mesh_obj)
+    if src is None:
+        return None
+    from ..objects.mesostructure import is_mesostructure
+    for o in src.InList:
+        if is_mesostructure(o):
+            m = o.Proxy.mesostructure(o)
+            if m is not None:
+                return m.origin, m.size
+    return None
+
+
 def _rewrite_geo(tools):
     path = tools.temp_file_geo
     with open(path) as f:
@@ -64,6 +123,13 @@ def _rewrite_geo(tools):
     text, n = re.subn(r"General\.NumThreads\s*=\s*\d+;", "General.NumThreads = 1;", text)
     if not n:
         text = "General.NumThreads = 1; // MesoPack: one thread, the same mesh on every run\n" + text
+    if not re.search(r"Mesh\.LcIntegrationPrecision\s*=", text):
+        text = text.replace("General.NumThreads = 1;", "General.NumThreads = 1;\n" + LC_INTEGRATION_LINE, 1)
+    box = _box_of(tools.mesh_obj) if bool(getattr(tools.mesh_obj, "MesoPackPeriodic", True)) else None
+    if box is not None:  # before the meshing command ("Mesh  3;" in 0.20 and 1.x)
+        m = re.search(r"^Mesh\s+\d;", text, re.M)
+        if m is not None:
+            text = text[:m.start()] + periodic_block(*box) + text[m.start():]
     msh = _msh_path(tools)
     save_all = "0" if getattr(tools, "group_elements", None) else "1"
     block = ("// MesoPack: the mesh also as ASCII .msh, for the validity repair and the quality report\n"

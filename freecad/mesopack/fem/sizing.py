@@ -3,7 +3,8 @@
 The settings are FreeCAD's own Gmsh properties (``MeshSizeFromCurvature``, ``CharacteristicLengthMax``,
 ``CharacteristicLengthMin``, ``ElementOrder``, ``SecondOrderLinear``), so FEM's Gmsh task panel and
 ``GmshTools`` use them as they are; MesoPack adds a few of its own (group "MesoPack"): the named setting
-(``MesoPackSize``), the repair of curved elements (``MesoPackRepair``), the estimate (``MesoPackEstimate``)
+(``MesoPackSize``), the repair of curved elements (``MesoPackRepair``), a periodic mesh of the box faces
+(``MesoPackPeriodic``), the estimate (``MesoPackEstimate``)
 and the report of the last mesh (``MesoPackReport``). The size model is in :mod:`freecad.mesopack.core.meshsize`.
 
 =========  =========  ==========================================================================
@@ -89,6 +90,10 @@ def add_properties(mesh_obj):
         mesh_obj.__setattr__(MARK, "default")
     _add(mesh_obj, "App::PropertyBool", "MesoPackRepair",
          "Move curved mid-side nodes back towards the straight edge where an element would be invalid")
+    if "MesoPackPeriodic" not in mesh_obj.PropertiesList:
+        _add(mesh_obj, "App::PropertyBool", "MesoPackPeriodic",
+             "Mesh opposite box faces alike (node to node), for periodic boundary conditions")
+        mesh_obj.MesoPackPeriodic = True
     _add(mesh_obj, "App::PropertyInteger", "MesoPackEstimate", "Estimated number of tetrahedra", 1)
     _add(mesh_obj, "App::PropertyString", "MesoPackReport", "Report of the last mesh (JSON)", 1)
     return mesh_obj
