@@ -173,7 +173,7 @@ def test_periodic_trimmed_compound_meshes_conforming(doc, tmp_path):
     m.save(str(p))
     meso = api.build(doc, str(p))
     assert meso.NumberOfAggregates > len(m)  # periodic images
-    an = api.make_fem_analysis(meso, characteristic_length=6, order="1st")  # coarser fails on thin trimmed slivers
+    an = api.make_fem_analysis(meso, characteristic_length=6, order="1st")
     res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"), check=True)
     q = res["quality"]
     assert q["inverted"] == 0 and q["degenerate"] == 0
@@ -181,6 +181,24 @@ def test_periodic_trimmed_compound_meshes_conforming(doc, tmp_path):
     assert list(q["shared_nodes"].values())[0] > 20 * meso.NumberOfAggregates
     agg = sum(a.Volume for a in api.shapes(meso)["aggregates"].Solids)
     assert by_suffix(q["group_volumes"])["Aggregates"] == pytest.approx(agg, rel=0.08)
+
+
+@pytest.mark.parametrize("seed", [1, 2, 5])
+def test_periodic_trimmed_aggregates_mesh_at_the_coarse_setting(doc, tmp_path, seed):
+    """Aggregates cut by the box faces and edges, coarse setting: with FreeCAD's "Automatic" 2D algorithm
+    (MeshAdapt on curved surfaces) Gmsh failed on these three ("PLC Error: A segment and a facet intersect");
+    MesoPack's mesh objects use Frontal-Delaunay, and the box faces are meshed periodically."""
+    from freecad.mesopack.fem.analysis import gmsh_mesh_of
+    from freecad.mesopack.fem.sizing import ALGORITHM_2D
+    m = lattice(2, boundary="periodic", shift=0.5, seed=seed)
+    p = tmp_path / "per.json"
+    m.save(str(p))
+    meso = api.build(doc, str(p))
+    an = api.make_fem_analysis(meso, size="coarse", characteristic_length=15, order="1st")
+    assert gmsh_mesh_of(an).Algorithm2D == ALGORITHM_2D
+    res = gmsh_mesh(an, working_dir=str(tmp_path / "gmsh"))
+    assert res["gmsh"]["errors"] == 0 and res["elements"] > 10000 and res["inverted"] == 0
+    assert abs(by_suffix(res["phases"])["Aggregates"]["volume_error"]) < 0.1  # straight elements, coarse
 
 
 def test_paper_5_1_mix_packed_built_and_meshed(doc, examples):

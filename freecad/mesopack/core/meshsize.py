@@ -14,7 +14,10 @@ tetrahedra on both sides of each interface triangle) plus ``K_BULK * V_matrix / 
 away from the interfaces). The two constants were fitted (relative least squares) on Gmsh 4.8 meshes of
 Example 5.1's mix in a 40 mm cube at curvature 0, 6, 8 and 12 and of Example 5.2 at curvature 6, all with
 max_size 5 mm (second order has the same tetrahedra as first order); the fit is within -20 % / +32 % of
-those counts. ``bench/bench_mesh.py`` prints estimate and count side by side for the paper's examples.
+those counts. Those meshes used FreeCAD's "Automatic" 2D algorithm; with the Frontal-Delaunay surfaces that
+MesoPack's mesh objects now use, the estimate is +30 % (Ex. 5.2, coarse), +17 % (5.2, default) and -19 %
+(5.1, coarse) off; a refit on those three gives a negative bulk constant, so the constants stay.
+``bench/bench_mesh.py`` prints estimate and count side by side for the paper's examples.
 """
 
 from __future__ import annotations

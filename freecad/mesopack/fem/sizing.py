@@ -16,7 +16,8 @@ fine       16         convergence checks
 =========  =========  ==========================================================================
 
 All three: maximum size = the smallest size class (at least 1 mm), no minimum, second-order tetrahedra with
-curved (geometric) mid-side nodes. Keywords override any of them.
+curved (geometric) mid-side nodes, Gmsh's Frontal-Delaunay surface meshes (:data:`ALGORITHM_2D`). Keywords
+override any of them.
 """
 
 from __future__ import annotations
@@ -26,6 +27,8 @@ from .gmshpatch import MARK
 __all__ = ["PRESETS", "SETTINGS", "resolve", "apply_size", "add_properties", "estimate", "current",
            "install_observer", "estimate_setting"]
 
+#: FEM's 2D algorithm for MesoPack mesh objects (set once, when the object becomes one; the user may change it)
+ALGORITHM_2D = "Frontal"
 PRESETS = {"coarse": {"curvature": 6}, "default": {"curvature": 10}, "fine": {"curvature": 16}}
 SETTINGS = ["coarse", "default", "fine", "custom"]
 _KEYS = ("curvature", "max_size", "min_size", "order", "curved", "repair")
@@ -84,6 +87,11 @@ def _add(obj, ptype, name, doc, mode=0):
 def add_properties(mesh_obj):
     """Add MesoPack's properties to a Gmsh mesh object (idempotent): it then is a MesoPack mesh object."""
     install_observer()
+    if MARK not in mesh_obj.PropertiesList and "Algorithm2D" in mesh_obj.PropertiesList:
+        # FreeCAD's "Automatic" is MeshAdapt on curved surfaces: on aggregates trimmed by the box faces its
+        # surface meshes cross the box faces' (Gmsh: "PLC Error: A segment and a facet intersect"); Frontal-
+        # Delaunay meshed all of them, and Ex. 5.2 with 16 % fewer tetrahedra, faster (bench_gmsh_stages.py)
+        mesh_obj.Algorithm2D = ALGORITHM_2D
     _add(mesh_obj, "App::PropertyEnumeration", MARK, "Named mesh-size setting (coarse, default, fine; custom)")
     if list(mesh_obj.getEnumerationsOfProperty(MARK) or []) != SETTINGS:
         mesh_obj.__setattr__(MARK, SETTINGS)
