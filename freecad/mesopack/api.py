@@ -170,8 +170,9 @@ def estimate_mesh(target, size=None, **kw):
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
                   size=None, progress=None, cancel=None, work_dir=None, solver="auto"):
     """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
-    ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume fraction of the
-    mesh), ``elements``, ``times`` (s per stage).
+    ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume
+    fraction of the mesh), ``elements``, ``times`` (s per stage), ``json`` (the result written as a JSON file
+    in the working folder ``work_dir``).
 
     ``bc``: "uniaxial" (fixed base, prescribed top displacement ``strain * Lz``, free sides, minimal
     restraints: apparent modulus), "kubc" (u = eps . x on the whole boundary, six load cases: apparent
@@ -232,6 +233,11 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         by_set = {_set_name(k): roles[k] for k in materials}
         res["phases"] = {by_set.get(k, k): v for k, v in res["phases"].items()}
     res["times"] = dict(times, **res["times"])
+    res["mesostructure"] = obj.Label
+    res["json"] = os.path.join(res["work_dir"], f"elastic_{bc}.json")
+    import json
+    with open(res["json"], "w") as f:  # the result as a file beside CalculiX's (E, nu, C, phases, times...)
+        json.dump(res, f, indent=1, default=float)
     return res
 
 

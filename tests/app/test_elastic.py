@@ -132,6 +132,10 @@ def test_pbc_homogeneous_exact_and_composite_ordered(periodic_meshed, tmp_path):
     from freecad.mesopack.core.micromech import bulk_shear, hashin_shtrikman, iso_stiffness
     h = api.solve_elastic(periodic_meshed, bc="pbc", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "h"))
     assert h["ties"] > 1000 and h["ties_interpolated"] == 0 and not h.get("warnings")
+    import json
+    with open(h["json"]) as f:  # the result file
+        saved = json.load(f)
+    assert saved["E"] == h["E"] and saved["C"] == h["C"] and saved["bc"] == "pbc"
     np.testing.assert_allclose(np.array(h["C"]), iso_stiffness(SAME["E"], SAME["nu"]), atol=1e-4 * SAME["E"])
     mor, agg = {"E": 25000.0, "nu": 0.2}, {"E": 70000.0, "nu": 0.2}
     p = api.solve_elastic(periodic_meshed, bc="pbc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "p"))

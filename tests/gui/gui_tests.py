@@ -203,7 +203,7 @@ def test_commands_and_icons():
     wb = FakeWB()
     names = workbench.initialize(wb)
     want = ["MesoPack_New", "MesoPack_Edit", "MesoPack_Rebuild", "MesoPack_FemAnalysis", "MesoPack_Mesh",
-            "MesoPack_Export", "MesoPack_GradingReport"]
+            "MesoPack_Elastic", "MesoPack_Export", "MesoPack_GradingReport"]
     check(names == want, f"commands {names}")
     check(list(wb.toolbars.values()) == [want] and list(wb.menus.values()) == [want], "toolbar/menu")
     listed = set(Gui.listCommands())
@@ -1025,6 +1025,71 @@ def test_mesh_cancel():
     pump(5)
 
 
+def test_elastic_command():
+    """Elastic analysis from the toolbar on a periodic structure (aggregates trimmed by the box): PBC is the
+    default there; the event loop keeps running while CalculiX runs; the isotropic fit of a composite lies
+    between the Hashin-Shtrikman bounds; the result file is written; the recorded line replays headless."""
+    import json
+    import sys
+    from freecad.mesopack.gui import commands
+    from freecad.mesopack.core.micromech import bulk_shear, hashin_shtrikman
+    close_dialog()
+    sys.path.insert(0, os.path.join(ROOT, "tests", "app"))
+    from lattice import lattice
+    path = os.path.join(OUT, "gui_elastic_periodic.json")
+    lattice(2, boundary="periodic", shift=0.5, seed=12).save(path)
+    Gui.doCommand("FreeCAD.newDocument('GuiElastic')")
+    Gui.doCommand("from freecad.mesopack import api")
+    Gui.doCommand(f"api.build(FreeCAD.getDocument('GuiElastic'), {path!r})")
+    doc = FreeCAD.getDocument("GuiElastic")
+    FreeCAD.setActiveDocument(doc.Name)
+    meso = [o for o in doc.Objects if commands.is_mesostructure(o)][0]
+    Gui.doCommand("an = api.make_fem_analysis(FreeCAD.getDocument('GuiElastic').getObject(%r), size='coarse', "
+                  "characteristic_length=15, order='1st')" % meso.Name)
+    mats = [o for o in doc.Objects if hasattr(o, "MesoPackRole") and hasattr(o, "Material")]
+    for m in mats:  # mortar 25 GPa, aggregates 70 GPa (property editor values, as a user would set them)
+        card = dict(m.Material)
+        card["YoungsModulus"] = "25000 MPa" if m.MesoPackRole == "matrix" else "70000 MPa"
+        card["PoissonRatio"] = "0.2"
+        m.Material = card
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(meso)
+    pump()
+    check(Gui.isCommandActive("MesoPack_Elastic"), "Elastic not active with a Mesostructure selected")
+    console_before = console_text()
+    marks = []
+    commands.elastic_with_progress.hook = lambda done, msg, state: marks.append((time.monotonic(), msg))
+    commands.ElasticAnalysis.last_result = None
+    gaps = EventGaps(50).start()
+    try:
+        Gui.runCommand("MesoPack_Elastic")
+    finally:
+        gaps.stop()
+        commands.elastic_with_progress.hook = None
+    pump(5)
+    res = commands.ElasticAnalysis.last_result
+    check(res is not None, f"the Elastic command failed: {report_text()[-400:]!r}")
+    ccx_t = [t for t, m in marks if m.startswith("CalculiX")]
+    check(ccx_t, f"no progress while CalculiX ran: {[m for _t, m in marks][:10]}")
+    gap_ccx = gaps.largest(ccx_t[0], ccx_t[-1])
+    gap_all = gaps.largest()
+    log(f"elastic command: bc {res['bc']}, E {res['E']:.0f} MPa, nu {res['nu']:.4f}, {res['elements']} elements, "
+        f"times {res['times']}; largest event gap while CalculiX ran {gap_ccx:.3f} s, whole command {gap_all:.3f} s")
+    STATE["elastic_gaps"] = (gap_ccx, gap_all)
+    check(res["bc"] == "pbc" and res["ties_interpolated"] == 0, f"bc {res['bc']}, {res.get('ties_interpolated')}")
+    hs = hashin_shtrikman(*bulk_shear(25000.0, 0.2), *bulk_shear(70000.0, 0.2), res["fraction"])
+    check(hs["E_lower"] < res["E"] < hs["E_upper"], f"E {res['E']} outside HS {hs}")
+    check(os.path.isfile(res["json"]) and json.load(open(res["json"]))["E"] == res["E"], "no result file")
+    check(gap_ccx < 0.5, f"the event loop stopped for {gap_ccx:.2f} s while CalculiX ran")
+    # meshing, writing the input and reading the results (worker threads) included
+    check(gap_all < 0.5, f"the event loop stopped for {gap_all:.2f} s during the elastic command")
+    new_console = console_text()[len(console_before):]
+    line = "api.solve_elastic(FreeCAD.getDocument('GuiElastic').getObject(%r), bc='pbc')" % meso.Name
+    check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")
+    check("Traceback" not in report_text(), "traceback in the report view")
+    FreeCAD.closeDocument(doc.Name)
+
+
 def test_fem_gmsh_panel():
     """The FEM workbench's own path: double-click the analysis' Gmsh mesh, press Apply in FreeCAD's Gmsh task
     panel (0.20 runs Gmsh blocking: the event gap is measured, not asserted), then the mesh has volume
@@ -1146,7 +1211,7 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_fuller_run, test_
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,
          test_bad_values_clear_message, test_rebuild_command_and_cancel, test_fem_and_export_commands,
          test_failed_run_message_and_restore, test_save_reopen_double_click, test_mesh_command, test_mesh_cancel,
-         test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
+         test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 
 
 def run_all():

@@ -289,6 +289,28 @@ def _read_totals(path):
 PHASE_AVERAGES_UP_TO = 100_000
 
 
+def _polled(fn, progress, message, poll=0.1):
+    """``fn()`` in a worker thread while this thread calls ``progress`` (a GUI keeps processing events: the
+    worker is Python code, which gives up the interpreter lock every few milliseconds)."""
+    import threading
+    box = {}
+
+    def work():
+        try:
+            box["value"] = fn()
+        except BaseException as e:  # noqa: BLE001 - handed to the caller
+            box["error"] = e
+
+    th = threading.Thread(target=work, name="MesoPack CalculiX results", daemon=True)
+    th.start()
+    while th.is_alive():
+        progress(0.95, message)
+        th.join(poll)
+    if "error" in box:
+        raise box["error"]
+    return box["value"]
+
+
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=2, progress=None,
           cancel=None, solver="auto", phase_averages=None):
     """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}."""
@@ -300,7 +322,10 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     t = time.perf_counter()
     if phase_averages is None:
         phase_averages = len(arrays["tets"]) <= PHASE_AVERAGES_UP_TO
-    sets = write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages)
+
+    def write():
+        return write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages)
+    sets = write() if progress is None else _polled(write, progress, "writing the CalculiX input")
     times["write_input"] = time.perf_counter() - t
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
     t = time.perf_counter()
@@ -321,56 +346,62 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     if proc.returncode != 0 or "*ERROR" in out or not os.path.exists(stem + ".dat"):
         err = [ln for ln in out.splitlines() if "ERROR" in ln] or out.strip().splitlines()[-1:]
         raise ElasticError(f"CalculiX failed (exit {proc.returncode}): {err[0] if err else ''} (see {stem}.log)")
-    nodes, tags, tets = arrays["nodes"], arrays["tags"], arrays["tets"]
-    index = {int(tg): k for k, tg in enumerate(tags)}
-    L = np.asarray(size, float)
-    volume = float(L.prod())
-    res = {"bc": bc, "strain": strain, "work_dir": work, "inp": stem + ".inp", "times": times,
-           "solver": solver_for(len(nodes), solver)}
-    if bc == "pbc":
-        res["ties"], res["ties_interpolated"] = (int(v) for v in sets["ties"])
-        if res["ties_interpolated"]:
-            res.setdefault("warnings", []).append(
-                f"{res['ties_interpolated']} of {res['ties']} periodic ties are interpolated (the opposite faces' "
-                "meshes do not match): the stiffness is slightly low; remesh with MesoPackPeriodic on")
-    if bc == "uniaxial":
-        total = _read_totals(stem + ".dat")
-        if not total:
-            raise ElasticError(f"no reaction force in {stem}.dat")
-        fz = total[0][2]
-        e_app = fz / (L[0] * L[1]) / strain
-        disp = _read_dat_blocks(stem + ".dat", "U")[0]
-        u = np.zeros((len(nodes), 3))
-        for tg, v in disp.items():
-            u[index[tg]] = v
-        lat = []
-        for k, ax in ((0, "x"), (1, "y")):
-            means = []
-            for side in "01":
-                ids = np.zeros(len(nodes), bool)
-                ids[sets[f"N{ax.upper()}{side}"]] = True
-                tri, tmid = _face_triangles(tets, ids)
-                means.append(_face_mean(u[:, k], nodes, tri, tmid))
-            lat.append((means[1] - means[0]) / L[k])
-        res.update(E=float(e_app), nu=float(-0.5 * (lat[0] + lat[1]) / strain), C=None)
-    else:
-        blocks = _read_dat_blocks(stem + ".dat", "RF")
-        if len(blocks) != 6:
-            raise ElasticError(f"expected 6 load cases in {stem}.dat, found {len(blocks)}")
-        o = np.asarray(origin, float)
-        C = np.zeros((6, 6))
-        for col, block in enumerate(blocks):
-            ids = np.array([index[tg] for tg in block])
-            rf = np.array(list(block.values()))
-            x = nodes[ids] - o - 0.5 * L
-            sig = rf.T @ x / volume
-            sig = 0.5 * (sig + sig.T)
-            C[:, col] = [sig[i, j] for i, j in VOIGT]
-        C /= strain
-        C = 0.5 * (C + C.T)
-        from ..core.micromech import isotropic_fit
-        fit = isotropic_fit(C)
-        res.update(E=float(fit["E"]), nu=float(fit["nu"]), C=C.tolist(), isotropic=fit)
-    if phase_averages:
-        res["phases"] = _read_phase_averages(stem + ".dat", set(_set_name(n) for n in materials))
-    return res
+
+    def results():  # numbers from CalculiX's .dat (pure Python parsing: seconds on big meshes)
+        nodes, tags, tets = arrays["nodes"], arrays["tags"], arrays["tets"]
+        index = {int(tg): k for k, tg in enumerate(tags)}
+        L = np.asarray(size, float)
+        volume = float(L.prod())
+        res = {"bc": bc, "strain": strain, "work_dir": work, "inp": stem + ".inp", "times": times,
+               "solver": solver_for(len(nodes), solver)}
+        if bc == "pbc":
+            res["ties"], res["ties_interpolated"] = (int(v) for v in sets["ties"])
+            if res["ties_interpolated"]:
+                res.setdefault("warnings", []).append(
+                    f"{res['ties_interpolated']} of {res['ties']} periodic ties are interpolated (the opposite faces' "
+                    "meshes do not match): the stiffness is slightly low; remesh with MesoPackPeriodic on")
+        if bc == "uniaxial":
+            total = _read_totals(stem + ".dat")
+            if not total:
+                raise ElasticError(f"no reaction force in {stem}.dat")
+            fz = total[0][2]
+            e_app = fz / (L[0] * L[1]) / strain
+            disp = _read_dat_blocks(stem + ".dat", "U")[0]
+            u = np.zeros((len(nodes), 3))
+            for tg, v in disp.items():
+                u[index[tg]] = v
+            lat = []
+            for k, ax in ((0, "x"), (1, "y")):
+                means = []
+                for side in "01":
+                    ids = np.zeros(len(nodes), bool)
+                    ids[sets[f"N{ax.upper()}{side}"]] = True
+                    tri, tmid = _face_triangles(tets, ids)
+                    means.append(_face_mean(u[:, k], nodes, tri, tmid))
+                lat.append((means[1] - means[0]) / L[k])
+            res.update(E=float(e_app), nu=float(-0.5 * (lat[0] + lat[1]) / strain), C=None)
+        else:
+            blocks = _read_dat_blocks(stem + ".dat", "RF")
+            if len(blocks) != 6:
+                raise ElasticError(f"expected 6 load cases in {stem}.dat, found {len(blocks)}")
+            o = np.asarray(origin, float)
+            C = np.zeros((6, 6))
+            for col, block in enumerate(blocks):
+                ids = np.array([index[tg] for tg in block])
+                rf = np.array(list(block.values()))
+                x = nodes[ids] - o - 0.5 * L
+                sig = rf.T @ x / volume
+                sig = 0.5 * (sig + sig.T)
+                C[:, col] = [sig[i, j] for i, j in VOIGT]
+            C /= strain
+            C = 0.5 * (C + C.T)
+            from ..core.micromech import isotropic_fit
+            fit = isotropic_fit(C)
+            res.update(E=float(fit["E"]), nu=float(fit["nu"]), C=C.tolist(), isotropic=fit)
+        if phase_averages:
+            res["phases"] = _read_phase_averages(stem + ".dat", set(_set_name(n) for n in materials))
+        return res
+
+    if progress is None:
+        return results()
+    return _polled(results, progress, "reading CalculiX's results")

@@ -443,6 +443,126 @@ class MeshMesostructure(_Command):
     last_result = None  # the dict of the last successful mesh (tests, console)
 
 
+#: the boundary conditions of the Elastic command: (api name, menu text)
+ELASTIC_BCS = (("uniaxial", QT_TRANSLATE_NOOP("MesoPack", "Uniaxial: fixed base, displaced top (apparent E, nu)")),
+               ("kubc", QT_TRANSLATE_NOOP("MesoPack", "KUBC: u = E.x on the whole boundary, 6 cases (stiffness C)")),
+               ("pbc", QT_TRANSLATE_NOOP("MesoPack", "Periodic (PBC), 6 cases (effective stiffness C)")))
+
+
+def _is_periodic(meso):
+    try:
+        return meso.Proxy.mesostructure(meso).boundary == "periodic"
+    except Exception:  # noqa: BLE001
+        return False
+
+
+def _elastic_summary(label, res):
+    text = (f"{label}, {res['bc']}: E = {res['E']:,.0f} MPa, nu = {res['nu']:.4f} (aggregate fraction of the mesh "
+            f"{res['fraction']:.4f}, {res['elements']:,} elements, CalculiX {res['times'].get('ccx', 0):.0f} s)")
+    return text
+
+
+def elastic_with_progress(target, bc=None):
+    """``api.solve_elastic(meso, bc, progress, cancel)`` with a window-modal progress dialog and Cancel.
+
+    ``bc`` None: asked in a list (periodic structures default to PBC, others to uniaxial; without asking when
+    ``MESOPACK_NO_MESSAGEBOX`` is set). Meshes first when the analysis has no mesh (as the API does). On success
+    a summary goes to the Report view (with the 6x6 stiffness for KUBC and PBC, and the JSON file of the
+    result) and into an information box, and the ``api.solve_elastic(...)`` line is recorded; on cancel or
+    failure one line in the Report view, nothing recorded, objects the call added are removed again.
+
+    Returns the result dict of ``api.solve_elastic``, or None."""
+    from freecad.mesopack import api
+
+    from . import runner
+    meso = target if is_mesostructure(target) else mesostructure_of_analysis(target)
+    if meso is None:
+        return None
+    if bc is None:
+        default = 2 if _is_periodic(meso) else 0
+        if os.environ.get("MESOPACK_NO_MESSAGEBOX"):
+            bc = ELASTIC_BCS[default][0]
+        else:
+            items = [tr(t) for _k, t in ELASTIC_BCS]
+            text, ok = QtWidgets.QInputDialog.getItem(Gui.getMainWindow(), tr("MesoPack: Elastic analysis"),
+                                                      tr("Boundary conditions (CalculiX):"), items, default, False)
+            if not ok:
+                return None
+            bc = ELASTIC_BCS[items.index(text)][0]
+    doc = meso.Document
+    head = tr("Elastic analysis of") + f" {meso.Label} ({bc})"
+    dlg, state, progress, cancel = _progress_dialog(head + "\n" + tr("starting..."), tr("MesoPack: Elastic"),
+                                                    elastic_with_progress, prefix=head + "\n")
+    dlg.setObjectName("MesoPackElasticProgress")
+    dlg.show()
+    QtWidgets.QApplication.processEvents()
+    before = {o.Name for o in doc.Objects}
+    undo_before = list(doc.UndoNames)
+    try:
+        res = api.solve_elastic(meso, bc=bc, progress=progress, cancel=cancel)
+    except BaseException as e:  # noqa: BLE001
+        cancelled = _is_cancel(e) or state["cancel"]
+        dlg.close()
+        dlg.deleteLater()
+        _roll_back(doc, before, undo_before)
+        if cancelled:
+            FreeCAD.Console.PrintMessage("MesoPack: " + tr("elastic analysis cancelled.") + "\n")
+        else:
+            _message(tr("MesoPack"), tr("The elastic analysis failed:") + " " + _one_line(e))
+        if isinstance(e, (KeyboardInterrupt, SystemExit)):
+            raise
+        return None
+    dlg.setValue(1000)
+    dlg.close()
+    dlg.deleteLater()
+    try:
+        runner.record("import FreeCAD")
+        runner.record("from freecad.mesopack import api")
+        saved = api.__dict__.get("solve_elastic")
+        api.solve_elastic = lambda *_a, **_k: res  # record the line without solving again
+        try:
+            Gui.doCommand(f"r = api.solve_elastic({runner.obj_ref(meso)}, bc={bc!r})")
+        finally:
+            api.solve_elastic = saved
+    except Exception as e:  # noqa: BLE001
+        FreeCAD.Console.PrintWarning(f"MesoPack: the elastic analysis was not recorded: {_one_line(e)}\n")
+    lines = [_elastic_summary(meso.Label, res)]
+    if res.get("C"):
+        lines.append(tr("Stiffness C (MPa, Voigt order xx yy zz yz xz xy):"))
+        lines += ["  " + " ".join(f"{v:10.0f}" for v in row) for row in res["C"]]
+    lines += res.get("warnings", [])
+    lines.append(tr("Result file:") + f" {res.get('json', '')}")
+    FreeCAD.Console.PrintMessage("MesoPack: " + "\n".join(lines) + "\n")
+    ElasticAnalysis.last_result = res
+    if not os.environ.get("MESOPACK_NO_MESSAGEBOX"):
+        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Information, tr("MesoPack: Elastic"), lines[0],
+                                    QtWidgets.QMessageBox.Ok, Gui.getMainWindow())
+        box.setDetailedText("\n".join(lines[1:]))
+        box.exec_()
+    return res
+
+
+elastic_with_progress.hook = None  # tests: called from the progress callback with (done, message, state)
+
+
+class ElasticAnalysis(_Command):
+    name = "MesoPack_Elastic"
+    pixmap = "MesoPack_Elastic"
+    menu = "Elastic analysis"
+    tip = ("Elastic analysis of the selected mesostructure with CalculiX: uniaxial, KUBC or periodic boundary "
+           "conditions; E, nu and the 6x6 stiffness, written to a JSON file (meshes first when needed)")
+
+    def IsActive(self):  # noqa: N802
+        return _no_dialog() and mesh_target() is not None
+
+    def Activated(self):  # noqa: N802
+        target = mesh_target()
+        if target is not None:
+            elastic_with_progress(target)
+
+    last_result = None  # the dict of the last successful analysis (tests, console)
+
+
 #: what ``api.export`` writes, by extension
 EXPORT_EXTENSIONS = (".json", ".step", ".stp", ".brep", ".brp", ".inp", ".unv")
 
@@ -531,7 +651,7 @@ def grading_report_dialog(obj):
 
 
 COMMANDS = [NewMesostructure, EditMesostructure, RebuildMesostructure, CreateFemAnalysis, MeshMesostructure,
-            ExportMesostructure, GradingReport]
+            ElasticAnalysis, ExportMesostructure, GradingReport]
 
 
 def register():
