@@ -149,7 +149,8 @@ def main():
     for ex, r in results.items():
         for m in r["meshes"]:
             errs = {k.rsplit("_", 1)[-1]: v.get("volume_error", float("nan")) for k, v in (m["phases"] or {}).items()}
-            line(f"| {ex} | {m['setting']} | {m['estimate']:,} | {m['elements']:,} | {m['time_s']:.0f} s | {m.get('gmsh_s') or float('nan'):.0f} s | "
+            line(f"| {ex} | {m['setting']} | {m['estimate']:,} | {m['elements']:,} | {m['time_s']:.0f} s | "
+                 f"{m.get('gmsh_s') or float('nan'):.0f} s | "
                  f"{m['gamma_min']:.4f} / {m['gamma_mean']:.3f} | {m['inverted']} | "
                  f"{100 * errs.get('Aggregates', float('nan')):+.2f} % | {100 * errs.get('Matrix', float('nan')):+.2f} % | "
                  f"{m.get('ccx', {}).get('write_inp_s', float('nan')):.1f} s |")
