@@ -227,3 +227,25 @@ def test_paper_5_1_mix_packed_built_and_meshed(doc, examples):
     assert abs(ph["Aggregates"]["volume_error"]) < 0.05 < straight_err
     # the estimate made before meshing is close
     assert 0.6 < res["elements"] / api.estimate_mesh(meso)["elements"] < 1.5
+
+
+def test_periodic_block_dropped_when_gmsh_cannot_pair(tmp_path):
+    """Gmsh's "Periodic meshing of surface ... has 4 vertices, whereas correspondant ... has 3" (seen on a
+    periodic packing of spheres): the block is taken out of the .geo and Gmsh runs again, with a warning."""
+    from freecad.mesopack.fem import gmshpatch
+    geo = tmp_path / "shape2mesh.geo"
+    block = gmshpatch.periodic_block((0, 0, 0), (30, 30, 30))
+    geo.write_text('Merge "x.brep";\nMesh.Algorithm = 6;\n' + block + "Mesh  3;\n")
+
+    class Tools:
+        temp_file_geo = str(geo)
+    runs = []
+    log = ("Error   : Periodic meshing of surface 5 with surface 24: curve 281 has 4 vertices, whereas "
+           "correspondant 475 has 3\n")
+    assert gmshpatch.retry_without_periodic(Tools, "Warning : nothing periodic\n", lambda: runs.append(1)) is None
+    assert gmshpatch.retry_without_periodic(Tools, log, lambda: runs.append(1) or "second run") == "second run"
+    text = geo.read_text()
+    assert runs == [1] and "Periodic Surface" not in text and "Mesh  3;" in text and "Mesh.Algorithm = 6;" in text
+    assert Tools._mesopack_periodic is False
+    # nothing left to drop: no third run
+    assert gmshpatch.retry_without_periodic(Tools, log, lambda: runs.append(1)) is None and runs == [1]

@@ -225,6 +225,10 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
     times["write_input"] = time.perf_counter() - t
     t = time.perf_counter()
     log = _run_gmsh(tools, progress, cancel)
+    if is_mesopack_mesh(mesh_obj):
+        from .gmshpatch import retry_without_periodic
+        again = retry_without_periodic(tools, log, lambda: _run_gmsh(tools, progress, cancel))
+        log = log if again is None else again
     times["gmsh"] = time.perf_counter() - t
     if cancel is not None and cancel():
         raise MeshCancelled("meshing cancelled")

@@ -13,8 +13,9 @@ For a MesoPack mesh object:
 * ``write_geo``: the ``.geo`` that FreeCAD wrote gets ``General.NumThreads = 1`` (Gmsh's parallel meshing
   gives a different mesh on every run; the same input must give the same mesh) and a curve-integration
   tolerance of 1e-5 (:data:`LC_INTEGRATION`: Gmsh's default spent half of its time on the curves), meshes
-  opposite box faces alike (:func:`periodic_block`; property ``MesoPackPeriodic``), and also saves the mesh
-  as an ASCII ``.msh`` beside FreeCAD's ``.unv`` (for the repair and the report below).
+  opposite box faces alike (:func:`periodic_block`; property ``MesoPackPeriodic``; when Gmsh cannot,
+  ``run_gmsh_with_geo`` warns and meshes again without), and also saves the mesh as an ASCII ``.msh`` beside
+  FreeCAD's ``.unv`` (for the repair and the report below).
 * ``read_and_set_new_mesh``: before FreeCAD reads Gmsh's ``.unv``,
   - curved quadratic elements that are not provably valid (Gmsh's "negative Jacobians": in the 0.1 mm gaps
     between aggregates the curved mid-side nodes of one surface reach across the gap) have their mid-side
@@ -75,7 +76,7 @@ def periodic_block(origin, size, eps=None):
     o, L = [float(v) for v in origin], [float(v) for v in size]
     eps = 1e-4 * max(L) if eps is None else float(eps)
     g = "{:.12g}".format
-    out = ["// MesoPack: a periodic mesh (opposite box faces meshed alike, for periodic boundary conditions)",
+    out = [PERIODIC_BEGIN, "// (opposite box faces meshed alike, for periodic boundary conditions)",
            f"mpEps = {g(eps)};", "mpPairs = 0;", "mpFaces = 0;"]
     for a in range(3):
         lo = [o[k] - eps for k in range(3)]
@@ -99,7 +100,43 @@ def periodic_block(origin, size, eps=None):
                 "  EndFor",
                 "EndFor"]
     out.append('Printf("MesoPack periodic mesh: %g of %g box-face surfaces paired", mpPairs, mpFaces);')
+    out.append(PERIODIC_END)
     return "\n".join(out) + "\n"
+
+
+PERIODIC_BEGIN = "// MesoPack periodic mesh: begin"
+PERIODIC_END = "// MesoPack periodic mesh: end"
+
+
+def periodic_failed(log):
+    """Whether Gmsh's log says that it could not mesh the paired surfaces alike."""
+    return bool(re.search(r"Periodic meshing of (surface|curve)", log or ""))
+
+
+def drop_periodic(tools):
+    """Remove MesoPack's periodic block from the .geo (after Gmsh failed on it); True when there was one."""
+    path = tools.temp_file_geo
+    with open(path) as f:
+        text = f.read()
+    a, b = text.find(PERIODIC_BEGIN), text.find(PERIODIC_END)
+    if a < 0 or b < a:
+        return False
+    with open(path, "w") as f:
+        f.write(text[:a] + text[b + len(PERIODIC_END):].lstrip("\n"))
+    tools._mesopack_periodic = False
+    return True
+
+
+def retry_without_periodic(tools, log, run):
+    """When Gmsh failed on the periodic pairs: warn, drop them and return ``run()`` (Gmsh again); else None."""
+    if not (periodic_failed(log) and drop_periodic(tools)):
+        return None
+    first = next((ln.split(":", 1)[-1].strip() for ln in log.splitlines() if "Periodic meshing of" in ln), "")
+    import FreeCAD
+    FreeCAD.Console.PrintWarning(
+        f"MesoPack: Gmsh could not mesh the opposite box faces alike ({first}); meshing again without: periodic "
+        "boundary conditions will interpolate their ties\n")
+    return run()
 
 
 def _box_of(mesh_obj):
@@ -130,6 +167,7 @@ def _rewrite_geo(tools):
         m = re.search(r"^Mesh\s+\d;", text, re.M)
         if m is not None:
             text = text[:m.start()] + periodic_block(*box) + text[m.start():]
+            tools._mesopack_periodic = True
     msh = _msh_path(tools)
     save_all = "0" if getattr(tools, "group_elements", None) else "1"
     block = ("// MesoPack: the mesh also as ASCII .msh, for the validity repair and the quality report\n"
@@ -197,7 +235,7 @@ def _before_read(tools):
     tags, nodes, tets, phys, names = tetmesh.read_msh2_tets(msh, names=True)
     if not len(tets):
         raise MeshError("Gmsh made no tetrahedra (see the Gmsh log in the Report view)")
-    rep = {"gmsh_file": msh}
+    rep = {"gmsh_file": msh, "periodic_mesh": bool(getattr(tools, "_mesopack_periodic", False))}
     curved = tets.shape[1] == 10 and not bool(getattr(mesh_obj, "SecondOrderLinear", True))
     if curved and bool(getattr(mesh_obj, "MesoPackRepair", True)):
         before = nodes.copy()
@@ -328,6 +366,17 @@ def patch(gmshtools):
 
     write_geo.__doc__ = orig_write.__doc__
     cls.write_geo = write_geo
+    orig_run = getattr(cls, "run_gmsh_with_geo", None)
+    if callable(orig_run):
+        def run_gmsh_with_geo(self, *args, **kwargs):
+            err = orig_run(self, *args, **kwargs)
+            if is_mesopack_mesh(self.mesh_obj):
+                again = retry_without_periodic(self, err, lambda: orig_run(self, *args, **kwargs))
+                if again is not None:
+                    return again
+            return err
+        run_gmsh_with_geo.__doc__ = orig_run.__doc__
+        cls.run_gmsh_with_geo = run_gmsh_with_geo
     for n in readers:
         setattr(cls, n, _wrap_read(getattr(cls, n)))
     cls._mesopack_patched = True
