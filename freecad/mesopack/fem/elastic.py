@@ -284,9 +284,11 @@ def _read_totals(path):
     return out
 
 
-#: phase averages are printed by default up to this many elements (the .dat grows by ~8 lines per element
-#: and load case)
+#: phase averages are printed by default up to this many elements, and up to PHASE_AVERAGES_CASES elements
+#: times load cases (the .dat grows by ~8 lines per element and load case: 374 MB for 89,118 quadratic
+#: elements under PBC's six cases, whose parsing then took minutes)
 PHASE_AVERAGES_UP_TO = 100_000
+PHASE_AVERAGES_CASES = 400_000
 
 
 def _polled(fn, progress, message, poll=0.1):
@@ -321,7 +323,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     times = {}
     t = time.perf_counter()
     if phase_averages is None:
-        phase_averages = len(arrays["tets"]) <= PHASE_AVERAGES_UP_TO
+        cases = 1 if bc == "uniaxial" else 6
+        phase_averages = len(arrays["tets"]) <= min(PHASE_AVERAGES_UP_TO, PHASE_AVERAGES_CASES // cases)
 
     def write():
         return write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages)
