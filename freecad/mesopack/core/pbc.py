@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["PeriodicError", "periodic_ties", "corner_nodes"]
+__all__ = ["PeriodicError", "periodic_ties", "corner_nodes", "face_triangles"]
 
 
 class PeriodicError(ValueError):
@@ -55,8 +55,9 @@ _FACES = ((0, 1, 2), (0, 1, 3), (1, 2, 3), (0, 2, 3))
 _MIDS = {(0, 1): 4, (1, 2): 5, (0, 2): 6, (0, 3): 7, (2, 3): 8, (1, 3): 9}
 
 
-def _face_triangles(tets, on_face):
-    """Triangles (n, 3) or (n, 6) (corners, then mid-sides 01, 12, 02) of the tets with a face on the plane."""
+def face_triangles(tets, on_face):
+    """Triangles (n, 3) or (n, 6) (corners, then mid-sides 01, 12, 02) of the tets (4 or 10 nodes, Gmsh's
+    order) that have all three corners of a face on a plane (``on_face``: bool per node)."""
     quad = tets.shape[1] == 10
     out = []
     for f in _FACES:
@@ -161,7 +162,7 @@ def periodic_ties(nodes, tets, origin, size, tol=None):
         sel = np.flatnonzero(first == a)
         if not len(sel):
             continue
-        tri = _face_triangles(tets, minus[:, a])
+        tri = face_triangles(tets, minus[:, a])
         if not len(tri):
             raise PeriodicError(f"no mesh triangles on the box face {'xyz'[a]}0")
         other = [k for k in range(3) if k != a]

@@ -66,20 +66,9 @@ def box_faces(nodes, origin, size, tol=None):
 def _face_triangles(tets, on_face):
     """Boundary triangles (corner indices, and for quadratic elements the 3 mid-side indices) of the tets
     whose three corners are all on a face (``on_face``: bool per node)."""
-    faces = ((0, 1, 2), (0, 1, 3), (1, 2, 3), (0, 2, 3))
-    mids = {(0, 1): 4, (1, 2): 5, (0, 2): 6, (0, 3): 7, (2, 3): 8, (1, 3): 9}
-    tri, tmid = [], []
-    for f in faces:
-        sel = on_face[tets[:, list(f)]].all(axis=1)
-        if not sel.any():
-            continue
-        tri.append(tets[sel][:, list(f)])
-        if tets.shape[1] == 10:
-            e = [mids[tuple(sorted(p))] for p in ((f[0], f[1]), (f[1], f[2]), (f[0], f[2]))]
-            tmid.append(tets[sel][:, e])
-    if not tri:
-        return np.zeros((0, 3), int), None
-    return np.concatenate(tri), (np.concatenate(tmid) if tmid else None)
+    from ..core.pbc import face_triangles
+    tri = face_triangles(tets, on_face)
+    return tri[:, :3], (tri[:, 3:] if tri.shape[1] == 6 and len(tri) else None)
 
 
 def _face_mean(values, nodes, tri, tmid):

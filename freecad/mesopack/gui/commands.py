@@ -331,25 +331,10 @@ def mesh_with_progress(target, size=None):
     dlg.show()
     QtWidgets.QApplication.processEvents()
 
-    before = {o.Name for o in doc.Objects}
-    undo_before = list(doc.UndoNames)
-    try:
-        res = api.mesh(target, size=size, progress=progress, cancel=cancel)
-    except BaseException as e:  # noqa: BLE001
-        cancelled = _is_cancel(e) or state["cancel"]  # before close(): QProgressDialog emits canceled() then
-        dlg.close()
-        dlg.deleteLater()
-        _roll_back(doc, before, undo_before)
-        if cancelled:
-            FreeCAD.Console.PrintMessage("MesoPack: " + tr("meshing cancelled; the mesh is unchanged.") + "\n")
-        else:
-            _message(tr("MesoPack"), tr("Meshing failed, the mesh is unchanged:") + " " + _one_line(e))
-        if isinstance(e, (KeyboardInterrupt, SystemExit)):
-            raise
+    res = _dialog_call(doc, dlg, state, lambda: api.mesh(target, size=size, progress=progress, cancel=cancel),
+                       tr("meshing cancelled; the mesh is unchanged."), tr("Meshing failed, the mesh is unchanged:"))
+    if res is None:
         return None
-    dlg.setValue(1000)
-    dlg.close()
-    dlg.deleteLater()
 
     # the analysis that was meshed (api.mesh names it: the target, or the one it made or found)
     analysis = doc.getObject(res["analysis"]) if res.get("analysis") else None
@@ -358,12 +343,7 @@ def mesh_with_progress(target, size=None):
         activate(analysis)
 
     args = "" if size is None else f", size={size!r}"
-    try:
-        runner.record("import FreeCAD")
-        runner.record("from freecad.mesopack import api")
-        _record_done(api, f"api.mesh({runner.obj_ref(target)}{args})", res)
-    except Exception as e:  # noqa: BLE001
-        FreeCAD.Console.PrintWarning(f"MesoPack: the mesh command was not recorded: {_one_line(e)}\n")
+    _record_done(api, "mesh", f"api.mesh({runner.obj_ref(target)}{args})", res)
     summary = _mesh_summary(label, res)
     FreeCAD.Console.PrintMessage(f"MesoPack: {summary}\n")
     MeshMesostructure.last_result = res
@@ -384,15 +364,49 @@ def mesh_with_progress(target, size=None):
 mesh_with_progress.hook = None  # tests: called from the progress callback with (done, message, state)
 
 
-def _record_done(api, line, result):
-    """Record ``line`` through Gui.doCommand while ``api.mesh`` returns ``result`` without meshing again."""
-    saved = api.__dict__.get("mesh")
-    api.mesh = lambda *_a, **_k: result
+def _record_done(api, name, line, result):
+    """Record ``line`` (the call of ``api.<name>`` that gave ``result``) through Gui.doCommand, with
+    ``api.<name>`` returning ``result`` meanwhile so that the work is not done twice; a failure to record is a
+    warning."""
+    from . import runner
+    saved = api.__dict__.get(name)
     try:
-        Gui.doCommand(line)
-    finally:
-        if saved is not None:
-            api.mesh = saved
+        runner.record("import FreeCAD")
+        runner.record("from freecad.mesopack import api")
+        setattr(api, name, lambda *_a, **_k: result)
+        try:
+            Gui.doCommand(line)
+        finally:
+            if saved is not None:
+                setattr(api, name, saved)
+    except Exception as e:  # noqa: BLE001
+        FreeCAD.Console.PrintWarning(f"MesoPack: {line} was not recorded: {_one_line(e)}\n")
+
+
+def _dialog_call(doc, dlg, state, call, cancelled_text, failed_text):
+    """``call()`` under the progress dialog ``dlg``; returns its result, or None on cancel or failure: then the
+    dialog is closed, what the call added to ``doc`` is taken back (:func:`_roll_back`), and one line says
+    ``cancelled_text`` (Report view) or ``failed_text`` and the reason (Report view and a box)."""
+    before = {o.Name for o in doc.Objects}
+    undo_before = list(doc.UndoNames)
+    try:
+        res = call()
+    except BaseException as e:  # noqa: BLE001
+        cancelled = _is_cancel(e) or state["cancel"]  # before close(): QProgressDialog emits canceled() then
+        dlg.close()
+        dlg.deleteLater()
+        _roll_back(doc, before, undo_before)
+        if cancelled:
+            FreeCAD.Console.PrintMessage("MesoPack: " + cancelled_text + "\n")
+        else:
+            _message(tr("MesoPack"), failed_text + " " + _one_line(e))
+        if isinstance(e, (KeyboardInterrupt, SystemExit)):
+            raise
+        return None
+    dlg.setValue(1000)
+    dlg.close()
+    dlg.deleteLater()
+    return res
 
 
 def _roll_back(doc, before, undo_before):
@@ -496,36 +510,11 @@ def elastic_with_progress(target, bc=None):
     dlg.setObjectName("MesoPackElasticProgress")
     dlg.show()
     QtWidgets.QApplication.processEvents()
-    before = {o.Name for o in doc.Objects}
-    undo_before = list(doc.UndoNames)
-    try:
-        res = api.solve_elastic(meso, bc=bc, progress=progress, cancel=cancel)
-    except BaseException as e:  # noqa: BLE001
-        cancelled = _is_cancel(e) or state["cancel"]
-        dlg.close()
-        dlg.deleteLater()
-        _roll_back(doc, before, undo_before)
-        if cancelled:
-            FreeCAD.Console.PrintMessage("MesoPack: " + tr("elastic analysis cancelled.") + "\n")
-        else:
-            _message(tr("MesoPack"), tr("The elastic analysis failed:") + " " + _one_line(e))
-        if isinstance(e, (KeyboardInterrupt, SystemExit)):
-            raise
+    res = _dialog_call(doc, dlg, state, lambda: api.solve_elastic(meso, bc=bc, progress=progress, cancel=cancel),
+                       tr("elastic analysis cancelled."), tr("The elastic analysis failed:"))
+    if res is None:
         return None
-    dlg.setValue(1000)
-    dlg.close()
-    dlg.deleteLater()
-    try:
-        runner.record("import FreeCAD")
-        runner.record("from freecad.mesopack import api")
-        saved = api.__dict__.get("solve_elastic")
-        api.solve_elastic = lambda *_a, **_k: res  # record the line without solving again
-        try:
-            Gui.doCommand(f"r = api.solve_elastic({runner.obj_ref(meso)}, bc={bc!r})")
-        finally:
-            api.solve_elastic = saved
-    except Exception as e:  # noqa: BLE001
-        FreeCAD.Console.PrintWarning(f"MesoPack: the elastic analysis was not recorded: {_one_line(e)}\n")
+    _record_done(api, "solve_elastic", f"r = api.solve_elastic({runner.obj_ref(meso)}, bc={bc!r})", res)
     lines = [_elastic_summary(meso.Label, res)]
     if res.get("C"):
         lines.append(tr("Stiffness C (MPa, Voigt order xx yy zz yz xz xy):"))
