@@ -181,3 +181,77 @@ def test_read_msh2_without_nodes(tmp_path):
     p.write_text("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n0\n$EndNodes\n$Elements\n0\n$EndElements\n")
     tags, nodes, tets, phys = tm.read_msh2_tets(str(p))
     assert len(tags) == 0 and nodes.shape == (0, 3) and tets.shape == (0, 4) and len(phys) == 0
+
+
+def two_phase_curved(seed=5, amp=0.4, n=4):
+    """The cube mesh in two phases (x below / above the middle plane of the grid) whose interface mid-side nodes
+    are moved along x onto a smooth wavy surface (one bump into each phase), as Gmsh curves them; all other
+    mid-side nodes straight."""
+    nodes, tets = cube_mesh(n=n, seed=seed)
+    n_corner = tets[:, :4].max() + 1
+    centre = nodes[tets[:, :4]].mean(axis=1)
+    phases = np.where(centre[:, 0] < n / 2, 1, 2)
+    outer = tm.boundary_midnodes(tets)
+    iface = np.flatnonzero(tm.boundary_midnodes(tets, phases) & ~outer)
+    y, z = nodes[iface, 1], nodes[iface, 2]
+    curved = nodes.copy()
+    curved[iface, 0] += amp * np.sin(np.pi * y / n) * np.sin(np.pi * z / n) * np.sign(np.sin(2 * np.pi * y / n) + 1e-4)
+    return curved, tets, phases, n_corner, iface, outer
+
+
+def phase_volumes(nodes, tets, phases):
+    v = tm.element_volumes(nodes[tets])
+    return np.array([v[phases == k].sum() for k in (1, 2)])
+
+
+def test_boundary_midnodes_are_those_on_outer_and_interface_faces():
+    nodes, tets = cube_mesh(n=3, seed=1)
+    outer = tm.boundary_midnodes(tets)
+    # on the outer boundary of the 3 x 3 x 3 grid: the mid-side nodes whose straight position lies on a cube
+    # face (the jitter moves only the inner corners, and an edge on a face joins two face corners)
+    g = nodes[outer]
+    on_face = np.isclose(g, 0.0) | np.isclose(g, 3.0)
+    assert on_face.any(axis=1).all()
+    n_corner = tets[:, :4].max() + 1
+    inside = np.flatnonzero(~outer)
+    inside = inside[inside >= n_corner]
+    assert len(inside) and not (np.isclose(nodes[inside], 0.0) | np.isclose(nodes[inside], 3.0)).all(axis=1).any()
+    # an interface adds the mid-side nodes on the faces between the phases, and only those
+    centre = nodes[tets[:, :4]].mean(axis=1)
+    phases = np.where(centre[:, 0] < 1.0, 1, 2)
+    both = tm.boundary_midnodes(tets, phases)
+    assert (both >= outer).all() and both.sum() > outer.sum()
+
+
+def test_relax_interior_keeps_phase_volumes_and_boundary_nodes():
+    curved, tets, phases, n_corner, iface, outer = two_phase_curved()
+    bad0 = tm.invalid(curved[tets]).sum()
+    assert bad0 > 5
+    relaxed = curved.copy()
+    r = tm.relax_interior(relaxed, tets, phases)
+    assert r["invalid_before"] == bad0 and r["relaxed"] > 0
+    assert r["invalid_after"] < bad0  # it helps
+    assert r["invalid_after"] == tm.invalid(relaxed[tets]).sum()
+    moved = np.flatnonzero(np.any(relaxed != curved, axis=1))
+    assert len(moved) == r["relaxed"] or len(moved) <= r["relaxed"]
+    assert (moved >= n_corner).all()  # no corner
+    assert not np.isin(moved, iface).any() and not outer[moved].any()  # no interface or outer node
+    # the phase volumes (exact, curved) do not change: they depend on the phase boundaries only
+    assert_allclose(phase_volumes(relaxed, tets, phases), phase_volumes(curved, tets, phases), rtol=1e-12)
+
+
+def test_repair_with_relaxation_changes_phase_volumes_less():
+    curved, tets, phases, *_ = two_phase_curved()
+    exact = phase_volumes(curved, tets, phases)
+    plain, relaxed = curved.copy(), curved.copy()
+    r0 = tm.repair_curved(plain, tets, relax=False)
+    r1 = tm.repair_curved(relaxed, tets, phases=phases)
+    for nodes, r in ((plain, r0), (relaxed, r1)):
+        assert r["invalid_after"] == 0 and not tm.invalid(nodes[tets]).any()
+        assert_allclose(phase_volumes(nodes, tets, phases).sum(), exact.sum(), rtol=1e-12)  # the box
+    err0 = np.abs(phase_volumes(plain, tets, phases) - exact).sum()
+    err1 = np.abs(phase_volumes(relaxed, tets, phases) - exact).sum()
+    assert r1["relaxed"] > 0 and r1["invalid_relaxed"] < r1["invalid_before"]
+    assert err1 < err0
+    assert r1["moved"] < r0["moved"]
+

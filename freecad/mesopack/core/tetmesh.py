@@ -6,10 +6,13 @@ Pure numpy. Node order is Gmsh's: 4-node tetrahedra ``(n, 4)``; 10-node tetrahed
 * The Jacobian determinant of a quadratic tetrahedron is a cubic polynomial on the element. Its 20 Bernstein
   coefficients (:func:`jacobian_bernstein`) bound it: all positive proves the element valid everywhere, their
   mean times 1/6 is the exact element volume (each cubic Bernstein basis integrates to 1/20 of the simplex).
-* :func:`repair_curved` straightens (moves to the edge midpoint) the mid-side nodes of every element whose
-  Jacobian is not provably positive, and repeats for the neighbours this affects. A straight-sided element has
-  the (positive) Jacobian of its corners, so the repair always ends with a valid mesh when the corner mesh is
-  valid; only the straightened elements lose their curvature. Shared mid-side nodes keep the mesh conforming.
+* :func:`repair_curved` makes every element provably valid. First :func:`relax_interior` moves only the
+  mid-side nodes inside each phase (Gmsh leaves them straight): the curvature of an interface then fades into
+  the thin elements behind it, which fixes a quarter of the invalid elements of a large mesh without changing
+  any phase volume (that depends on the phase boundaries only). The rest lower curved mid-side nodes in small
+  steps towards their edge midpoints, as few and as little as needed, and straighten an element only as the
+  last resort. A straight-sided element has the (positive) Jacobian of its corners, so the repair always ends
+  with a valid mesh when the corner mesh is valid. Shared mid-side nodes keep the mesh conforming.
 * :func:`gamma` is Gmsh's shape measure of the corner tetrahedron: 2 sqrt(6) r_in / l_max (1 for the regular
   tetrahedron, 0 for a flat one).
 """
@@ -21,7 +24,7 @@ import itertools
 import numpy as np
 
 __all__ = ["EDGES10", "linear_volumes", "jacobian_bernstein", "element_volumes", "invalid", "repair_curved",
-           "gamma", "summary"]
+           "relax_interior", "boundary_midnodes", "gamma", "summary"]
 
 #: corner pairs of the mid-side nodes 4..9 of a Gmsh 10-node tetrahedron
 EDGES10 = ((0, 1), (1, 2), (2, 0), (3, 0), (3, 2), (3, 1))
@@ -165,27 +168,146 @@ def invalid(p, sign=1.0, rel_tol=1e-9, depth=2, bernstein=None):
     return bad
 
 
-def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_rounds=60):
-    """Move curved mid-side nodes back towards their straight edges, as few and as little as needed, until
-    every quadratic element is provably valid.
+#: local corner indices of the four faces (face f is opposite corner f) and the mid-side nodes on their edges
+_FACES = ((1, 2, 3), (0, 2, 3), (0, 1, 3), (0, 1, 2))
+_FACE_MIDS = tuple(tuple(k for k, (a, b) in enumerate(EDGES10) if a in f and b in f) for f in _FACES)
 
-    Each mid-side node has a level: its curved offset from the edge midpoint is scaled by ``factors[level]``
-    (untouched: 1). In each round, every invalid element lowers by one step the one mid-side node whose lowering
-    raises its Jacobian bound most; the elements around the moved nodes are checked again. Elements that are
-    still invalid after ``max_rounds`` (or whose nodes are all straight) are made straight. A straight-sided
-    element has the (positive) Jacobian of its corners, so the repair ends with a valid mesh whenever the
-    corner mesh is valid. Shared mid-side nodes keep the mesh conforming.
+
+def _node_elements(tets):
+    """node -> elements lookup: (sorted node keys, their elements) for :func:`_around`."""
+    flat = tets.ravel()
+    order = np.argsort(flat, kind="stable")
+    return flat[order], order // tets.shape[1]
+
+
+def _around(lookup, ids):
+    """The elements (sorted, unique) that contain any of the nodes ``ids``."""
+    keys, elems = lookup
+    if not len(ids):
+        return np.zeros(0, dtype=np.int64)
+    lo = np.searchsorted(keys, ids, "left")
+    hi = np.searchsorted(keys, ids, "right")
+    return np.unique(np.concatenate([elems[x:y] for x, y in zip(lo, hi)]))
+
+
+def boundary_midnodes(tets, phases=None, n_nodes=None):
+    """(m,) bool over the nodes: the mid-side nodes on a face of one element only (the outer boundary) or on a
+    face between elements of different ``phases``. tets: (n, 10)."""
+    tets = np.asarray(tets)
+    n_nodes = int(tets.max()) + 1 if n_nodes is None else n_nodes
+    faces = np.sort(tets[:, list(_FACES)].reshape(-1, 3), axis=1)
+    order = np.lexsort(faces.T[::-1])
+    fs = faces[order]
+    shared = np.flatnonzero(np.all(fs[1:] == fs[:-1], axis=1))  # face order[i] == face order[i + 1]
+    inner = np.zeros(len(fs), dtype=bool)
+    if phases is None:
+        same = np.ones(len(shared), dtype=bool)
+    else:
+        phases = np.asarray(phases)
+        same = phases[order[shared] // 4] == phases[order[shared + 1] // 4]
+    inner[shared[same]] = True
+    inner[shared[same] + 1] = True
+    on = order[~inner]
+    el, lf = on // 4, on % 4
+    out = np.zeros(n_nodes, dtype=bool)
+    out[tets[el[:, None], 4 + np.array(_FACE_MIDS)[lf]].ravel()] = True
+    return out
+
+
+def _midpoints(nodes, tets):
+    """Edge midpoints (m, 3) at the mid-side nodes (other rows: the nodes themselves) and a mask of the
+    mid-side nodes."""
+    mids = tets[:, 4:].ravel()
+    first = np.full(len(nodes), -1, dtype=np.int64)
+    first[mids[::-1]] = np.arange(len(mids))[::-1]
+    has = first >= 0
+    ea = tets[:, [a for a, _ in EDGES10]].ravel()
+    eb = tets[:, [b for _, b in EDGES10]].ravel()
+    base = nodes.copy()
+    base[has] = 0.5 * (nodes[ea[first[has]]] + nodes[eb[first[has]]])
+    return base, has
+
+
+def relax_interior(nodes, tets, phases=None, sign=None, iterations=10):
+    """Fix invalid curved elements by moving only the mid-side nodes inside each phase; the phase volumes do
+    not change.
+
+    Gmsh curves only the mid-side nodes on the geometry (the interfaces); inside a phase they stay at the edge
+    midpoints. Where a thin element has a curved face (an aggregate surface bulging into a narrow gap), its
+    straight inner edges make it invalid although a curved one of the same shape would not be. Around every
+    invalid element, the offsets (from the edge midpoint) of the movable mid-side nodes -- not curved, not on
+    the outer boundary, not on a face between two phases -- are smoothed (``iterations`` Jacobi sweeps of the
+    mean offset of the mid-side nodes they share an element with), so the curvature of the interfaces fades
+    into the elements behind them. A phase's volume depends only on its boundary (divergence theorem), and no
+    boundary node moves, so every phase keeps its volume exactly; the box faces stay planar and periodic meshes
+    periodic.
+
+    nodes (m, 3) float, modified in place; tets (n, 10); phases (n,) element labels (None: one phase).
+    Returns dict ``invalid_before``, ``invalid_after``, ``relaxed`` (mid-side nodes moved), and when some
+    moved, ``elements`` (the invalid ones after) and ``checked`` (every element that could have changed)."""
+    from scipy import sparse
+
+    tets = np.asarray(tets)
+    if sign is None:
+        v = linear_volumes(nodes[tets[:, :4]])
+        sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
+    bad = np.flatnonzero(invalid(nodes[tets], sign))
+    out = {"invalid_before": int(len(bad)), "invalid_after": int(len(bad)), "relaxed": 0}
+    if not len(bad):
+        return out
+    base, _ = _midpoints(nodes, tets)
+    offset = nodes - base
+    scale = np.abs(linear_volumes(nodes[tets[bad, :4]])).mean() ** (1.0 / 3.0)
+    fixed = np.linalg.norm(offset, axis=1) > 1e-9 * scale
+    fixed |= boundary_midnodes(tets, phases, len(nodes))
+    lookup = _node_elements(tets)
+    patch = _around(lookup, np.unique(tets[bad]))
+    m = tets[patch, 4:]
+    movable = np.unique(m)
+    movable = movable[~fixed[movable]]
+    if not len(movable):
+        return out
+    rows = np.repeat(m, 6, axis=1).ravel()
+    cols = np.tile(m, (1, 6)).ravel()
+    keep = rows != cols
+    adj = sparse.csr_matrix((np.ones(int(keep.sum())), (rows[keep], cols[keep])), shape=(len(nodes),) * 2)
+    adj = adj[movable]
+    deg = np.asarray(adj.sum(axis=1)).ravel()[:, None]
+    d = offset.copy()
+    for _ in range(iterations):
+        d[movable] = (adj @ d) / deg
+    nodes[movable] = base[movable] + d[movable]
+    check = np.union1d(_around(lookup, movable), bad)
+    still = check[invalid(nodes[tets[check]], sign)]
+    out.update(invalid_after=int(len(still)), relaxed=int(len(movable)), elements=still, checked=check)
+    return out
+
+
+def repair_curved(nodes, tets, sign=None, factors=(0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1, 0.0),
+                  max_rounds=200, phases=None, relax=True):
+    """Make every quadratic element provably valid, changing the geometry as little as possible.
+
+    1. With ``relax``: :func:`relax_interior` moves mid-side nodes inside the phases only (no volume changes).
+    2. Each curved mid-side node has a level: its offset from the edge midpoint is scaled by
+       ``factors[level]`` (untouched: 1). In each round, every invalid element lowers by one step the one
+       mid-side node whose lowering raises its Jacobian bound most; the elements around the moved nodes are
+       checked again. Elements that are still invalid after ``max_rounds`` (or whose nodes are all straight)
+       are made straight. A straight-sided element has the (positive) Jacobian of its corners, so the repair
+       ends with a valid mesh whenever the corner mesh is valid.
+    Shared mid-side nodes keep the mesh conforming; corner nodes never move.
 
     Parameters
     ----------
     nodes : (m, 3) float, modified in place
     tets : (n, 10) int, indices into ``nodes``
     sign : +1 or -1, the orientation of the valid elements (default: that of most corner tetrahedra)
+    phases : (n,) element labels, for step 1 (the faces between phases stay as they are)
 
     Returns
     -------
-    dict: ``invalid_before``, ``invalid_after`` (elements not provably valid), ``flattened`` (elements with a
-    moved mid-side node), ``straight`` (elements made fully straight), ``moved`` (mid-side nodes moved),
+    dict: ``invalid_before``, ``invalid_after`` (elements not provably valid), ``relaxed`` (mid-side nodes
+    moved inside the phases), ``invalid_relaxed`` (invalid after step 1), ``flattened`` (elements with a
+    lowered mid-side node), ``straight`` (elements made fully straight), ``moved`` (mid-side nodes lowered),
     ``rounds``, ``sign``."""
     tets = np.asarray(tets)
     factors = np.asarray(factors, dtype=float)
@@ -194,34 +316,29 @@ def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_ro
         v = linear_volumes(nodes[tets[:, :4]])
         sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
     mids = tets[:, 4:]
-    flat = mids.ravel()
-    # each mid-side node's edge midpoint and curved offset (from any element that has it: the elements sharing
-    # a mid-side node share its edge)
-    first = np.full(len(nodes), -1, dtype=np.int64)
-    first[flat[::-1]] = np.arange(len(flat))[::-1]
-    has = first >= 0
-    ea = tets[:, [a for a, _ in EDGES10]].ravel()
-    eb = tets[:, [b for _, b in EDGES10]].ravel()
-    base = nodes.copy()
-    base[has] = 0.5 * (nodes[ea[first[has]]] + nodes[eb[first[has]]])
+    todo = np.flatnonzero(invalid(nodes[tets], sign))
+    before = len(todo)
+    initially_invalid = todo
+    relaxed = 0
+    if relax and before:
+        r = relax_interior(nodes, tets, phases, sign)
+        relaxed = r["relaxed"]
+        if relaxed:
+            todo = r["elements"]
+            initially_invalid = r["checked"]
+    after_relax = len(todo)
+    # each mid-side node's edge midpoint and offset (from any element that has it: the elements sharing a
+    # mid-side node share its edge)
+    base, _ = _midpoints(nodes, tets)
     offset = nodes - base
     curved = np.linalg.norm(offset, axis=1) > 0.0
     level = np.full(len(nodes), -1, dtype=np.int64)
-    order = np.argsort(flat, kind="stable")
-    keys, elems = flat[order], order // 6
+    lookup = _node_elements(mids)
 
     def place(ids):
         f = np.where(level[ids] < 0, 1.0, factors[np.maximum(level[ids], 0)])
         nodes[ids] = base[ids] + f[:, None] * offset[ids]
 
-    def around(ids):
-        lo = np.searchsorted(keys, ids, "left")
-        hi = np.searchsorted(keys, ids, "right")
-        return np.unique(np.concatenate([elems[x:y] for x, y in zip(lo, hi)])) if len(ids) else ids
-
-    todo = np.flatnonzero(invalid(nodes[tets], sign))
-    before = len(todo)
-    initially_invalid = todo
     rounds = 0
     while len(todo) and rounds < max_rounds:
         rounds += 1
@@ -246,7 +363,7 @@ def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_ro
             level[rest] = top
             pick = np.union1d(pick, rest)
         place(pick)
-        cand = around(pick)
+        cand = _around(lookup, pick)
         todo = cand[invalid(nodes[tets[cand]], sign)]
     if len(todo):  # fallback: straight elements
         ids = np.unique(mids[todo])
@@ -254,13 +371,15 @@ def repair_curved(nodes, tets, sign=None, factors=(0.75, 0.5, 0.25, 0.0), max_ro
         place(ids)
     lv = level[mids]
     touched = (lv >= 0).any(axis=1)
-    # only elements with a moved node, or invalid from the start, can be invalid now
+    # only elements with a moved node, or invalid from the start, or around a relaxed node can be invalid now
     check = touched.copy()
     check[initially_invalid] = True
     after = int(invalid(nodes[tets[check]], sign).sum())
     straight_el = touched & ((lv == top) | ~curved[mids]).all(axis=1)
-    return {"invalid_before": int(before), "invalid_after": after, "flattened": int(touched.sum()),
-            "straight": int(straight_el.sum()), "moved": int((level >= 0).sum()), "rounds": rounds, "sign": sign}
+    return {"invalid_before": int(before), "invalid_after": after, "relaxed": int(relaxed),
+            "invalid_relaxed": int(after_relax), "flattened": int(touched.sum()),
+            "straight": int(straight_el.sum()), "moved": int((level >= 0).sum()), "rounds": rounds,
+            "sign": sign}
 
 
 def gamma(p):

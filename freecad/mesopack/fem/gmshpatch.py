@@ -18,9 +18,10 @@ For a MesoPack mesh object:
   FreeCAD's ``.unv`` (for the repair and the report below).
 * ``read_and_set_new_mesh``: before FreeCAD reads Gmsh's ``.unv``,
   - curved quadratic elements that are not provably valid (Gmsh's "negative Jacobians": in the 0.1 mm gaps
-    between aggregates the curved mid-side nodes of one surface reach across the gap) have their mid-side
-    nodes moved back towards the straight edge, as little as needed (``core.tetmesh.repair_curved``), and the
-    ``.unv`` gets the moved coordinates;
+    between aggregates the curved mid-side nodes of one surface reach across the gap) are repaired
+    (``core.tetmesh.repair_curved``): first the straight mid-side nodes inside each phase follow the curved
+    interfaces (no phase volume changes), then curved ones are moved back towards the straight edge, as little
+    as needed; the ``.unv`` gets the moved coordinates;
   - the mesh is measured (``core.tetmesh.summary``: elements and exact volumes per phase, gamma) and the
     result is stored as JSON in the mesh object's ``MesoPackReport``;
   - an element that is still invalid is an error (:class:`MeshError`), raised before the mesh is set.
@@ -239,7 +240,7 @@ def _before_read(tools):
     curved = tets.shape[1] == 10 and not bool(getattr(mesh_obj, "SecondOrderLinear", True))
     if curved and bool(getattr(mesh_obj, "MesoPackRepair", True)):
         before = nodes.copy()
-        r = tetmesh.repair_curved(nodes, tets)
+        r = tetmesh.repair_curved(nodes, tets, phases=phys)
         moved = np.flatnonzero(np.any(nodes != before, axis=1))
         if len(moved):
             _rewrite_unv_nodes(tools.temp_file_mesh, tags[moved], nodes[moved], before[moved])
