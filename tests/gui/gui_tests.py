@@ -203,7 +203,7 @@ def test_commands_and_icons():
     wb = FakeWB()
     names = workbench.initialize(wb)
     want = ["MesoPack_New", "MesoPack_Edit", "MesoPack_Rebuild", "MesoPack_FemAnalysis", "MesoPack_Mesh",
-            "MesoPack_Elastic", "MesoPack_Export", "MesoPack_GradingReport"]
+            "MesoPack_Elastic", "MesoPack_ElasticResults", "MesoPack_Export", "MesoPack_GradingReport"]
     check(names == want, f"commands {names}")
     check(list(wb.toolbars.values()) == [want] and list(wb.menus.values()) == [want], "toolbar/menu")
     listed = set(Gui.listCommands())
@@ -1087,7 +1087,62 @@ def test_elastic_command():
     line = "api.solve_elastic(FreeCAD.getDocument('GuiElastic').getObject(%r), bc='pbc')" % meso.Name
     check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")
     check("Traceback" not in report_text(), "traceback in the report view")
+    check_results_window(res, meso.Label)
     FreeCAD.closeDocument(doc.Name)
+
+
+def check_results_window(res, label):
+    """The results window the Elastic command opened (non-modal): summary, plot, stiffness, phases, Copy;
+    then the same from the JSON file through the Elastic results command."""
+    from freecad.mesopack.gui import commands, results
+    dlg = commands.ElasticResults.last_dialog
+    check(dlg is not None and dlg.isVisible() and not dlg.isModal(), "no (non-modal) results window")
+    check(dlg.objectName() == "MesoPackElasticResults", dlg.objectName())
+    text = dlg.summary.text()
+    check(f"{res['E']:,.0f} MPa" in text and f"{res['nu']:.4f}" in text and label in text, text)
+    check("Hashin-Shtrikman" in text and "Mori-Tanaka" in text, text)
+    # the plot: the result as a marker at its fraction, the bound curves of the two materials
+    marker = [s for s in dlg.plot.series if s.style == "markers"]
+    check(len(marker) == 1 and marker[0].points == [(res["fraction"], res["E"] / 1000.0)], f"{marker}")
+    curves = results.bound_curves(res)
+    for name, pts in curves.items():  # no aggregates: every estimate is the mortar's modulus
+        check(pts[0][0] == 0.0 and abs(pts[0][1] - 25000.0) < 1e-6, f"{name} at f = 0: {pts[0]}")
+    lo = dict(curves["hs_lower"])
+    hi = dict(curves["hs_upper"])
+    check(all(lo[f] <= hi[f] + 1e-9 for f in lo), "HS lower above upper")
+    # the stiffness tab shows C, the phases tab the averages of the load case chosen in its combo
+    table = dlg.stiffness.table
+    for i, j in ((0, 0), (0, 1), (3, 3), (5, 5)):
+        want = f"{res['C'][i][j]:,.0f}"
+        check(table.item(i, j).text() == want, f"C[{i}][{j}] {table.item(i, j).text()} != {want}")
+    if res.get("phases"):
+        check(dlg.case is not None and dlg.case.count() == 6, "no load-case choice")
+        dlg.case.setCurrentIndex(2)
+        pump(2)
+        name = list(res["phases"])[0]
+        want = f"{res['phases'][name][2]['stress'][2]:.4g}"
+        check(dlg.phases.item(0, 3).text() == want, f"phase table {dlg.phases.item(0, 3).text()} != {want}")
+    dlg.tabs.setCurrentIndex(0)
+    pump(3)
+    grab = dlg.grab()
+    grab.save(os.path.join(OUT, "elastic_results.png"))
+    check(grab.width() > 300 and grab.height() > 300, f"results window {grab.width()} x {grab.height()}")
+    dlg.copy()
+    clip = QtWidgets.QApplication.clipboard().text()
+    check(f"E = {res['E']:,.1f} MPa" in clip and res["json"] in clip, clip[:300])
+    dlg.close()
+    pump(3)
+    # the Elastic results command on the JSON file (as after a restart)
+    again = commands.ElasticResults().Activated(res["json"])
+    check(again is not None and again.isVisible(), "the Elastic results command did not open the JSON file")
+    check(again.stiffness.table.item(0, 0).text() == f"{res['C'][0][0]:,.0f}", "JSON result differs")
+    again.close()
+    bad = os.path.join(OUT, "not_a_result.json")
+    with open(bad, "w") as f:
+        json.dump({"x": 1}, f)
+    check(commands.ElasticResults().Activated(bad) is None, "a file that is not a result opened a window")
+    check("not an elastic result" in report_text()[-400:], f"no message: {report_text()[-300:]!r}")
+    pump(3)
 
 
 def test_fem_gmsh_panel():

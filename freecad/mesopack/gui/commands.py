@@ -482,7 +482,8 @@ def elastic_with_progress(target, bc=None):
     ``bc`` None: asked in a list (periodic structures default to PBC, others to uniaxial; without asking when
     ``MESOPACK_NO_MESSAGEBOX`` is set). Meshes first when the analysis has no mesh (as the API does). On success
     a summary goes to the Report view (with the 6x6 stiffness for KUBC and PBC, and the JSON file of the
-    result) and into an information box, and the ``api.solve_elastic(...)`` line is recorded; on cancel or
+    result), the results window opens (``gui/results.py``: plot between the bounds, stiffness, phase averages),
+    and the ``api.solve_elastic(...)`` line is recorded; on cancel or
     failure one line in the Report view, nothing recorded, objects the call added are removed again.
 
     Returns the result dict of ``api.solve_elastic``, or None."""
@@ -523,11 +524,11 @@ def elastic_with_progress(target, bc=None):
     lines.append(tr("Result file:") + f" {res.get('json', '')}")
     FreeCAD.Console.PrintMessage("MesoPack: " + "\n".join(lines) + "\n")
     ElasticAnalysis.last_result = res
-    if not os.environ.get("MESOPACK_NO_MESSAGEBOX"):
-        box = QtWidgets.QMessageBox(QtWidgets.QMessageBox.Information, tr("MesoPack: Elastic"), lines[0],
-                                    QtWidgets.QMessageBox.Ok, Gui.getMainWindow())
-        box.setDetailedText("\n".join(lines[1:]))
-        box.exec_()
+    from .results import show_results
+    try:  # non-modal: the user goes on working
+        ElasticResults.last_dialog = show_results(res, meso.Label)
+    except Exception as e:  # noqa: BLE001 - the result is computed and saved: say why there is no window
+        FreeCAD.Console.PrintError(f"MesoPack: cannot show the results window: {_one_line(e)}\n")
     return res
 
 
@@ -550,6 +551,35 @@ class ElasticAnalysis(_Command):
             elastic_with_progress(target)
 
     last_result = None  # the dict of the last successful analysis (tests, console)
+
+
+class ElasticResults(_Command):
+    name = "MesoPack_ElasticResults"
+    pixmap = "MesoPack_ElasticResults"
+    menu = "Elastic results..."
+    tip = ("Show the results of an elastic analysis: the last one of this session, or a result file "
+           "(elastic_<bc>.json) chosen from disk")
+
+    def IsActive(self):  # noqa: N802
+        return True
+
+    def Activated(self, path=None):  # noqa: N802
+        from .results import open_json, show_results
+        res = ElasticAnalysis.last_result
+        if path is None and res is None:
+            path, _f = QtWidgets.QFileDialog.getOpenFileName(Gui.getMainWindow(), tr("Elastic results"), "",
+                                                             tr("MesoPack elastic results (elastic_*.json)"))
+            if not path:
+                return None
+        try:
+            dlg = open_json(path) if path else show_results(res, res.get("mesostructure", ""))
+        except (OSError, ValueError, KeyError) as e:
+            _message(tr("MesoPack"), tr("Cannot show the results:") + " " + _one_line(e))
+            return None
+        ElasticResults.last_dialog = dlg
+        return dlg
+
+    last_dialog = None
 
 
 #: what ``api.export`` writes, by extension
@@ -640,7 +670,7 @@ def grading_report_dialog(obj):
 
 
 COMMANDS = [NewMesostructure, EditMesostructure, RebuildMesostructure, CreateFemAnalysis, MeshMesostructure,
-            ElasticAnalysis, ExportMesostructure, GradingReport]
+            ElasticAnalysis, ElasticResults, ExportMesostructure, GradingReport]
 
 
 def register():
