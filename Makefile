@@ -49,13 +49,17 @@ test-app: install
 test-gui:
 	@if [ -x tests/gui/run.sh ]; then tests/gui/run.sh; fi
 
-# The core and app tests again on FreeCAD 1.0: a Debian 13 root made (once, then reused) by tools/fc1root.sh
+# The core, app and GUI tests again on FreeCAD 1.0: a Debian 13 root made (once, then reused) by tools/fc1root.sh
 # (about 4 minutes and 2 GB the first time; set FC1ROOT to place it elsewhere, SKIP_FC1=1 to skip).
 test-fc1:
 	@if [ -n "$(SKIP_FC1)" ]; then echo "FreeCAD 1.0 tests skipped (SKIP_FC1)"; else \
 	  bash tools/fc1root.sh $(FC1ROOT) && \
 	  echo "== FreeCAD 1.0 (Debian 13 root $(FC1ROOT)): core and app tests" && \
-	  tools/fc1run.sh $(FC1ROOT) env PYTHONDONTWRITEBYTECODE=1 python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning tests/core tests/app; fi
+	  tools/fc1run.sh $(FC1ROOT) env PYTHONDONTWRITEBYTECODE=1 python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning tests/core tests/app && \
+	  if [ -x $(FC1ROOT)/usr/bin/freecad ] && [ -x $(FC1ROOT)/usr/bin/xvfb-run ]; then \
+	    echo "== FreeCAD 1.0: GUI tests (FreeCAD window under Xvfb, in the same root)" && \
+	    tools/fc1run.sh $(FC1ROOT) env MESOPACK_OUT=$(CURDIR)/$(OUT)/fc1 tests/gui/run.sh; \
+	  else echo "FAIL: the FreeCAD 1.0 root has no freecad GUI or xvfb-run (remake it: FC1_FORCE=1 tools/fc1root.sh $(FC1ROOT))"; exit 1; fi; fi
 
 bench: deps
 	$(PYTHON) bench/run_all.py

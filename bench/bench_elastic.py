@@ -2,7 +2,7 @@
 """Elastic validation benchmark (FreeCAD + Gmsh + CalculiX), run with /usr/bin/python3.
 
     python3 bench/bench_elastic.py [--out DIR] [--size 30] [--fractions 0.1 0.2 0.3 0.4] [--mesh coarse]
-                                   [--no-periodic]
+                                   [--no-periodic | --only-periodic] [--periodic-seeds 4]
     python3 bench/bench_elastic.py --ex52 [--ex52-size 50] [--mesh coarse] [--ex52-bc uniaxial]
     python3 bench/bench_elastic.py --convergence [--fractions 0.3] [--size 30]
 
@@ -162,6 +162,8 @@ def main():
     ap.add_argument("--fractions", type=float, nargs="+", default=[0.1, 0.2, 0.3, 0.4])
     ap.add_argument("--mesh", default="coarse")
     ap.add_argument("--no-periodic", action="store_true", help="skip the periodic packings (PBC)")
+    ap.add_argument("--no-sanity", action="store_true", help="skip the sanity runs (one material everywhere)")
+    ap.add_argument("--only-periodic", action="store_true", help="only the periodic packings (and the sanity runs)")
     ap.add_argument("--periodic-seeds", type=int, default=4,
                     help="periodic packings: the next seed when Gmsh cannot mesh one (up to this many)")
     ap.add_argument("--ex52", action="store_true", help="only the performance run: Ex. 5.2's mix, mix -> modulus")
@@ -175,17 +177,19 @@ def main():
     if a.convergence:
         return convergence(a)
     rows = []
-    s = case("sanity", a.size, a.fractions[0], (1, 1, 1), a.mesh, a.out, sanity=True)
-    line(f"sanity (both phases {MORTAR['E']:.0f} MPa, nu {MORTAR['nu']}): uniaxial E {s['uniaxial']['E']:.1f} "
-         f"nu {s['uniaxial']['nu']:.4f}; KUBC E {s['kubc']['E']:.1f} nu {s['kubc']['nu']:.4f}")
-    rows.append(s)
-    if not a.no_periodic:
-        s = case("sanity_periodic", a.size, a.fractions[0], (1, 1, 1), a.mesh, a.out, sanity=True, periodic=True)
-        line(f"sanity, periodic: PBC E {s['pbc']['E']:.1f} nu {s['pbc']['nu']:.4f} ({s['pbc']['ties']} ties, "
-             f"{s['pbc']['interpolated']} interpolated); KUBC E {s['kubc']['E']:.1f} nu {s['kubc']['nu']:.4f}")
+    if not a.no_sanity:
+        s = case("sanity", a.size, a.fractions[0], (1, 1, 1), a.mesh, a.out, sanity=True)
+        line(f"sanity (both phases {MORTAR['E']:.0f} MPa, nu {MORTAR['nu']}): uniaxial E {s['uniaxial']['E']:.1f} "
+             f"nu {s['uniaxial']['nu']:.4f}; KUBC E {s['kubc']['E']:.1f} nu {s['kubc']['nu']:.4f}")
         rows.append(s)
-    cases = [(f"spheres_{f:.2f}", f, (1, 1, 1), False) for f in a.fractions]
-    cases.append((f"ellipsoids_2_1.5_1_{a.fractions[-1]:.2f}", a.fractions[-1], (2.0, 1.5, 1.0), False))
+        if not a.no_periodic:
+            s = case("sanity_periodic", a.size, a.fractions[0], (1, 1, 1), a.mesh, a.out, sanity=True, periodic=True)
+            line(f"sanity, periodic: PBC E {s['pbc']['E']:.1f} nu {s['pbc']['nu']:.4f} ({s['pbc']['ties']} ties, "
+                 f"{s['pbc']['interpolated']} interpolated); KUBC E {s['kubc']['E']:.1f} nu {s['kubc']['nu']:.4f}")
+            rows.append(s)
+    cases = [] if a.only_periodic else [(f"spheres_{f:.2f}", f, (1, 1, 1), False) for f in a.fractions]
+    if not a.only_periodic:
+        cases.append((f"ellipsoids_2_1.5_1_{a.fractions[-1]:.2f}", a.fractions[-1], (2.0, 1.5, 1.0), False))
     if not a.no_periodic:
         cases += [(f"periodic_spheres_{f:.2f}", f, (1, 1, 1), True) for f in a.fractions]
     for label, f, ratios, periodic in cases:
@@ -221,7 +225,8 @@ def main():
         inside = all(r["HS_lower"] <= r[bc]["E"] <= r["HS_upper"] for bc in ("kubc", "pbc") if bc in r)
         get = lambda bc: f"{r[bc]['E']:.0f}" if bc in r else "-"  # noqa: E731
         ccx = ", ".join(f"{bc} {r['times'][bc]:.0f}" for bc in ("uniaxial", "kubc", "pbc") if bc in r["times"])
-        line(f"| {r['case']} (seed {r['seed']}) | {r['fraction']:.4f} | {r['elements']:,} | {get('uniaxial')} | {get('kubc')} | "
+        line(f"| {r['case']} (seed {r['seed']}) | {r['fraction']:.4f} | {r['elements']:,} | {get('uniaxial')} | "
+             f"{get('kubc')} | "
              f"{get('pbc')} | {r['HS_lower']:.0f} | {r['MT']:.0f} | {r['HS_upper']:.0f} | "
              f"{100 * (best / r['MT'] - 1):+.1f} % | {'yes' if inside else 'NO'} | {r['times']['mesh']:.0f} | {ccx} |")
 

@@ -1195,12 +1195,31 @@ def test_fem_gmsh_panel():
         panel.clicked(QtWidgets.QDialogButtonBox.Apply)
         pressed = "clicked()"
     took = time.monotonic() - t0
+    # FreeCAD 1.x's panel prepares in a QThread and runs Gmsh as a QProcess: Apply returns at once, the mesh
+    # comes when the process has finished (0.20's Apply blocks until the mesh is read)
+    thread, process = getattr(panel, "_thread", None), getattr(getattr(panel, "tool", None), "process", None)
+
+    def running():
+        busy = thread is not None and thread.isRunning()
+        if process is not None:
+            busy = busy or process.state() != QtCore.QProcess.NotRunning
+        return busy
+
+    deadline = time.monotonic() + 300
+    while (running() or (thread is not None and mesh_obj.FemMesh.VolumeCount == 0 and time.monotonic() < t0 + 5)) \
+            and time.monotonic() < deadline:
+        pump(1)
+        time.sleep(0.02)
+    check(not running(), "the Gmsh panel's process did not finish in 300 s")
+    waited = time.monotonic() - t0
     pump(10)
     gaps.stop()
     fm = mesh_obj.FemMesh
     names = {fm.getGroupName(g) for g in fm.Groups}
-    log(f"gmsh panel: Apply ({pressed}) took {took:.1f} s; {fm.VolumeCount} volumes, {fm.NodeCount} nodes; "
-        f"groups {sorted(names)}; largest event gap {gaps.largest():.2f} s (0.20's panel blocks)")
+    log(f"gmsh panel: Apply ({pressed}) took {took:.1f} s, the mesh was there after {waited:.1f} s; "
+        f"{fm.VolumeCount} volumes, {fm.NodeCount} nodes; groups {sorted(names)}; largest event gap "
+        f"{gaps.largest():.2f} s (0.20's panel blocks; 1.x's runs Gmsh as a QProcess and reads the mesh in "
+        f"the GUI thread)")
     STATE["panel_gap"] = gaps.largest()
     output = panel.form.te_output.toPlainText()
     log(f"gmsh panel output: {output[-300:]!r}")
