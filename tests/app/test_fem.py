@@ -249,3 +249,40 @@ def test_periodic_block_dropped_when_gmsh_cannot_pair(tmp_path):
     assert Tools._mesopack_periodic is False
     # nothing left to drop: no third run
     assert gmshpatch.retry_without_periodic(Tools, log, lambda: runs.append(1)) is None and runs == [1]
+
+
+def test_periodic_packing_with_a_shallow_cut_cap_meshes(doc, tmp_path):
+    """A periodic packing of spheres (Fuller 5-10 mm, 20 %, 30 mm cube, seed 1) where the box cuts a 0.59 mm
+    face off a 2.5 mm sphere: at the coarse setting Gmsh meshed the shallow cap with its boundary vertices
+    only, on the cut face's triangles, and failed ("Invalid boundary mesh (overlapping facets)"). MesoPack
+    sizes the faces cut out of aggregates by their own extent (gmshpatch.cut_faces_block)."""
+    from freecad.mesopack.fem import gmshpatch
+    mix = {"specimen": {"size": [30.0] * 3, "boundary": "periodic"},
+           "packing": {"volume_fraction": 0.2, "min_gap": 0.1, "wall_gap": 0.1, "seed": 1},
+           "grading": {"type": "fuller", "dmax": 10.0, "size_range": [5.0, 10.0], "class_step": 1.0},
+           "shapes": [{"prototypes": [{"ratios": [1, 1, 1], "share": 1.0}]}]}
+    meso = api.generate(doc, mix)
+    an = api.make_fem_analysis(meso, size="coarse", order="1st")  # the surface meshes failed: any order
+    res = api.mesh(an)
+    assert res["elements"] > 10000 and res["inverted"] == 0
+    ph = by_suffix(res["phases"])
+    assert ph["Aggregates"]["volume"] + ph["Matrix"]["volume"] == pytest.approx(30.0 ** 3, rel=1e-9)
+    assert abs(ph["Aggregates"]["volume_error"]) < 0.2  # straight coarse tetrahedra on 2.5 mm spheres: -13 %
+    from freecad.mesopack.fem.analysis import gmsh_mesh_of
+    rep = gmshpatch.report(gmsh_mesh_of(an))
+    geo = open(os.path.join(os.path.dirname(rep["gmsh_file"]), "shape2mesh.geo")).read()
+    assert gmshpatch.CUT_BEGIN in geo and "MeshSize { PointsOf" in geo
+
+
+def test_cut_faces_block_sizes_only_small_faces_on_the_box(tmp_path):
+    """The .geo block: the six face slabs of the box, a size from each small surface's extent; Gmsh takes it
+    (a box with one cut face: its points get 0.25 x its extent, the box's own points keep theirs)."""
+    import subprocess
+    from freecad.mesopack.fem import gmshpatch
+    block = gmshpatch.cut_faces_block((0, 0, 0), (10, 10, 10))
+    assert block.count("Surface In BoundingBox") == 6 and "0.25 * mpD" in block and "If (mpD < 5)" in block
+    geo = tmp_path / "t.geo"
+    geo.write_text('SetFactory("OpenCASCADE");\nBox(1) = {0, 0, 0, 10, 10, 10};\nSphere(2) = {0, 5, 5, 1};\n'
+                   "BooleanFragments{ Volume{1}; Delete; }{ Volume{2}; Delete; }\n" + block)
+    out = subprocess.run(["gmsh", "-0", str(geo)], capture_output=True, text=True, timeout=120).stdout
+    assert "MesoPack: 1 faces cut out of aggregates by the box sized" in out, out[-500:]

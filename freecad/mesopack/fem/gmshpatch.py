@@ -14,7 +14,8 @@ For a MesoPack mesh object:
   gives a different mesh on every run; the same input must give the same mesh) and a curve-integration
   tolerance of 1e-5 (:data:`LC_INTEGRATION`: Gmsh's default spent half of its time on the curves), meshes
   opposite box faces alike (:func:`periodic_block`; property ``MesoPackPeriodic``; when Gmsh cannot,
-  ``run_gmsh_with_geo`` warns and meshes again without), and also saves the mesh as an ASCII ``.msh`` beside
+  ``run_gmsh_with_geo`` warns and meshes again without), sizes the small faces that the box cuts out of
+  aggregates by their own extent (:func:`cut_faces_block`), and also saves the mesh as an ASCII ``.msh`` beside
   FreeCAD's ``.unv`` (for the repair and the report below).
 * ``read_and_set_new_mesh``: before FreeCAD reads Gmsh's ``.unv``,
   - curved quadratic elements that are not provably valid (Gmsh's "negative Jacobians": in the 0.1 mm gaps
@@ -105,6 +106,48 @@ def periodic_block(origin, size, eps=None):
     return "\n".join(out) + "\n"
 
 
+#: size factor of the faces that the box cuts out of aggregates (see :func:`cut_faces_block`); 0: off
+CUT_FACE_SIZE = 0.25
+
+
+def cut_faces_block(origin, size, factor=None):
+    """.geo lines that give every small planar surface on the box faces (where the box cuts an aggregate of a
+    periodic structure) a mesh size of ``factor`` times its own extent, on its points.
+
+    An aggregate that crosses a box face by a little is cut into a shallow cap. At the sizes that come from
+    its curvature, Gmsh meshed such a cap with its boundary vertices only: its curved surface then had the
+    same flat triangles as the cut face under it, and the volume mesh failed ("Invalid boundary mesh
+    (overlapping facets)", a 0.59 mm cut face of a 2.5 mm sphere in a 30 mm cube). Sized by its own extent
+    the cut face's boundary gets enough vertices for the cap to have inner ones. The faces of the matrix (as
+    large as the box) keep their sizes; Gmsh takes the smallest of the sizes it is given, so no size grows."""
+    o, L = [float(v) for v in origin], [float(v) for v in size]
+    factor = CUT_FACE_SIZE if factor is None else float(factor)
+    eps = 1e-4 * max(L)
+    g = "{:.12g}".format
+    out = [CUT_BEGIN, "// (small faces cut out of aggregates by the box: mesh size from their own extent)",
+           "mpCut() = {};"]
+    for a in range(3):
+        for side in (0.0, L[a]):
+            lo = [o[k] - eps for k in range(3)]
+            hi = [o[k] + L[k] + eps for k in range(3)]
+            lo[a], hi[a] = o[a] + side - eps, o[a] + side + eps
+            out.append(f"mpCut() += Surface In BoundingBox {{{', '.join(g(v) for v in lo + hi)}}};")
+    out += ["mpCutN = 0;",
+            "For mpI In {0:#mpCut()-1}",
+            "  mpBB() = BoundingBox Surface {mpCut(mpI)};",
+            "  mpD = Max(mpBB(3) - mpBB(0), Max(mpBB(4) - mpBB(1), mpBB(5) - mpBB(2)));",
+            f"  If (mpD < {g(0.5 * min(L))})",
+            f"    MeshSize {{ PointsOf {{ Surface {{mpCut(mpI)}}; }} }} = {g(factor)} * mpD;",
+            "    mpCutN += 1;",
+            "  EndIf",
+            "EndFor",
+            'Printf("MesoPack: %g faces cut out of aggregates by the box sized", mpCutN);',
+            CUT_END]
+    return "\n".join(out) + "\n"
+
+
+CUT_BEGIN = "// MesoPack cut faces: begin"
+CUT_END = "// MesoPack cut faces: end"
 PERIODIC_BEGIN = "// MesoPack periodic mesh: begin"
 PERIODIC_END = "// MesoPack periodic mesh: end"
 
@@ -163,12 +206,14 @@ def _rewrite_geo(tools):
         text = "General.NumThreads = 1; // MesoPack: one thread, the same mesh on every run\n" + text
     if not re.search(r"Mesh\.LcIntegrationPrecision\s*=", text):
         text = text.replace("General.NumThreads = 1;", "General.NumThreads = 1;\n" + LC_INTEGRATION_LINE, 1)
-    box = _box_of(tools.mesh_obj) if bool(getattr(tools.mesh_obj, "MesoPackPeriodic", True)) else None
-    if box is not None:  # before the meshing command ("Mesh  3;" in 0.20 and 1.x)
-        m = re.search(r"^Mesh\s+\d;", text, re.M)
-        if m is not None:
-            text = text[:m.start()] + periodic_block(*box) + text[m.start():]
+    box = _box_of(tools.mesh_obj)
+    m = re.search(r"^Mesh\s+\d;", text, re.M)  # the meshing command ("Mesh  3;" in 0.20 and 1.x)
+    if box is not None and m is not None:
+        extra = cut_faces_block(*box) if CUT_FACE_SIZE > 0 else ""
+        if bool(getattr(tools.mesh_obj, "MesoPackPeriodic", True)):
+            extra += periodic_block(*box)
             tools._mesopack_periodic = True
+        text = text[:m.start()] + extra + text[m.start():]
     msh = _msh_path(tools)
     save_all = "0" if getattr(tools, "group_elements", None) else "1"
     block = ("// MesoPack: the mesh also as ASCII .msh, for the validity repair and the quality report\n"
