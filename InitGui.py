@@ -27,3 +27,13 @@ class MesoPackWorkbench(Gui.Workbench):
 
 
 Gui.addWorkbench(MesoPackWorkbench())
+
+# The view providers of MesoPack's objects (freecad/mesopack/gui/view_providers.py) register with the object layer
+# when imported: new objects get them, and saved documents find them (also documents that name them by their old
+# module, freecad.mesopack.objects.mesostructure). Before any document is opened, so it is done here, not when the
+# workbench is first activated. Light: FreeCAD and the object module, no Qt.
+try:
+    from freecad.mesopack.gui import view_providers as _mesopack_view_providers  # noqa: F401
+except Exception as _e:  # noqa: BLE001 - never break FreeCAD's start-up
+    import FreeCAD
+    FreeCAD.Console.PrintWarning(f"MesoPack: view providers not registered: {_e}\n")

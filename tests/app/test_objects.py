@@ -156,3 +156,74 @@ def test_export_step_brep_json(doc, tmp_path):
     assert np.array_equal(load_mesostructure(f).centers, m.centers)
     with pytest.raises(ValueError, match="cannot export"):
         api.export(meso, str(tmp_path / "out.xyz"))
+
+
+OLD_DOC = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "gui", "fixtures",
+                       "old_view_provider.FCStd")
+
+
+def test_object_layer_imports_no_gui_and_no_fem():
+    """Making, running and reopening objects imports nothing of MesoPack's GUI or FEM layer; the old view-provider
+    names resolve only once the GUI has registered its classes; objects no longer re-exports make_fem_analysis."""
+    import subprocess
+    import sys
+    code = r"""
+import json, sys
+import FreeCAD
+at_start = set(sys.modules)  # (FreeCAD runs the Init.py of installed addons: MesoPack's imports fem.fastrefs)
+import freecad.mesopack.objects as objects
+from freecad.mesopack.objects import mesostructure as ms
+from freecad.mesopack import api
+doc = FreeCAD.newDocument("NoGui")
+meso = api.build(doc, sys.argv[1])
+old = FreeCAD.openDocument(sys.argv[2])
+restored = [o for o in old.Objects if ms.is_mesostructure(o)]
+try:
+    ms.ViewProviderMesostructure
+    vp = "resolved"
+except AttributeError:
+    vp = "AttributeError"
+print("RESULT " + json.dumps({
+    "loaded": sorted(m for m in set(sys.modules) - at_start if m.startswith("freecad.mesopack")),
+    "gui": sorted(m for m in sys.modules if m.startswith("freecad.mesopack.gui")),
+    "n": meso.NumberOfAggregates, "restored": [o.Proxy.get_mix(o)["packing"]["seed"] for o in restored],
+    "vp": vp, "reexport": hasattr(objects, "make_fem_analysis"), "registered": sorted(ms.VIEW_PROVIDERS)}))
+"""
+    import tempfile
+    with tempfile.TemporaryDirectory() as tmp:
+        p = os.path.join(tmp, "lat.json")
+        lattice(2).save(p)
+        env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+        r = subprocess.run([sys.executable, "-c", code, p, OLD_DOC], capture_output=True, text=True, env=env,
+                           timeout=300, cwd=tmp)
+    assert r.returncode == 0, r.stderr[-3000:]
+    res = json.loads(next(ln for ln in r.stdout.splitlines() if ln.startswith("RESULT "))[7:])
+    assert res["n"] == 8 and res["restored"] == [3], res
+    gui_or_fem = [m for m in res["loaded"] if m.startswith(("freecad.mesopack.gui", "freecad.mesopack.fem"))]
+    assert not gui_or_fem and not res["gui"], f"the object layer imported {gui_or_fem + res['gui']}"
+    assert res["vp"] == "AttributeError" and res["registered"] == [], res
+    assert res["reexport"] is False
+
+
+def test_moved_view_provider_names_resolve_to_the_registered_classes():
+    """What FreeCAD does for a view provider saved as module=objects.mesostructure, class=ViewProviderX:
+    getattr(module, class) -> the class the GUI layer registered for that object type."""
+    from freecad.mesopack.objects import mesostructure as ms
+    saved = dict(ms.VIEW_PROVIDERS)
+
+    class VPMeso:
+        pass
+
+    class VPOut:
+        pass
+
+    try:
+        ms.register_view_provider(ms.TYPE, VPMeso)
+        ms.register_view_provider(ms.OUTPUT_TYPE, VPOut)
+        assert getattr(ms, "ViewProviderMesostructure") is VPMeso
+        assert getattr(ms, "ViewProviderOutput") is VPOut
+        with pytest.raises(AttributeError):
+            getattr(ms, "ViewProviderSomethingElse")
+    finally:
+        ms.VIEW_PROVIDERS.clear()
+        ms.VIEW_PROVIDERS.update(saved)

@@ -347,6 +347,7 @@ def test_double_click_reopens_with_values():
     doc = FreeCAD.getDocument(doc_name)
     FreeCAD.setActiveDocument(doc_name)
     obj = doc.getObject(obj_name)
+    check(_vp_class(obj) == VP_MODULE + ".ViewProviderMesostructure", f"view provider {_vp_class(obj)}")
     how = _open_by_double_click(obj)
     log(f"reopened via {how}")
     check(Gui.Control.activeDialog(), f"double-click ({how}) opened no dialog")
@@ -672,13 +673,70 @@ def test_failed_run_message_and_restore():
     check("Traceback" not in text and "could not be built (test)" in text, f"report view: {text[-300:]!r}")
 
 
+VP_MODULE = "freecad.mesopack.gui.view_providers"
+OLD_VP_MODULE = "freecad.mesopack.objects.mesostructure"  # where the view providers were before they moved
+OLD_DOC = os.path.join(HERE, "fixtures", "old_view_provider.FCStd")
+
+
+def _vp_class(obj):
+    vp = getattr(obj.ViewObject, "Proxy", None)
+    return f"{type(vp).__module__}.{type(vp).__name__}" if vp is not None else None
+
+
+def _saved_view_providers(path):
+    """{(module, class)} of the Python view providers a saved document names (its GuiDocument.xml)."""
+    import re
+    import zipfile
+    with zipfile.ZipFile(path) as z:
+        xml = z.read("GuiDocument.xml").decode("utf-8")
+    return set(re.findall(r'module="([^"]*)" class="([^"]*)"', xml))
+
+
+def _check_view_providers(meso):
+    """The Mesostructure and its outputs have the GUI layer's view providers, attached to them."""
+    from freecad.mesopack.gui import view_providers
+    vp = meso.ViewObject.Proxy
+    check(type(vp) is view_providers.ViewProviderMesostructure, f"{meso.Name}: view provider {_vp_class(meso)}")
+    check(getattr(vp, "Object", None) is meso, "the view provider is not attached to its object")
+    check(os.path.isfile(vp.getIcon()), f"icon {vp.getIcon()}")
+    check(vp.claimChildren() == list(meso.Group) and meso.Group, "the outputs are not the tree children")
+    for o in meso.Group:
+        check(type(getattr(o.ViewObject, "Proxy", None)) is view_providers.ViewProviderOutput,
+              f"{o.Name}: view provider {_vp_class(o)}")
+
+
+def _double_click_shows(doc, obj, mix, what):
+    """Double-click ``obj`` in the tree: the task panel opens on it with ``mix`` and its stored result."""
+    how = _open_by_double_click(obj)
+    log(f"{what} via {how}")
+    check(Gui.Control.activeDialog(), f"double-click ({how}) on the {what} object opened no dialog")
+    panel = active_panel()
+    check(panel is not None, f"no panel shown after double-click ({how})")
+    check(panel.obj is not None and (panel.obj.Document.Name, panel.obj.Name) == (doc.Name, obj.Name),
+          f"panel on {getattr(panel.obj, 'Name', None)}, not on the {what} {obj.Name}")
+    check(panel.validation.mix.to_dict() == mix, f"the {what} panel shows another mix")
+    check(panel.results.isVisible(), f"no result shown ({what})")
+    return panel, how
+
+
 def test_save_reopen_double_click():
-    """Save, close and reopen the document: double-click shows the same values (no re-packing)."""
+    """Save, close and reopen the document: the file names the view providers by gui.view_providers, they are
+    restored with the colours as saved (no restyling on reopening), double-click shows the same values (no
+    re-packing)."""
+    from freecad.mesopack.objects.mesostructure import outputs
     doc_name, obj_name, mix = STATE["fuller"]
     doc = FreeCAD.getDocument(doc_name)
     path = os.path.join(OUT, f"{doc_name}.FCStd")
     packing = doc.getObject(obj_name).Packing
+    matrix = outputs(doc.getObject(obj_name))["matrix"]
+    matrix.ViewObject.ShapeColor = (0.9, 0.1, 0.1)  # a colour of the user's: kept
+    matrix.ViewObject.Transparency = 40
+    matrix_name = matrix.Name
     doc.saveAs(path)
+    saved = {c for m, c in _saved_view_providers(path) if c.startswith("ViewProvider")}
+    check(saved == {"ViewProviderMesostructure", "ViewProviderOutput"}, f"saved view providers {saved}")
+    mods = {m for m, c in _saved_view_providers(path) if c.startswith("ViewProvider")}
+    check(mods == {VP_MODULE}, f"the file names the view providers by {mods}")
     FreeCAD.closeDocument(doc_name)
     pump()
     doc = FreeCAD.openDocument(path)
@@ -688,17 +746,103 @@ def test_save_reopen_double_click():
     check(obj is not None and hasattr(getattr(obj, "Proxy", None), "get_mix"),
           "the Mesostructure proxy was not restored (is the addon in a Mod folder?)")
     check(obj.Packing == packing, "the packing changed on reopening")
-    how = _open_by_double_click(obj)
-    log(f"reopened from the file via {how}")
-    check(Gui.Control.activeDialog(), f"double-click ({how}) on the reopened object opened no dialog")
-    panel = active_panel()
-    check(panel is not None, f"no panel shown after double-click ({how})")
-    check(panel.obj is not None and (panel.obj.Document.Name, panel.obj.Name) == (doc.Name, obj.Name),
-          f"panel on {getattr(panel.obj, 'Name', None)}, not on the reopened {obj.Name}")
-    check(panel.validation.mix.to_dict() == mix, "the reopened panel shows another mix")
-    check(panel.results.isVisible(), "no result shown after reopening")
+    _check_view_providers(obj)
+    vo = doc.getObject(matrix_name).ViewObject
+    check(tuple(round(x, 2) for x in vo.ShapeColor[:3]) == (0.9, 0.1, 0.1) and vo.Transparency == 40,
+          f"the matrix was restyled on reopening: {vo.ShapeColor} {vo.Transparency}")
+    panel, how = _double_click_shows(doc, obj, mix, "reopened")
     shot_panel(panel, "reopened_from_file")
     panel.reject()
+    pump()
+
+
+def test_old_document_view_provider():
+    """A document saved before the view providers moved to gui/view_providers.py (tests/gui/fixtures/
+    old_view_provider.FCStd: saved by MesoPack's GUI on FreeCAD 0.20.2 with api.generate, Example 5.2 in a 30 mm
+    cube, fraction 0.1, seed 3; its GuiDocument.xml names module="freecad.mesopack.objects.mesostructure"):
+    the view providers are restored as the new classes (through the object module's __getattr__), keep the
+    saved colours, double-click opens the task panel, and saving it again names the new module."""
+    import shutil
+    from freecad.mesopack.objects.mesostructure import is_mesostructure, outputs
+    close_dialog()
+    old = _saved_view_providers(OLD_DOC)
+    check({m for m, c in old if c.startswith("ViewProvider")} == {OLD_VP_MODULE}, f"fixture names {old}")
+    path = os.path.join(OUT, "old_view_provider.FCStd")
+    shutil.copyfile(OLD_DOC, path)
+    for name in list(FreeCAD.listDocuments()):
+        if name == "old_view_provider":
+            FreeCAD.closeDocument(name)
+    doc = FreeCAD.openDocument(path)
+    pump(5)
+    metas = [o for o in doc.Objects if is_mesostructure(o)]
+    check(len(metas) == 1, f"objects {[o.Name for o in doc.Objects]}")
+    obj = metas[0]
+    check(obj.NumberOfInclusions == 11 and obj.Packing, "the stored packing was not restored")
+    _check_view_providers(obj)
+    out = outputs(obj)
+    check(out["matrix"].ViewObject.Transparency == 85, f"matrix transparency {out['matrix'].ViewObject.Transparency}")
+    d13 = tuple(round(x, 3) for x in out["aggregates"][13.0].ViewObject.ShapeColor[:3])
+    check(d13 == (0.173, 0.627, 0.173), f"D13 colour {d13} (saved: 0.173, 0.627, 0.173)")
+    check(not out["fem"].ViewObject.Visibility, "the FEM compound is shown")
+    mix = obj.Proxy.get_mix(obj)
+    check(mix["specimen"]["size"] == [30.0, 30.0, 30.0] and mix["packing"]["seed"] == 3, f"mix {mix}")
+    FreeCAD.setActiveDocument(doc.Name)
+    panel, how = _double_click_shows(doc, obj, mix, "old document's")
+    shot_panel(panel, "old_document")
+    panel.reject()
+    pump()
+    again = os.path.join(OUT, "old_view_provider_saved_again.FCStd")
+    doc.saveAs(again)
+    mods = {m for m, c in _saved_view_providers(again) if c.startswith("ViewProvider")}
+    check(mods == {VP_MODULE}, f"saved again, the file names the view providers by {mods}")
+    FreeCAD.closeDocument(doc.Name)
+    pump()
+
+
+def test_view_provider_colours():
+    """The view provider colours the outputs after a build made from Python (no command, no panel) and again
+    after a rebuild; undoing the rebuild gives back the colours of before it."""
+    from freecad.mesopack import api
+    from freecad.mesopack.core import load_mesostructure
+    from freecad.mesopack.gui import view
+    from freecad.mesopack.objects.mesostructure import outputs
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_colours.json"), n=2, size=40.0, seed=3)
+    doc = FreeCAD.newDocument("GuiColours")
+    meso = api.build(doc, path)
+    pump()
+    _check_view_providers(meso)
+    out = outputs(meso)
+    colors = view.class_colors(out["aggregates"])
+    check(len(colors) >= 2, f"classes {sorted(colors)}")
+
+    def styled():
+        bad = []
+        for d, o in outputs(meso)["aggregates"].items():
+            got = tuple(round(x, 3) for x in o.ViewObject.ShapeColor[:3])
+            if got != tuple(round(x, 3) for x in colors[d]) or o.ViewObject.Transparency != 0:
+                bad.append(f"{o.Name} {got}")
+        m = outputs(meso)["matrix"].ViewObject
+        if tuple(round(x, 2) for x in m.ShapeColor[:3]) != tuple(round(x, 2) for x in view.MATRIX_COLOR) or \
+                m.Transparency != view.MATRIX_TRANSPARENCY:
+            bad.append(f"matrix {m.ShapeColor} {m.Transparency}")
+        if outputs(meso)["fem"].ViewObject.Visibility:
+            bad.append("FEM compound shown")
+        return bad
+
+    check(not styled(), f"not coloured after api.build: {styled()}")
+    m = out["matrix"].ViewObject
+    m.ShapeColor, m.Transparency = (1.0, 0.0, 0.0), 0
+    meso.Proxy.run(meso, meso=load_mesostructure(path))  # the same packing again: same outputs, rebuilt
+    pump()
+    check(not styled(), f"not coloured after a rebuild: {styled()}")
+    m.ShapeColor = (0.0, 0.0, 1.0)
+    check(doc.UndoCount > 0, "no undo step for the rebuild")
+    doc.undo()  # FreeCAD gives back the view properties of before the rebuild; no restyling on top
+    pump()
+    got = tuple(round(x, 2) for x in m.ShapeColor[:3])
+    check(got == (1.0, 0.0, 0.0) and m.Transparency == 0, f"after undo: {got} {m.Transparency}")
+    FreeCAD.closeDocument(doc.Name)
     pump()
 
 
@@ -1284,7 +1428,8 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_fuller_run, test_
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,
          test_bad_values_clear_message, test_rebuild_command_and_cancel, test_fem_and_export_commands,
-         test_failed_run_message_and_restore, test_save_reopen_double_click, test_mesh_command, test_mesh_cancel,
+         test_failed_run_message_and_restore, test_save_reopen_double_click, test_old_document_view_provider,
+         test_view_provider_colours, test_mesh_command, test_mesh_cancel,
          test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 
 

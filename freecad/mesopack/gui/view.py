@@ -1,4 +1,7 @@
-"""3D view styling after a run: aggregates coloured by class, the matrix transparent."""
+"""3D view styling after a run: aggregates coloured by class, the matrix transparent.
+
+:func:`style_mesostructure` is called by the Mesostructure's view provider (:mod:`.view_providers`) when a build
+sets its outputs, and by the task panel and the commands after their runs; never by the document objects."""
 
 import FreeCAD
 

@@ -11,6 +11,12 @@ its ``Group`` (and shown below it in the tree):
 
 The Mesostructure's own ``Shape`` stays empty (each output is saved once with the document).
 
+View providers are the GUI layer's (:mod:`freecad.mesopack.gui.view_providers`); this module never imports the GUI.
+That module registers its classes here when it is imported (``InitGui.py`` does at start-up): with
+``FreeCAD.GuiUp`` the factories attach the registered class to the objects they make, and documents saved before
+the view providers moved there, which name them by this module (``ViewProviderMesostructure``,
+``ViewProviderOutput``), find them through this module's ``__getattr__``.
+
 ``obj.Proxy.run(obj, progress=None, cancel=None)`` packs and builds in one transaction. All heavy work (packing,
 solids) is done before the document is touched; an error or a cancel there leaves the document as it was, and
 the step that writes the results is undone (transaction aborted, new objects removed) if it fails.
@@ -21,13 +27,12 @@ A recompute (``execute``) re-packs only when the mix differs from the one the st
 from __future__ import annotations
 
 import json
-import os
 import time
 
 import FreeCAD
 
 __all__ = ["make_mesostructure", "MesostructureProxy", "OutputProxy", "is_mesostructure", "outputs", "source_of",
-           "TYPE", "OUTPUT_TYPE", "PROXY_VERSION"]
+           "register_view_provider", "TYPE", "OUTPUT_TYPE", "PROXY_VERSION"]
 
 TYPE = "Mesostructure"
 OUTPUT_TYPE = "MesostructureOutput"
@@ -46,12 +51,6 @@ def _add(obj, ptype, name, group, doc, mode=0):
 def _q(v):
     """A length property (Quantity) or a float -> float mm."""
     return float(getattr(v, "Value", v))
-
-
-def _icon(name="MesoPack"):
-    import freecad.mesopack as pkg
-    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(pkg.__file__))))
-    return os.path.join(root, "resources", "icons", name + ".svg")
 
 
 # ================================================================================================= the proxy
@@ -453,10 +452,7 @@ def _make_output(doc, obj, role, sieve=None):
         o.Label = f"{obj.Label} aggregates D={sieve:g} mm"
     else:
         o.Label = f"{obj.Label} {'matrix' if role == 'matrix' else 'FEM compound'}"
-    if FreeCAD.GuiUp:
-        ViewProviderOutput(o.ViewObject)
-        if role == "fem":
-            o.ViewObject.Visibility = False  # it coincides with the matrix and the aggregates
+    _attach_view_provider(o, OUTPUT_TYPE)
     return o
 
 
@@ -500,9 +496,7 @@ def _update_outputs(obj, geo, create=True):
     stale = []
     if create:
         stale = [o for o in group if o not in keep and getattr(o, "Role", "") == "aggregate"]
-        obj.Group = keep
-        if FreeCAD.GuiUp:
-            _style(obj)
+        obj.Group = keep  # (setting it makes the view provider colour the outputs, GUI only)
     return stale
 
 
@@ -600,82 +594,44 @@ def make_mesostructure(doc, mix, name="Mesostructure", seed=None):
     except Exception:
         doc.removeObject(obj.Name)
         raise
-    if FreeCAD.GuiUp:
-        ViewProviderMesostructure(obj.ViewObject)
+    _attach_view_provider(obj, TYPE)
     return obj
 
 
 # ================================================================================================= view providers
-def _style(obj):
-    """Colour the class compounds, make the matrix transparent (GUI only)."""
-    try:
-        from ..gui import view
-        view.style_mesostructure(obj)
-    except Exception as e:  # noqa: BLE001 - styling must never break a run
-        FreeCAD.Console.PrintLog(f"MesoPack: styling skipped: {e}\n")
+# They are the GUI layer's (freecad.mesopack.gui.view_providers), which registers them here when it is imported.
+
+#: {proxy Type: view-provider class}, filled by :func:`register_view_provider` (GUI only)
+VIEW_PROVIDERS = {}
+
+#: class names that documents saved before the view providers moved to gui/view_providers.py store with this
+#: module's path -> the proxy Type whose registered view provider they now are
+_MOVED_VIEW_PROVIDERS = {"ViewProviderMesostructure": TYPE, "ViewProviderOutput": OUTPUT_TYPE}
 
 
-class _ViewProviderBase:
-    """Attach and (empty) state shared by the view providers: nothing of theirs needs saving."""
+def register_view_provider(type_name, cls):
+    """Make ``cls`` (called with a ViewObject) the view provider of the objects whose proxy Type is ``type_name``."""
+    VIEW_PROVIDERS[type_name] = cls
 
-    def __init__(self, vobj=None):
-        if vobj is not None:
-            vobj.Proxy = self
 
-    def attach(self, vobj):
-        self.Object = vobj.Object
-
-    def dumps(self):
+def _attach_view_provider(obj, type_name):
+    """With the GUI up: give ``obj`` the view provider registered for ``type_name``."""
+    if not FreeCAD.GuiUp:
         return None
-
-    def loads(self, state):
+    cls = VIEW_PROVIDERS.get(type_name)
+    if cls is None:
+        FreeCAD.Console.PrintWarning(f"MesoPack: no view provider registered for {type_name} objects "
+                                     f"(freecad.mesopack.gui.view_providers was not imported): {obj.Name} gets "
+                                     f"FreeCAD's default one\n")
         return None
-
-    __getstate__ = dumps
-    __setstate__ = loads
+    return cls(obj.ViewObject)
 
 
-class ViewProviderMesostructure(_ViewProviderBase):
-    """Tree icon, the outputs as children, double-click / Edit opens the task panel."""
-
-    def __init__(self, vobj=None):
-        super().__init__(vobj)
-        if vobj is not None:
-            try:
-                vobj.Visibility = False  # the outputs show the result
-            except Exception:  # noqa: BLE001
-                pass
-
-    def getIcon(self):  # noqa: N802
-        return _icon("MesoPack")
-
-    def claimChildren(self):  # noqa: N802
-        return list(getattr(self.Object, "Group", []) or [])
-
-    def setEdit(self, vobj, mode=0):  # noqa: N802
-        if mode != 0:
-            return None
-        import FreeCADGui as Gui
-        from ..gui.task_panel import MesostructureTaskPanel
-        Gui.Control.showDialog(MesostructureTaskPanel(vobj.Object))
-        return True
-
-    def unsetEdit(self, vobj, mode=0):  # noqa: N802
-        if mode != 0:
-            return None
-        import FreeCADGui as Gui
-        Gui.Control.closeDialog()
-        return True
-
-    def doubleClicked(self, vobj):  # noqa: N802
-        import FreeCADGui as Gui
-        Gui.ActiveDocument.setEdit(vobj.Object, 0)
-        return True
-
-    def onDelete(self, vobj, subelements):  # noqa: N802
-        return True
-
-
-class ViewProviderOutput(_ViewProviderBase):
-    def getIcon(self):  # noqa: N802
-        return ""
+def __getattr__(name):
+    """Module attributes not found otherwise (PEP 562): FreeCAD restores a view provider saved as
+    ``module="freecad.mesopack.objects.mesostructure" class="ViewProviderMesostructure"`` (documents saved before
+    the view providers moved to the GUI layer) by importing this module and getting the class from it."""
+    type_name = _MOVED_VIEW_PROVIDERS.get(name)
+    if type_name is not None and type_name in VIEW_PROVIDERS:
+        return VIEW_PROVIDERS[type_name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
