@@ -8,8 +8,8 @@ Pure numpy. Node order is Gmsh's: 4-node tetrahedra ``(n, 4)``; 10-node tetrahed
   mean times 1/6 is the exact element volume (each cubic Bernstein basis integrates to 1/20 of the simplex).
 * :func:`repair_curved` makes every element provably valid. First :func:`relax_interior` moves only the
   mid-side nodes inside each phase (Gmsh leaves them straight): the curvature of an interface then fades into
-  the thin elements behind it, which fixes a quarter of the invalid elements of a large mesh without changing
-  any phase volume (that depends on the phase boundaries only). The rest lower curved mid-side nodes in small
+  the thin elements behind it. That fixed a quarter (Ex. 5.1) to a half (Ex. 5.2) of the invalid elements and
+  changes no phase volume (it depends on the phase boundaries only). The rest lower curved mid-side nodes in small
   steps towards their edge midpoints, as few and as little as needed, and straighten an element only as the
   last resort. A straight-sided element has the (positive) Jacobian of its corners, so the repair always ends
   with a valid mesh when the corner mesh is valid. Shared mid-side nodes keep the mesh conforming.
@@ -215,8 +215,7 @@ def boundary_midnodes(tets, phases=None, n_nodes=None):
 
 
 def _midpoints(nodes, tets):
-    """Edge midpoints (m, 3) at the mid-side nodes (other rows: the nodes themselves) and a mask of the
-    mid-side nodes."""
+    """(m, 3): the edge midpoint at each mid-side node's row, the node itself at the other rows."""
     mids = tets[:, 4:].ravel()
     first = np.full(len(nodes), -1, dtype=np.int64)
     first[mids[::-1]] = np.arange(len(mids))[::-1]
@@ -225,7 +224,7 @@ def _midpoints(nodes, tets):
     eb = tets[:, [b for _, b in EDGES10]].ravel()
     base = nodes.copy()
     base[has] = 0.5 * (nodes[ea[first[has]]] + nodes[eb[first[has]]])
-    return base, has
+    return base
 
 
 def relax_interior(nodes, tets, phases=None, sign=None, iterations=10):
@@ -255,7 +254,7 @@ def relax_interior(nodes, tets, phases=None, sign=None, iterations=10):
     out = {"invalid_before": int(len(bad)), "invalid_after": int(len(bad)), "relaxed": 0}
     if not len(bad):
         return out
-    base, _ = _midpoints(nodes, tets)
+    base = _midpoints(nodes, tets)
     offset = nodes - base
     scale = np.abs(linear_volumes(nodes[tets[bad, :4]])).mean() ** (1.0 / 3.0)
     fixed = np.linalg.norm(offset, axis=1) > 1e-9 * scale
@@ -329,7 +328,7 @@ def repair_curved(nodes, tets, sign=None, factors=(0.9, 0.8, 0.7, 0.6, 0.5, 0.4,
     after_relax = len(todo)
     # each mid-side node's edge midpoint and offset (from any element that has it: the elements sharing a
     # mid-side node share its edge)
-    base, _ = _midpoints(nodes, tets)
+    base = _midpoints(nodes, tets)
     offset = nodes - base
     curved = np.linalg.norm(offset, axis=1) > 0.0
     level = np.full(len(nodes), -1, dtype=np.int64)
