@@ -1,7 +1,9 @@
-"""Command line: ``python3 -m freecad.mesopack pack|report|check ...`` (plain Python, no FreeCAD needed).
+"""Command line: ``python3 -m freecad.mesopack pack|report|check|study ...`` (plain Python, no FreeCAD needed;
+``study`` starts ``freecadcmd`` processes on Dask, see :mod:`freecad.mesopack.study`).
 
-Exit codes: 0 done; 2 bad input (mix, file, arguments: one line on stderr, no output file);
-3 ``--strict`` and the target fraction was not reached (no output file).
+Exit codes: 0 done; 2 bad input (mix, file, arguments, Dask missing: one line on stderr, no output file);
+3 ``--strict`` and the target fraction was not reached (no output file); ``check``: 1 when it found overlaps;
+``study``: 1 when some tasks failed (the results file is written, failed tasks with their error).
 """
 
 from __future__ import annotations
@@ -68,7 +70,34 @@ def _parser():
     rp.add_argument("--plot", help="write the grading curve against the target (PNG, SVG or PDF)")
     ck = sub.add_parser("check", help="independent check of a mesostructure file: overlaps, gap, walls")
     ck.add_argument("meso", help="mesostructure file (JSON)")
+    _study_parser(sub)
     return p
+
+
+def _study_parser(sub):
+    from .study import BCS, MESH_SIZES
+    st = sub.add_parser("study", help="an ensemble (sizes x fractions x seeds) of FreeCAD runs on Dask: "
+                                      "E and nu per run, mean and scatter per group")
+    st.add_argument("mix", help="mix file (TOML)")
+    st.add_argument("-o", "--output", required=True, help="study file to write (JSON: results and table)")
+    st.add_argument("--sizes", type=float, nargs="+", metavar="L", help="cube edges in mm (default: the mix's box)")
+    st.add_argument("--seeds", type=int, nargs="+", default=[1, 2, 3], metavar="N", help="seeds (default 1 2 3)")
+    st.add_argument("--fractions", type=float, nargs="+", metavar="PHI", help="target fractions (default: the mix's)")
+    st.add_argument("--bc", nargs="+", default=["kubc"], choices=BCS, help="boundary conditions (default kubc)")
+    st.add_argument("--mesh", default="coarse", choices=MESH_SIZES, help="mesh-size setting (default coarse)")
+    st.add_argument("--order", choices=("1st", "2nd"), help="element order (default: the setting's, 2nd)")
+    st.add_argument("--cl", type=float, metavar="MM", help="maximum element size in mm")
+    st.add_argument("--mortar", type=float, nargs=2, metavar=("E", "NU"), help="mortar E (MPa) and nu")
+    st.add_argument("--aggregate", type=float, nargs=2, metavar=("E", "NU"), help="aggregate E (MPa) and nu")
+    st.add_argument("--scheduler", metavar="ADDR", help="a running Dask scheduler (default: a LocalCluster)")
+    st.add_argument("--workers", type=int, metavar="N", help="LocalCluster workers (default: one per core)")
+    st.add_argument("--out-dir", help="task folders (default: OUTPUT without .json, plus _tasks)")
+    st.add_argument("--timeout", type=float, default=3600.0, metavar="S", help="seconds per task (default 3600)")
+    st.add_argument("--by", nargs="+", default=["size"], choices=("size", "fraction", "seed"),
+                    help="group the table by (default size)")
+    st.add_argument("--loose", action="store_true", help="accept packings short of the target fraction")
+    st.add_argument("--keep-files", action="store_true", help="keep CalculiX's and Gmsh's files")
+    st.add_argument("-q", "--quiet", action="store_true", help="no line per finished task")
 
 
 def main(argv=None):
@@ -77,7 +106,56 @@ def main(argv=None):
         return _pack(args)
     if args.cmd == "report":
         return _report(args)
+    if args.cmd == "study":
+        return _study(args)
     return _check(args)
+
+
+def _study(args):
+    from . import study
+    from .core import MixError
+
+    out_dir = os.path.dirname(os.path.abspath(args.output))
+    if not os.path.isdir(out_dir):
+        return _fail(f"output folder does not exist: {out_dir}")
+    if args.workers is not None and args.workers < 1:
+        return _fail(f"--workers must be at least 1, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        return _fail("--workers is for the LocalCluster; a scheduler's cluster has its own workers")
+    mats = {k: {"E": v[0], "nu": v[1]} for k, v in (("mortar", args.mortar), ("aggregate", args.aggregate)) if v}
+    try:
+        tasks = study.tasks(args.mix, sizes=args.sizes, seeds=args.seeds, fractions=args.fractions, bc=args.bc,
+                            mesh=args.mesh, order=args.order, characteristic_length=args.cl,
+                            materials=mats or None, strict=not args.loose)
+        study._distributed()  # Dask missing: a one-line error before anything runs
+    except (MixError, study.StudyError) as e:
+        return _fail(str(e))
+    task_dir = args.out_dir or os.path.splitext(os.path.abspath(args.output))[0] + "_tasks"
+    n = len(tasks)
+    where = args.scheduler or f"a LocalCluster of {args.workers or os.cpu_count()} workers"
+    if not args.quiet:
+        print(f"{n} tasks on {where}; task folders in {task_dir}", flush=True)
+    done = [0]
+
+    def progress(f, msg):
+        done[0] += 1
+        if not args.quiet:
+            print(f"[{done[0]}/{n}] {msg}", flush=True)
+    t = time.perf_counter()
+    try:
+        results = study.run(tasks, scheduler=args.scheduler, n_workers=args.workers, out_dir=task_dir,
+                            timeout=args.timeout, progress=progress, keep_files=args.keep_files)
+    except study.StudyError as e:
+        return _fail(str(e))
+    elapsed = time.perf_counter() - t
+    study.save(args.output, results, by=args.by)
+    print(study.format_table(study.table(results, by=args.by), by=args.by))
+    failed = [r for r in results if not r.get("ok")]
+    for r in failed:
+        print(f"FAILED {r['id']}: {r.get('error')}", file=sys.stderr)
+    print(f"time: {elapsed:.1f} s; {n - len(failed)} of {n} tasks done")
+    print(f"written: {args.output}")
+    return 1 if failed else 0
 
 
 def _pack(args):

@@ -302,9 +302,10 @@ def _polled(fn, progress, message, poll=0.1):
     return box["value"]
 
 
-def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=2, progress=None,
+def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=None, progress=None,
           cancel=None, solver="auto", phase_averages=None):
-    """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}."""
+    """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}.
+    ``threads``: CalculiX's threads (default: the environment's ``MESOPACK_CCX_THREADS``, else 2)."""
     import tempfile
     work = work_dir or tempfile.mkdtemp(prefix="mesopack_ccx_")
     os.makedirs(work, exist_ok=True)
@@ -319,6 +320,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
         return write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages)
     sets = write() if progress is None else _polled(write, progress, "writing the CalculiX input")
     times["write_input"] = time.perf_counter() - t
+    if threads is None:  # one per Dask worker in a study (study.run_task sets MESOPACK_CCX_THREADS=1)
+        threads = int(os.environ.get("MESOPACK_CCX_THREADS", "2") or 2)
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
     t = time.perf_counter()
     proc = subprocess.Popen([ccx_binary(), "-i", os.path.basename(stem)], cwd=work, stdout=subprocess.PIPE,
