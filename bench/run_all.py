@@ -20,9 +20,14 @@ def main():
     geo = os.path.join(HERE, "bench_geometry.py")
     if os.path.exists(geo):
         rc |= run([sys.executable, geo, *quick])
-    if not quick:  # FEM: meshing the paper's examples through FEM's own path (~20 min), elastic validation
+    if not quick:  # FEM: meshing the paper's examples through FEM's own path (~20 min), elastic validation,
+        # mix -> modulus for Ex. 5.2 in a 50 mm cube, mesh convergence, the RVE-size study on Dask
         rc |= run([sys.executable, os.path.join(HERE, "bench_mesh.py")])
         rc |= run([sys.executable, os.path.join(HERE, "bench_elastic.py")])
+        rc |= run([sys.executable, os.path.join(HERE, "bench_elastic.py"), "--ex52"])
+        rc |= run([sys.executable, os.path.join(HERE, "bench_elastic.py"), "--convergence", "--fractions", "0.3",
+                   "--size", "20"])
+        rc |= run([sys.executable, os.path.join(HERE, "bench_rve.py")])
     return rc
 
 
