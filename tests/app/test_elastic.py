@@ -151,3 +151,22 @@ def test_pbc_homogeneous_exact_and_composite_ordered(periodic_meshed, tmp_path):
     hs = hashin_shtrikman(*bulk_shear(mor["E"], mor["nu"]), *bulk_shear(agg["E"], agg["nu"]), p["fraction"])
     assert hs["E_lower"] < p["E"] < hs["E_upper"]
     assert k["E"] > p["E"]
+
+
+def test_calculix_output_larger_than_a_pipe_does_not_block(meshed, tmp_path, monkeypatch):
+    """CalculiX's iterative solver prints a lot; its output went to a pipe read only after it ended, so on a
+    large PBC run (68,900 elements) CalculiX blocked for good once the pipe was full. A CalculiX that first
+    prints 1 MB must finish (the wrapper gives up after 120 s, so a regression fails instead of hanging)."""
+    import os
+    import stat
+    from freecad.mesopack.fem import elastic
+    real = elastic.ccx_binary()
+    wrapper = tmp_path / "ccx_chatty"
+    wrapper.write_text("#!/bin/sh\nexec timeout 120 sh -c 'head -c 1000000 /dev/zero | tr \"\\\\000\" x; echo; "
+                       f"exec {real} \"$@\"' ccx \"$@\"\n")
+    wrapper.chmod(wrapper.stat().st_mode | stat.S_IXUSR)
+    monkeypatch.setattr(elastic, "ccx_binary", lambda: str(wrapper))
+    r = api.solve_elastic(meshed, bc="uniaxial", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "chatty"))
+    assert r["E"] == pytest.approx(SAME["E"], rel=5e-3)
+    log = open(os.path.join(r["work_dir"], "elastic_uniaxial.log")).read()
+    assert log.count("x") >= 1000000  # the whole output is in the log

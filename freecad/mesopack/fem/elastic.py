@@ -324,23 +324,25 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
         threads = int(os.environ.get("MESOPACK_CCX_THREADS", "2") or 2)
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
     t = time.perf_counter()
-    proc = subprocess.Popen([ccx_binary(), "-i", os.path.basename(stem)], cwd=work, stdout=subprocess.PIPE,
-                            stderr=subprocess.STDOUT, text=True, env=env)
-    while proc.poll() is None:
-        if cancel is not None and cancel():
-            proc.kill()
-            proc.wait()
-            raise ElasticError("cancelled")
-        if progress:
-            progress(0.5, f"CalculiX ({time.perf_counter() - t:.0f} s)")
-        time.sleep(0.2)
-    out = proc.stdout.read()
+    # CalculiX's output goes to the log file, not to a pipe: a pipe that nobody reads while CalculiX runs fills
+    # up (64 kB) and blocks it for good (the iterative solver's output on a 68,900-element PBC run did)
+    with open(stem + ".log", "w") as log:
+        proc = subprocess.Popen([ccx_binary(), "-i", os.path.basename(stem)], cwd=work, stdout=log,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
+        while proc.poll() is None:
+            if cancel is not None and cancel():
+                proc.kill()
+                proc.wait()
+                raise ElasticError("cancelled")
+            if progress:
+                progress(0.5, f"CalculiX ({time.perf_counter() - t:.0f} s)")
+            time.sleep(0.2)
     times["ccx"] = time.perf_counter() - t
-    with open(stem + ".log", "w") as f:
-        f.write(out)
+    with open(stem + ".log", errors="replace") as f:
+        out = f.read()
     if proc.returncode != 0 or "*ERROR" in out or not os.path.exists(stem + ".dat"):
         err = [ln for ln in out.splitlines() if "ERROR" in ln] or out.strip().splitlines()[-1:]
-        raise ElasticError(f"CalculiX failed (exit {proc.returncode}): {err[0] if err else ''} (see {stem}.log)")
+        raise ElasticError(f"CalculiX failed (exit {proc.returncode}): {err[0][:300] if err else ''} (see {stem}.log)")
 
     def results():  # numbers from CalculiX's .dat (pure Python parsing: seconds on big meshes)
         nodes, tags, tets = arrays["nodes"], arrays["tags"], arrays["tets"]
