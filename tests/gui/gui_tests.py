@@ -1424,7 +1424,179 @@ def test_no_traceback_in_report_view():
     check("Traceback" not in text, "a traceback was printed in the report view (see report_view.txt)")
 
 
-TESTS = [test_commands_and_icons, test_workbench_toolbar, test_fuller_run, test_grading_report_dialog,
+def _global_rect(w):
+    r = w.rect()
+    return QtCore.QRect(w.mapToGlobal(r.topLeft()), r.size())
+
+
+def _panel_geometry(panel):
+    """Where the panel is: the Combo View dock, the task view (scroll area), its viewport and the task panel."""
+    dock = None
+    w, view, tpanel = panel.form[0], None, None
+    while w is not None:
+        KEEP.append(w)
+        cls = w.metaObject().className()
+        if cls == "Gui::TaskView::TaskPanel" and tpanel is None:
+            tpanel = w
+        if w.inherits("QScrollArea") and tpanel is not None and view is None:  # the task view (0.20, 1.0)
+            view = w
+        if w.inherits("QDockWidget"):  # "Combo View" (0.20) or "Tasks" (1.0)
+            dock = w
+            break
+        w = w.parentWidget()
+    log(f"panel in dock {dock.objectName() if dock is not None else None!r}")
+    return dock, view, tpanel
+
+
+def test_panel_fits_default_dock():
+    """Issue 8 item 4: in a fresh profile at the default Combo View width the panel is not clipped, its fields
+    keep their height, and Run / Cancel / progress / status stay visible while the user scrolls the tables.
+    (No widen_combo_view here: the dock keeps the width of a fresh profile.)"""
+    Gui.doCommand("FreeCAD.newDocument('GuiFit')")
+    doc = FreeCAD.getDocument("GuiFit")
+    from freecad.mesopack.gui.task_panel import MesostructureTaskPanel
+    from freecad.mesopack.core import load_mix
+    panel = MesostructureTaskPanel(doc=doc)
+    Gui.Control.showDialog(panel)
+    pump(20)
+    dock, view, tpanel = _panel_geometry(panel)
+    check(dock is not None and view is not None and tpanel is not None, f"dock {dock}, view {view}, {tpanel}")
+    ok_btn, cancel_btn = panel._dialog_buttons()
+    vp = view.viewport()
+    KEEP.extend([vp, ok_btn, cancel_btn])
+
+    def inside(w):
+        if w is None or not w.isVisible():
+            return False
+        g = _global_rect(w)
+        return _global_rect(vp).contains(g) and _global_rect(dock).contains(g)
+
+    def measure(tag):
+        pump(10)
+        m = {"tag": tag, "dock_width": dock.width(), "dock_height": dock.height(),
+             "viewport": [vp.width(), vp.height()],
+             "panel_min_hint": [tpanel.minimumSizeHint().width(), tpanel.minimumSizeHint().height()],
+             "panel_size": [tpanel.width(), tpanel.height()],
+             "forms_min_hint": [[f.minimumSizeHint().width(), f.minimumSizeHint().height()] for f in panel.form],
+             "hscroll_max": view.horizontalScrollBar().maximum(),
+             "vscroll": [view.verticalScrollBar().value(), view.verticalScrollBar().maximum()]}
+        for name, w in (("ok", ok_btn), ("cancel", cancel_btn), ("progress", panel.progress),
+                        ("run", panel.btn_run), ("cancel_run", panel.btn_cancel), ("status", panel.status)):
+            m["visible_" + name] = inside(w)
+        log("panel fit: " + json.dumps(m))
+        return m
+
+    def check_visible(m):
+        check(m["panel_min_hint"][0] <= m["viewport"][0], f"panel minimum width {m['panel_min_hint'][0]} > "
+              f"viewport {m['viewport'][0]} (dock {m['dock_width']})")
+        check(m["hscroll_max"] == 0, f"the panel scrolls horizontally by {m['hscroll_max']} px")
+        for name in ("ok", "cancel", "progress", "run", "cancel_run", "status"):
+            check(m["visible_" + name], f"{name} is not inside the visible dock area ({m['tag']})")
+
+    def short_fields():
+        out = []
+        for k, w in list(panel.fields.items()) + [("class_step", panel.class_step)]:
+            if w.isVisible() and w.height() < w.minimumSizeHint().height():
+                out.append(f"{k} {w.height()} < {w.minimumSizeHint().height()}")
+        return out
+
+    STATE["fit"] = []
+    m = measure("new panel, default width")
+    STATE["fit"].append(m)
+    check(m["dock_width"] <= 300, f"the Combo View is {m['dock_width']} px wide, not a fresh profile's")
+    shot_panel(panel, "fit_default_new")
+    check_visible(m)
+    tabs = getattr(panel, "tabs", None)
+    for i in range(tabs.count() if tabs is not None else 1):
+        if tabs is not None:
+            tabs.setCurrentIndex(i)
+        pump(10)
+        bad = short_fields()
+        check(not bad, f"fields squashed ({tabs.tabText(i) if tabs else ''}): {bad}")
+        if tabs is not None:
+            page = tabs.widget(i)
+            check(page.horizontalScrollBar().maximum() == 0, f"tab {tabs.tabText(i)} scrolls horizontally by "
+                  f"{page.horizontalScrollBar().maximum()} px (content {page.widget().minimumSizeHint().width()} "
+                  f"px, viewport {page.viewport().width()} px)")
+        if tabs is not None and tabs.isTabEnabled(i):
+            grab_window(os.path.join(SHOTS, f"fit_default_tab{i}_window.png"))
+    # a sieve table: its rows, buttons and tail fields fit the Grading tab too
+    if tabs is not None:
+        panel.set_values(grading_type="sieve")
+        tabs.setCurrentIndex(tabs.indexOf(panel.tab_pages["grading"]))
+        pump(10)
+        page = panel.tab_pages["grading"]
+        check(page.horizontalScrollBar().maximum() == 0, f"the sieve grading scrolls horizontally by "
+              f"{page.horizontalScrollBar().maximum()} px")
+        check(not short_fields(), f"fields squashed (sieve grading): {short_fields()}")
+        grab_window(os.path.join(SHOTS, "fit_default_sieve_window.png"))
+        panel.set_values(grading_type="fuller")
+    # the paper's Example 5.1 (19 prototype rows): scroll to the end of the shapes table
+    panel.set_mix_dict(load_mix(os.path.join(ROOT, "examples", "paper_5_1.toml")).to_dict())
+    if tabs is not None:
+        tabs.setCurrentIndex(tabs.indexOf(panel.tab_pages["shapes"]))
+    pump(10)
+    t = panel.shape_table
+    t.scrollToItem(t.item(t.rowCount() - 1, 4))
+    view.ensureWidgetVisible(t, 0, 0)
+    pump(10)
+    m = measure("Example 5.1, shapes table scrolled to the end")
+    STATE["fit"].append(m)
+    shot_panel(panel, "fit_default_shapes_scrolled")
+    check_visible(m)
+    check(t.horizontalScrollBar().maximum() >= 0, "shapes table")
+    # a bad value: the message is in view while the user is in the table
+    panel.set_shapes([["22", "1", "1", "1", "0.5"]] + t.rows()[1:])
+    pump(10)
+    m = measure("bad share, shapes table")
+    check(not panel.validation.ok and inside(panel.status) and panel.status.text(), panel.status.text())
+    shot_panel(panel, "fit_default_error")
+    # issue 8 item 8: only the edge that is too small is framed, and its tooltip comes back once it is fixed
+    panel.set_values(**SMALL_FULLER)
+    panel.set_shapes([["all", "1.6", "1.2", "1", "1"]])
+    tip = panel.fields["size_x"].toolTip()
+    panel.set_values(size_x=10.0)
+    framed = [k for k in ("size_x", "size_y", "size_z") if "border" in panel.fields[k].styleSheet()]
+    check(framed == ["size_x"], f"framed {framed} for {panel.status.text()!r}")
+    check("specimen size" in panel.fields["size_x"].toolTip(), panel.fields["size_x"].toolTip())
+    tabs.setCurrentIndex(tabs.indexOf(panel.tab_pages["specimen"]))
+    m = measure("a four-line message")
+    grab_window(os.path.join(SHOTS, "fit_default_size_error_window.png"))
+    check_visible(m)
+    check(m["vscroll"][1] == 0, f"the task view scrolls by {m['vscroll'][1]} px with a long message")
+    panel.set_values(size_x=60.0)
+    check(panel.validation.ok and panel.fields["size_x"].toolTip() == tip,
+          f"tooltip after the fix: {panel.fields['size_x'].toolTip()!r}")
+    # a run at the default width: progress and Cancel in view, the fields locked, then the result in view
+    during = []
+
+    def hook(done, msg):
+        if not during:
+            during.append({"editable": panel.w_specimen.isEnabled() or panel.w_shapes.isEnabled(),
+                           "progress": inside(panel.progress), "cancel_run": inside(panel.btn_cancel)
+                           and panel.btn_cancel.isEnabled(), "ok": ok_btn.isEnabled()})
+            shot_panel(panel, "fit_default_running")
+
+    panel.cancel_hook = hook
+    ran = panel.run()
+    panel.cancel_hook = None
+    log(f"fit run {ran}: during {during}")
+    check(ran, f"run failed: {panel.last_error}")
+    check(during and not during[0]["editable"] and during[0]["progress"] and during[0]["cancel_run"],
+          f"during the run: {during}")
+    check(panel.w_specimen.isEnabled(), "fields still locked after the run")
+    m = measure("after a run")
+    STATE["fit"].append(m)
+    check_visible(m)
+    check(panel.results.isVisible() and inside(panel.summary) and "Achieved" in panel.summary.text(),
+          f"result summary {panel.summary.text()!r}")
+    shot_panel(panel, "fit_default_result")
+    check(panel.accept(), "OK refused")
+    pump()
+
+
+TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock, test_fuller_run,
+         test_grading_report_dialog,
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,
          test_bad_values_clear_message, test_rebuild_command_and_cancel, test_fem_and_export_commands,
@@ -1470,3 +1642,4 @@ def run_all():
 
 
 QtCore.QTimer.singleShot(500, run_all)
+

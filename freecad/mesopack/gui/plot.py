@@ -86,7 +86,8 @@ class GradingPlot(QtWidgets.QWidget):
 
         if self.title:
             p.setPen(text_color)
-            p.drawText(QtCore.QRectF(left, 2, w, fm.height() + 4), QtCore.Qt.AlignCenter, self.title)
+            title = fm.elidedText(self.title, QtCore.Qt.ElideRight, int(w))  # narrow docks: "...", not clipped
+            p.drawText(QtCore.QRectF(left, 2, w, fm.height() + 4), QtCore.Qt.AlignCenter, title)
         if self.shade:
             a, b = self.shade
             p.fillRect(QtCore.QRectF(X(a), top, X(b) - X(a), h), QtGui.QColor(255, 220, 120, 70))

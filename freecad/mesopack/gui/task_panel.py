@@ -5,7 +5,13 @@ without one it starts from a small default mix and creates the object when the u
 
 The values live in a :class:`~freecad.mesopack.gui.model.PanelModel`; every edit copies the widgets into the model
 and validates it (``mix_from_dict``): invalid table cells are marked red with the reason as tooltip, invalid
-fields get a red frame, the reason is shown under the panel and OK / Run are disabled.
+fields get a red frame, the reason is shown in the status box and OK / Run are disabled.
+
+Layout (it fits the default Combo View, 264 px wide): two task boxes. "Run and status" on top holds the message,
+Run / Cancel run, the progress bar and the result summary; "Mix" below holds tabs (Specimen, Grading, Shapes,
+Results), each scrolling inside itself, and is as tall as the task view leaves (``_FittingTabs``), so the status
+box stays in view while the user works in the tables; wide tables scroll horizontally inside themselves. The
+fields are locked while a run uses them.
 
 Document changes go through ``Gui.doCommand`` so that they are recorded as a macro that replays in
 ``freecadcmd``: ``make_mesostructure(...)``, ``obj.Proxy.set_mix(obj, mix)``, ``obj.Proxy.run(obj)``.
@@ -32,6 +38,9 @@ __all__ = ["MesostructureTaskPanel", "ResultsWidget", "mix_to_source"]
 
 INVALID_BG = QtGui.QColor(255, 200, 200)
 FIELD_ERROR_STYLE = "border: 2px solid #d03030;"
+#: for spin boxes: mark the text only (red background, and a frame where the style draws one), so the style
+#: keeps drawing the arrows
+SPIN_ERROR_STYLE = "QLineEdit { background-color: #ffc8c8; border: 2px solid #d03030; }"
 
 
 def tr(text):
@@ -160,8 +169,82 @@ def _fill_readonly(t, rows):
             it.setTextAlignment(QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter)
             t.setItem(i, j, it)
     h = t.horizontalHeader().height() + sum(t.rowHeight(i) for i in range(len(rows))) + 4
+    h += t.horizontalScrollBar().sizeHint().height()  # room for the scroll bar of a table wider than the panel
     t.setMinimumHeight(min(h, 260))
     t.setMaximumHeight(max(min(h, 260), 60))
+
+
+def _form_layout(parent=None):
+    """A form that puts a field under its label when the panel is too narrow for both on one line."""
+    f = QtWidgets.QFormLayout(parent) if parent is not None else QtWidgets.QFormLayout()
+    f.setRowWrapPolicy(QtWidgets.QFormLayout.WrapLongRows)
+    f.setFieldGrowthPolicy(QtWidgets.QFormLayout.AllNonFixedFieldsGrow)
+    return f
+
+
+class _FittingTabs(QtWidgets.QTabWidget):
+    """The tabs of the mix: as tall as the task view leaves below the status box (so Run, Cancel, the progress
+    and the messages stay in view while the tables scroll inside their tab), at least ``minimumHeight``."""
+
+    BOTTOM = 14  # below the tabs: the task box's and the task panel's bottom margins
+
+    def __init__(self, panel):
+        super().__init__()
+        self._panel = weakref.ref(panel)
+        self._view = None
+        self._last_avail = None
+
+    def _task_view(self):
+        """The scroll area of the task view (the first QScrollArea above the tabs), or None."""
+        w = self.parentWidget()
+        while w is not None:
+            if w.inherits("QScrollArea"):
+                return w
+            w = w.parentWidget()
+        return None
+
+    def showEvent(self, event):  # noqa: N802 - Qt
+        super().showEvent(event)
+        view = self._task_view()
+        if view is not None and self._view is None:
+            self._view = view
+            view.viewport().installEventFilter(self)
+            panel = self._panel()
+            if panel is not None:
+                panel.w_run.installEventFilter(self)  # the status box grows with a long message
+            self.updateGeometry()
+
+    def eventFilter(self, obj, event):  # noqa: N802 - Qt
+        if event.type() == QtCore.QEvent.Resize:
+            self.updateGeometry()
+            # once more after the layout moved the tabs (the status box above them grew or shrank)
+            QtCore.QTimer.singleShot(0, self._refit)
+        return False
+
+    def _refit(self):
+        try:
+            if is_alive(self) and self._available_height() != self._last_avail:
+                self.updateGeometry()
+        except RuntimeError:
+            pass
+
+    def sizeHint(self):  # noqa: N802 - Qt
+        hint = super().sizeHint()
+        avail = self._last_avail = self._available_height()
+        if avail is not None:
+            hint.setHeight(max(self.minimumHeight(), avail))
+        return hint
+
+    def _available_height(self):
+        """The task view's viewport height below the top of the tabs (None when not shown in a task view)."""
+        view = self._view
+        try:
+            if view is None or not is_alive(view) or view.widget() is None:
+                return None
+            top = self.mapTo(view.widget(), QtCore.QPoint(0, 0)).y()
+            return view.viewport().height() - top - self.BOTTOM
+        except RuntimeError:
+            return None
 
 
 class ResultsWidget(QtWidgets.QWidget):
@@ -259,13 +342,7 @@ class MesostructureTaskPanel:
         self.w_specimen = QtWidgets.QWidget()
         self.w_specimen.setObjectName("MesoPackSpecimen")
         self.w_specimen.setWindowTitle(tr("Specimen and packing"))
-        f = QtWidgets.QFormLayout(self.w_specimen)
-        self.status_top = QtWidgets.QLabel()
-        self.status_top.setObjectName("status_top")
-        self.status_top.setWordWrap(True)
-        self.status_top.setStyleSheet("color: #c02020; font-weight: bold;")
-        self.status_top.setVisible(False)
-        f.addRow(self.status_top)
+        f = _form_layout(self.w_specimen)
         self.fields = {}
         for k, label in (("size_x", tr("Length (x)")), ("size_y", tr("Width (y)")), ("size_z", tr("Height (z)"))):
             w = _quantity_box(60.0, minimum=0.0)
@@ -312,7 +389,7 @@ class MesostructureTaskPanel:
         self.w_grading.setObjectName("MesoPackGrading")
         self.w_grading.setWindowTitle(tr("Grading"))
         gl = QtWidgets.QVBoxLayout(self.w_grading)
-        gf = QtWidgets.QFormLayout()
+        gf = _form_layout()
         gl.addLayout(gf)
         gt = QtWidgets.QComboBox()
         gt.addItem(tr("Fuller"), "fuller")
@@ -349,7 +426,7 @@ class MesostructureTaskPanel:
         for k, b in enumerate((self.btn_sieve_add, self.btn_sieve_del, self.btn_sieve_paste, self.btn_sieve_csv)):
             bl.addWidget(b, k // 2, k % 2)
         sl.addLayout(bl)
-        sf = QtWidgets.QFormLayout()
+        sf = _form_layout()
         interp = QtWidgets.QComboBox()
         interp.addItem(tr("linear in d"), "linear")
         interp.addItem(tr("linear in log d"), "log")
@@ -372,14 +449,11 @@ class MesostructureTaskPanel:
         sl.addLayout(sf)
         gl.addWidget(self.sieve_box)
 
-        rf = QtWidgets.QFormLayout()
-        rng = QtWidgets.QHBoxLayout()
+        rf = _form_layout()
         self.fields["dmin"] = _quantity_box(8.0)
         self.fields["range_max"] = _quantity_box(16.0)
-        rng.addWidget(self.fields["dmin"])
-        rng.addWidget(QtWidgets.QLabel("–"))
-        rng.addWidget(self.fields["range_max"])
-        rf.addRow(tr("Simulated range"), rng)
+        rf.addRow(tr("Simulated from (dmin)"), self.fields["dmin"])
+        rf.addRow(tr("Simulated up to"), self.fields["range_max"])
         cl = QtWidgets.QHBoxLayout()
         self.fields["classes"] = QtWidgets.QLineEdit()
         self.fields["classes"].setToolTip(tr("Nominal diameters D_i in mm, separated by commas; the smallest is "
@@ -413,8 +487,8 @@ class MesostructureTaskPanel:
         self.shape_table = _Table(8, [tr("D_i"), "L", "I", "E", tr("share γ"), tr("2l [mm]"),
                                       tr("V_a,i [%]"), tr("n")], editable_cols=range(5))
         self.shape_table.setObjectName("shape_table")
-        for j in (5, 6, 7):
-            self.shape_table.horizontalHeader().setSectionResizeMode(j, QtWidgets.QHeaderView.ResizeToContents)
+        self.shape_table.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
+        self.shape_table.horizontalHeader().setStretchLastSection(True)
         tips = [tr("Class D_i in mm, or 'all' for every class without rows of its own"),
                 tr("Longest axis L (ratio)"), tr("Intermediate axis I (ratio)"), tr("Shortest axis E (ratio)"),
                 tr("Share γ of the class volume filled by this prototype (the shares of a class sum to 1)"),
@@ -425,19 +499,20 @@ class MesostructureTaskPanel:
             self.shape_table.horizontalHeaderItem(j).setToolTip(tip)
         self.shape_table.setMinimumHeight(220)
         hl.addWidget(self.shape_table)
-        bl = QtWidgets.QHBoxLayout()
+        bl = QtWidgets.QGridLayout()
         self.btn_shape_add = QtWidgets.QPushButton(tr("Add prototype"))
         self.btn_shape_del = QtWidgets.QPushButton(tr("Remove"))
         self.btn_shape_paste = QtWidgets.QPushButton(tr("Paste"))
-        for b in (self.btn_shape_add, self.btn_shape_del, self.btn_shape_paste):
-            bl.addWidget(b)
+        for k, b in enumerate((self.btn_shape_add, self.btn_shape_del, self.btn_shape_paste)):
+            bl.addWidget(b, k // 2, k % 2)
         hl.addLayout(bl)
 
         # run -------------------------------------------------------------------------------------------
         self.w_run = QtWidgets.QWidget()
         self.w_run.setObjectName("MesoPackRun")
-        self.w_run.setWindowTitle(tr("Run and results"))
+        self.w_run.setWindowTitle(tr("Run and status"))
         rl = QtWidgets.QVBoxLayout(self.w_run)
+        rl.setSpacing(4)
         self.status = QtWidgets.QLabel()
         self.status.setObjectName("status")
         self.status.setWordWrap(True)
@@ -459,13 +534,83 @@ class MesostructureTaskPanel:
         self.progress.setRange(0, 1000)
         self.progress.setValue(0)
         self.progress_label = QtWidgets.QLabel()
+        self.progress_label.setWordWrap(True)
         rl.addWidget(self.progress)
         rl.addWidget(self.progress_label)
+        self.summary = QtWidgets.QLabel()
+        self.summary.setObjectName("status_summary")
+        self.summary.setWordWrap(True)
+        self.summary.setTextInteractionFlags(QtCore.Qt.TextSelectableByMouse)
+        self.summary.setVisible(False)
+        rl.addWidget(self.summary)
+        # kept for callers of older versions: errors are shown by ``status``, which is at the top now
+        self.status_top = QtWidgets.QLabel()
+        self.status_top.setObjectName("status_top")
+        self.status_top.setVisible(False)
         self.results = ResultsWidget()
         self.results.setVisible(False)
-        rl.addWidget(self.results)
+        self.results.plot.setMinimumSize(180, 150)
+        self.results.summary.setVisible(False)  # shown in the status box (``self.summary``)
+        self.plot.setMinimumSize(180, 150)
+        for w in list(self.fields.values()) + [self.class_step]:
+            if isinstance(w, QtWidgets.QAbstractSpinBox) or w.inherits("QAbstractSpinBox"):
+                # the hint is as wide as the largest value allowed (1e6 mm, 2^31): far wider than needed; room
+                # for "0000.00 mm", the arrows and the expression icon of a Gui::QuantitySpinBox is enough
+                w.setMinimumWidth(w.fontMetrics().boundingRect("00000.00 mm").width() + 44)
+            if isinstance(w, QtWidgets.QComboBox):
+                w.setSizeAdjustPolicy(QtWidgets.QComboBox.AdjustToMinimumContentsLengthWithIcon)
+                w.setMinimumContentsLength(8)
+        self.class_step.setMinimumWidth(self.class_step.fontMetrics().boundingRect("00.00 mm").width() + 40)
 
-        self.form = [self.w_specimen, self.w_grading, self.w_shapes, self.w_run]
+        # the mix: one task box with a tab per part, each tab scrolls inside itself --------------------------
+        self.w_mix = QtWidgets.QWidget()
+        self.w_mix.setObjectName("MesoPackMix")
+        self.w_mix.setWindowTitle(tr("Mix"))
+        ml = QtWidgets.QVBoxLayout(self.w_mix)
+        ml.setContentsMargins(0, 0, 0, 0)
+        self.tabs = _FittingTabs(self)
+        self.tabs.setObjectName("MesoPackTabs")
+        self.tabs.setUsesScrollButtons(True)
+        self.tabs.setDocumentMode(True)
+        self.tab_pages = {}
+        for key, w, title in (("specimen", self.w_specimen, tr("Specimen")), ("grading", self.w_grading,
+                              tr("Grading")), ("shapes", self.w_shapes, tr("Shapes")),
+                              ("results", self.results, tr("Results"))):
+            sa = QtWidgets.QScrollArea()
+            sa.setObjectName(f"MesoPackPage_{key}")
+            sa.setWidgetResizable(True)
+            sa.setFrameShape(QtWidgets.QFrame.NoFrame)
+            sa.setHorizontalScrollBarPolicy(QtCore.Qt.ScrollBarAsNeeded)
+            sa.setWidget(w)
+            self.tab_pages[key] = sa
+            self.tabs.addTab(sa, title)
+            self.tabs.setTabToolTip(self.tabs.count() - 1, w.windowTitle())
+        self.tabs.setTabEnabled(self.tabs.indexOf(self.tab_pages["results"]), False)
+        self.tabs.setMinimumHeight(260)
+        ml.addWidget(self.tabs)
+
+        self.form = [self.w_run, self.w_mix]
+        tips = {"boundary": tr("Inside: every aggregate lies wholly inside the box. Periodic: aggregates cut by a "
+                               "face come back on the opposite face"),
+                "grading_type": tr("The grading curve: Fuller, Bolomey or a sieve table"),
+                "interpolation": tr("How the passing is interpolated between two sieves of the table"),
+                "tail_dmax": tr("Dmax of the curve below the smallest sieve"),
+                "tail_a": tr("Bolomey's coefficient A (%) of the curve below the smallest sieve"),
+                "dmin": tr("Smallest diameter simulated (dmin); finer material belongs to the matrix"),
+                "range_max": tr("Largest diameter simulated")}
+        for k, tip in tips.items():
+            if not self.fields[k].toolTip():
+                self.fields[k].setToolTip(tip)
+        self.btn_cancel.setToolTip(tr("Stop the run; the document stays as it was before Run"))
+        self.btn_sieve_add.setToolTip(tr("Add an empty row to the sieve table"))
+        self.btn_sieve_del.setToolTip(tr("Remove the selected rows (the last row when none is selected)"))
+        self.btn_sieve_csv.setToolTip(tr("Read the sieve table from a CSV file (sieve, passing)"))
+        self.btn_shape_add.setToolTip(tr("Add a prototype row for all classes"))
+        self.btn_shape_del.setToolTip(tr("Remove the selected rows (the last row when none is selected)"))
+        self.btn_shape_paste.setToolTip(tr("Paste rows copied from a spreadsheet (D_i, L, I, E, share); Ctrl+V "
+                                           "in the table does the same"))
+        self.progress.setToolTip(tr("Progress of the run"))
+        self._tips = {k: w.toolTip() for k, w in self.fields.items()}
 
         # signals ---------------------------------------------------------------------------------------
         for k, w in self.fields.items():
@@ -574,7 +719,7 @@ class MesostructureTaskPanel:
         for r in reversed(cls.opened):
             p = r()
             try:
-                if p is not None and is_alive(p.w_specimen) and p.w_specimen.isVisible():
+                if p is not None and is_alive(p.w_run) and p.w_run.isVisible():
                     return p
             except RuntimeError:
                 continue
@@ -656,15 +801,11 @@ class MesostructureTaskPanel:
             res = panel_model.ValidationResult(None, f"{type(e).__name__}: {e}")
         self.validation = res
         self._mark_cells(res)
+        marked = self._marked_fields(res)
         for k, w in self.fields.items():
-            w.setStyleSheet(FIELD_ERROR_STYLE if k in res.fields else "")
-            if k in res.fields:
-                w.setToolTip(res.message)
-        if "size_x" in res.fields:
-            for k in ("size_y", "size_z"):
-                self.fields[k].setStyleSheet(FIELD_ERROR_STYLE)
-        if "dmin" in res.fields:
-            self.fields["range_max"].setStyleSheet(FIELD_ERROR_STYLE)
+            bad_style = SPIN_ERROR_STYLE if w.inherits("QAbstractSpinBox") else FIELD_ERROR_STYLE
+            w.setStyleSheet(bad_style if k in marked else "")
+            w.setToolTip(res.message if k in marked else self._tips.get(k, ""))
         self.shape_table.setStyleSheet(FIELD_ERROR_STYLE if "shapes" in res.fields else "")
         self.sieve_table.setStyleSheet(FIELD_ERROR_STYLE if "sieves" in res.fields else "")
         if res.ok:
@@ -677,6 +818,26 @@ class MesostructureTaskPanel:
         self._update_preview(res)
         self._update_buttons()
         return res
+
+    def _marked_fields(self, res):
+        """The fields to frame for ``res``: only the edge(s) that are too small for "specimen size ... is smaller
+        than ...", the classes (not the range) for a class outside the range, both range ends for the range."""
+        marked = set(res.fields)
+        if "lies outside the size range" in res.message:
+            marked.discard("dmin")
+            marked.add("classes")
+        if "size_x" in marked:
+            marked.discard("size_x")
+            keys = ("size_x", "size_y", "size_z")
+            sizes = {k: float(self.model.values.get(k, 0.0) or 0.0) for k in keys}
+            if res.message.startswith("specimen size"):
+                lo = min(sizes.values())
+                marked |= {k for k in keys if sizes[k] <= lo + 1e-9}
+            else:
+                marked |= set(keys)
+        if "dmin" in marked:
+            marked.add("range_max")
+        return marked
 
     def _mark_cells(self, res):
         bad = {}
@@ -704,11 +865,27 @@ class MesostructureTaskPanel:
         return {(c.table, c.row, c.col): c.reason for c in self.validation.cells}
 
     def _set_status(self, text, error=False):
-        """The reason shown under the Run button, and (for errors) at the top of the panel too."""
+        """The reason shown in the status box at the top of the panel (above Run / Cancel and the progress)."""
         self.status.setText(text)
         self.status.setStyleSheet("color: #c02020; font-weight: bold;" if error else "")
         self.status_top.setText(text if error else "")
-        self.status_top.setVisible(bool(error and text))
+
+    def _set_results_visible(self, visible):
+        """Show or hide the Results tab (made current when shown) and the summary in the status box."""
+        self.results.setVisible(visible)
+        i = self.tabs.indexOf(self.tab_pages["results"])
+        self.tabs.setTabEnabled(i, visible)
+        if visible:
+            self.tabs.setCurrentIndex(i)
+            self.summary.setText(self.results.summary.text())
+        elif self.tabs.currentIndex() == i:
+            self.tabs.setCurrentIndex(0)
+        self.summary.setVisible(visible)
+
+    def _set_editable(self, editable):
+        """The mix cannot be edited while a run uses it."""
+        for w in (self.w_specimen, self.w_grading, self.w_shapes):
+            w.setEnabled(editable)
 
     def _update_preview(self, res):
         mix = res.mix
@@ -787,7 +964,7 @@ class MesostructureTaskPanel:
         dead wrapper for the task view's QDialogButtonBox itself, but live ones for its buttons)."""
         ok_texts = {"OK", QtCore.QCoreApplication.translate("QPlatformTheme", "OK"),
                     QtCore.QCoreApplication.translate("QDialogButtonBox", "OK")}
-        w = self.w_specimen
+        w = self.w_run
         seen = 0
         chain = []
         while w is not None and seen < 8:
@@ -939,7 +1116,8 @@ class MesostructureTaskPanel:
         self._update_buttons()
         self.progress.setValue(0)
         self.progress_label.setText(tr("Packing..."))
-        self.results.setVisible(False)
+        self._set_results_visible(False)
+        self._set_editable(False)
         try:
             src = mix_to_source(mix_d)
             if self.obj is None:
@@ -958,6 +1136,7 @@ class MesostructureTaskPanel:
             if created:
                 self._remove_created(before_names)
             self.running = False
+            self._set_editable(True)
             cancelled = type(e).__name__ == "PackCancelled" or self._cancel_requested
             self.last_error = tr("Cancelled: the document is unchanged.") if cancelled else \
                 tr("The run failed, the document is unchanged:") + f" {runner.one_line(e)}"
@@ -972,6 +1151,7 @@ class MesostructureTaskPanel:
                 raise
             return False
         self.running = False
+        self._set_editable(True)
         self._ran_values = mix_d
         self.progress.setValue(1000)
         self.progress_label.setText(tr("Done."))
@@ -1015,9 +1195,9 @@ class MesostructureTaskPanel:
             meso = Mesostructure.from_json(text)
             mix = mix_from_dict(self.obj.Proxy.get_mix(self.obj))
             self.result = self.results.show_result(mix, meso)
-            self.results.setVisible(True)
+            self._set_results_visible(True)
         except Exception as e:  # noqa: BLE001
-            self.results.setVisible(False)
+            self._set_results_visible(False)
             FreeCAD.Console.PrintWarning(f"MesoPack: cannot show the packing result: {_one_line(e)}\n")
 
 
