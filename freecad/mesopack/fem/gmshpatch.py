@@ -108,18 +108,23 @@ def periodic_block(origin, size, eps=None):
 
 #: size factor of the faces that the box cuts out of aggregates (see :func:`cut_faces_block`); 0: off
 CUT_FACE_SIZE = 0.25
+#: which cut faces are small: extent below this times the smallest aggregate's diameter
+CUT_FACE_EXTENT = 0.5
 
 
-def cut_faces_block(origin, size, factor=None):
+def cut_faces_block(origin, size, factor=None, max_extent=None):
     """.geo lines that give every small planar surface on the box faces (where the box cuts an aggregate of a
-    periodic structure) a mesh size of ``factor`` times its own extent, on its points.
+    periodic structure; extent below ``max_extent``, default half the box) a mesh size of ``factor`` times its
+    own extent, on its points.
 
     An aggregate that crosses a box face by a little is cut into a shallow cap. At the sizes that come from
     its curvature, Gmsh meshed such a cap with its boundary vertices only: its curved surface then had the
     same flat triangles as the cut face under it, and the volume mesh failed ("Invalid boundary mesh
-    (overlapping facets)", a 0.59 mm cut face of a 2.5 mm sphere in a 30 mm cube). Sized by its own extent
-    the cut face's boundary gets enough vertices for the cap to have inner ones. The faces of the matrix (as
-    large as the box) keep their sizes; Gmsh takes the smallest of the sizes it is given, so no size grows."""
+    (overlapping facets)", a 0.59 mm cut face of a 5 mm sphere in a 30 mm cube). Sized by its own extent
+    the cut face's boundary gets enough vertices for the cap to have inner ones. Larger cut faces (deeper cuts,
+    which Gmsh meshed) and the faces of the matrix keep their sizes (MesoPack passes half the smallest
+    aggregate's diameter as ``max_extent``: all cut faces refined made a periodic lattice's mesh 56 % larger);
+    Gmsh takes the smallest of the sizes it is given, so no size grows."""
     o, L = [float(v) for v in origin], [float(v) for v in size]
     factor = CUT_FACE_SIZE if factor is None else float(factor)
     eps = 1e-4 * max(L)
@@ -136,7 +141,7 @@ def cut_faces_block(origin, size, factor=None):
             "For mpI In {0:#mpCut()-1}",
             "  mpBB() = BoundingBox Surface {mpCut(mpI)};",
             "  mpD = Max(mpBB(3) - mpBB(0), Max(mpBB(4) - mpBB(1), mpBB(5) - mpBB(2)));",
-            f"  If (mpD < {g(0.5 * min(L))})",
+            f"  If (mpD < {g(0.5 * min(L) if max_extent is None else min(float(max_extent), 0.5 * min(L)))})",
             f"    MeshSize {{ PointsOf {{ Surface {{mpCut(mpI)}}; }} }} = {g(factor)} * mpD;",
             "    mpCutN += 1;",
             "  EndIf",
@@ -183,8 +188,8 @@ def retry_without_periodic(tools, log, run):
     return run()
 
 
-def _box_of(mesh_obj):
-    """(origin, size) of the Mesostructure whose FEM compound the mesh object meshes, or None."""
+def _meso_of(mesh_obj):
+    """The mesostructure (core) whose FEM compound the mesh object meshes, or None."""
     src = _meshed_object(mesh_obj)
     if src is None:
         return None
@@ -193,8 +198,14 @@ def _box_of(mesh_obj):
         if is_mesostructure(o):
             m = o.Proxy.mesostructure(o)
             if m is not None:
-                return m.origin, m.size
+                return m
     return None
+
+
+def _box_of(mesh_obj):
+    """(origin, size) of the Mesostructure whose FEM compound the mesh object meshes, or None."""
+    m = _meso_of(mesh_obj)
+    return None if m is None else (m.origin, m.size)
 
 
 def _rewrite_geo(tools):
@@ -206,10 +217,13 @@ def _rewrite_geo(tools):
         text = "General.NumThreads = 1; // MesoPack: one thread, the same mesh on every run\n" + text
     if not re.search(r"Mesh\.LcIntegrationPrecision\s*=", text):
         text = text.replace("General.NumThreads = 1;", "General.NumThreads = 1;\n" + LC_INTEGRATION_LINE, 1)
-    box = _box_of(tools.mesh_obj)
+    meso = _meso_of(tools.mesh_obj)
+    box = None if meso is None else (meso.origin, meso.size)
     m = re.search(r"^Mesh\s+\d;", text, re.M)  # the meshing command ("Mesh  3;" in 0.20 and 1.x)
     if box is not None and m is not None:
-        extra = cut_faces_block(*box) if CUT_FACE_SIZE > 0 else ""
+        extra = ""
+        if CUT_FACE_SIZE > 0 and len(meso.semi_axes):
+            extra = cut_faces_block(*box, max_extent=CUT_FACE_EXTENT * 2.0 * float(meso.semi_axes[:, 0].min()))
         if bool(getattr(tools.mesh_obj, "MesoPackPeriodic", True)):
             extra += periodic_block(*box)
             tools._mesopack_periodic = True
