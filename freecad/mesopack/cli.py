@@ -1,9 +1,11 @@
 """Command line: ``python3 -m freecad.mesopack pack|report|check|study ...`` (plain Python, no FreeCAD needed;
 ``study`` starts ``freecadcmd`` processes on Dask, see :mod:`freecad.mesopack.study`).
 
-Exit codes: 0 done; 2 bad input (mix, file, arguments, Dask missing: one line on stderr, no output file);
-3 ``--strict`` and the target fraction was not reached (no output file); ``check``: 1 when it found overlaps;
-``study``: 1 when some tasks failed (the results file is written, failed tasks with their error).
+Exit codes: 0 done; 2 bad input (mix, file, arguments, output path, Dask missing: one line on stderr, no output
+file); 3 ``--strict`` and the target fraction was not reached (no output file); ``check``: 1 when it found overlaps,
+gap violations or inclusions against the walls; ``study``: 1 when some tasks failed (the results file is written,
+failed tasks with their error); 130 interrupted (Ctrl-C, SIGINT) and 143 terminated (SIGTERM): one line, the old
+output file is left as it was and no temporary file is left behind.
 """
 
 from __future__ import annotations
@@ -16,6 +18,12 @@ import warnings
 
 EXIT_INPUT = 2
 EXIT_SHORT = 3
+EXIT_INT = 130
+EXIT_TERM = 143
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that files being written are cleaned up (as for Ctrl-C)."""
 
 
 class _Bar:
@@ -101,7 +109,43 @@ def _study_parser(sub):
 
 
 def main(argv=None):
+    import signal
+
+    old = None
+    try:
+        old = signal.signal(signal.SIGTERM, _on_term)
+    except (ValueError, OSError):  # not the main thread: leave the signal alone
+        pass
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print(f"\nmesopack: interrupted{_NOTHING[0]}", file=sys.stderr)
+        return EXIT_INT
+    except _Terminated:
+        print(f"mesopack: terminated{_NOTHING[0]}", file=sys.stderr)
+        return EXIT_TERM
+    except RecursionError:
+        return _fail("input nested too deeply")
+    except MemoryError:
+        return _fail("out of memory; nothing written")
+    finally:
+        if old is not None:
+            try:
+                signal.signal(signal.SIGTERM, old)
+            except (ValueError, OSError):
+                pass
+
+
+def _on_term(signum, frame):
+    raise _Terminated()
+
+
+_NOTHING = [""]
+
+
+def _main(argv=None):
     args = _parser().parse_args(argv)
+    _NOTHING[0] = "" if args.cmd == "study" else "; nothing written"
     if args.cmd == "pack":
         return _pack(args)
     if args.cmd == "report":
@@ -158,13 +202,34 @@ def _study(args):
     return 1 if failed else 0
 
 
+def _check_output(out, inputs=()):
+    """None when ``out`` can be written (as a regular file, by rename into its folder), else the one-line reason."""
+    if not out or not out.strip():
+        return "the output path is empty"
+    real = os.path.realpath(out)
+    if os.path.isdir(real):
+        return f"the output path is a folder: {out}"
+    if (os.path.exists(real) and not os.path.isfile(real)) or \
+            any(os.path.abspath(out).startswith(d) for d in ("/dev/", "/proc/")):
+        return f"the output path is not a regular file: {out} (write to a file)"
+    for inp in inputs:
+        if os.path.exists(inp) and os.path.exists(real) and os.path.samefile(inp, real):
+            return f"the output path is the input file: {out}"
+    folder = os.path.dirname(real)
+    if not os.path.isdir(folder):
+        return f"output folder does not exist: {folder}"
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"output folder is not writable: {folder}"
+    return None
+
+
 def _pack(args):
     from .core import MixError, load_mix, pack
     from .core.report import summary
 
-    out_dir = os.path.dirname(os.path.abspath(args.output))
-    if not os.path.isdir(out_dir):
-        return _fail(f"output folder does not exist: {out_dir}")
+    why = _check_output(args.output, [args.mix])
+    if why:
+        return _fail(why)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -187,7 +252,13 @@ def _pack(args):
     if args.strict and not res.ok:
         return _fail(f"target fraction {st['target_fraction']:.4f} not reached: {st['achieved_fraction']:.4f} "
                      f"(short by {st['shortfall']:.4f}); nothing written", EXIT_SHORT)
-    res.meso.save(args.output)
+    why = _check_output(args.output, [args.mix])  # again: the packing may have taken a while
+    if why:
+        return _fail(why + "; nothing written")
+    try:
+        res.meso.save(os.path.realpath(args.output))
+    except OSError as e:
+        return _fail(f"cannot write {args.output}: {e.strerror or e}; nothing written")
     for line in summary(res.meso, st):
         print(line)
     print(f"take-and-place alone: {st['take_and_place_fraction']:.4f}; "

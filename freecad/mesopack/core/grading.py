@@ -104,6 +104,15 @@ class SieveTable(Grading):
         if interpolation not in ("linear", "log"):
             raise GradingError(f"grading.interpolation must be 'linear' or 'log', got {interpolation!r}")
         self.interpolation = interpolation
+        if not isinstance(rows, (list, tuple)):
+            raise GradingError("grading.sieves must be a list of [sieve mm, passing %] pairs")
+        for k, row in enumerate(rows):
+            if not isinstance(row, (list, tuple)) or any(
+                    isinstance(x, bool) or not isinstance(x, (int, float)) for x in row):
+                raise GradingError(f"grading.sieves[{k}] must be a pair of numbers [sieve mm, passing %], "
+                                   f"got {row!r}")
+            if any(isinstance(x, int) and abs(x) > 2 ** 63 for x in row):
+                raise GradingError(f"grading.sieves[{k}] holds a number out of range")
         try:
             arr = np.array(rows, dtype=float)
         except (TypeError, ValueError):

@@ -25,6 +25,28 @@ class MesostructureError(ValueError):
     """A mesostructure file or object that breaks the contract (one line, naming the problem)."""
 
 
+def _is_num(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and not (isinstance(x, int) and abs(x) > 2 ** 63)
+
+
+def _numbers(x, shape, what):
+    """``x`` as a float array of ``shape``: only JSON numbers (no strings, no booleans, no giant integers)."""
+    def ok(v, sh):
+        if not sh:
+            return _is_num(v)
+        return isinstance(v, list) and len(v) == sh[0] and all(ok(e, sh[1:]) for e in v)
+    if not ok(x, shape):
+        dims = {(): "a number", (2,): "a list of two numbers", (3,): "a list of three numbers",
+                (3, 3): "a 3x3 list of numbers"}.get(tuple(shape), "a list of [number, number] pairs")
+        raise MesostructureError(f"{what}: must be numbers ({dims}; not strings or booleans), got {_short(x)}")
+    return np.array(x, dtype=float).reshape(shape)
+
+
+def _short(x):
+    t = repr(x)
+    return t if len(t) <= 60 else t[:57] + "..."
+
+
 @dataclass
 class Mesostructure:
     """Inclusions in a box. Arrays: ``sieve (n,)``, ``centers (n, 3)``, ``semi_axes (n, 3)`` (a >= b >= c),
@@ -89,6 +111,8 @@ class Mesostructure:
         n = len(self)
         for name, arr in (("sieve", self.sieve), ("center", self.centers), ("semi_axes", self.semi_axes),
                           ("axes", self.axes)):
+            if n == 0:
+                break
             bad = ~np.isfinite(arr.reshape(n, -1)).all(axis=1)
             if np.any(bad):
                 raise MesostructureError(f"inclusion {int(np.argmax(bad))}: '{name}' is not finite")
@@ -153,6 +177,7 @@ class Mesostructure:
             with os.fdopen(fd, "w") as f:
                 f.write(text)
                 f.write("\n")
+            os.chmod(tmp, 0o666 & ~_umask())  # as open() would create it (mkstemp makes it 0600)
             os.replace(tmp, path)
         except BaseException:
             if os.path.exists(tmp):
@@ -182,13 +207,8 @@ class Mesostructure:
         inc = d["inclusions"]
         if not isinstance(inc, list):
             raise MesostructureError("'inclusions' must be a list")
-        try:
-            origin = np.array(dom["origin"], dtype=float)
-            size = np.array(dom["size"], dtype=float)
-            if origin.shape != (3,) or size.shape != (3,):
-                raise MesostructureError("domain.origin and domain.size must be lists of three numbers")
-        except (TypeError, ValueError):
-            raise MesostructureError("domain.origin and domain.size must be lists of three numbers") from None
+        origin = _numbers(dom["origin"], (3,), "domain.origin")
+        size = _numbers(dom["size"], (3,), "domain.size")
         n = len(inc)
         sieve = np.empty(n)
         centers = np.empty((n, 3))
@@ -200,21 +220,16 @@ class Mesostructure:
             for k in ("sieve", "center", "semi_axes", "axes"):
                 if k not in e:
                     raise MesostructureError(f"inclusion {i}: missing key '{k}'")
-            try:
-                sieve[i] = float(e["sieve"])
-                centers[i] = np.array(e["center"], dtype=float).reshape(3)
-                semi[i] = np.array(e["semi_axes"], dtype=float).reshape(3)
-                axes[i] = np.array(e["axes"], dtype=float).reshape(3, 3)
-            except (TypeError, ValueError):
-                raise MesostructureError(f"inclusion {i}: sieve, center (3), semi_axes (3) and axes (3x3) must "
-                                         "be numbers") from None
-        try:
-            min_gap, wall_gap = float(d["min_gap"]), float(d["wall_gap"])
-        except (TypeError, ValueError):
-            raise MesostructureError("min_gap and wall_gap must be numbers") from None
+            sieve[i] = _numbers(e["sieve"], (), f"inclusion {i}: 'sieve'")
+            centers[i] = _numbers(e["center"], (3,), f"inclusion {i}: 'center'")
+            semi[i] = _numbers(e["semi_axes"], (3,), f"inclusion {i}: 'semi_axes'")
+            axes[i] = _numbers(e["axes"], (3, 3), f"inclusion {i}: 'axes'")
+        min_gap = float(_numbers(d["min_gap"], (), "min_gap"))
+        wall_gap = float(_numbers(d["wall_gap"], (), "wall_gap"))
         target = d["target"]
         if not isinstance(target, dict):
             raise MesostructureError("'target' must be an object")
+        _check_target(target)
         std = {"format", "version", "units", "domain", "min_gap", "wall_gap", "target", "inclusions"}
         extra = {k: v for k, v in d.items() if k not in std}
         m = cls(origin, size, dom["boundary"], min_gap, wall_gap, target, sieve, centers, semi, axes, extra)
@@ -224,9 +239,53 @@ class Mesostructure:
     def from_json(cls, text):
         try:
             d = json.loads(text)
-        except (json.JSONDecodeError, UnicodeDecodeError) as e:
-            raise MesostructureError(f"not a JSON mesostructure: {e}") from None
+        except RecursionError:
+            raise MesostructureError("not a JSON mesostructure: nested too deeply") from None
+        except ValueError as e:  # JSONDecodeError, UnicodeDecodeError, an integer beyond the int-str limit
+            raise MesostructureError(f"not a JSON mesostructure: {str(e).splitlines()[0]}") from None
         return cls.from_dict(d)
+
+
+def _check_target(t):
+    """The keys of ``target`` that report and check read: volume_fraction, size_range, grading, interpolation."""
+    for k in ("volume_fraction", "size_range", "grading"):
+        if k not in t:
+            raise MesostructureError(f"missing key 'target.{k}'")
+    phi = float(_numbers(t["volume_fraction"], (), "target.volume_fraction"))
+    if not (math.isfinite(phi) and phi > 0):
+        raise MesostructureError(f"target.volume_fraction must be a positive number, got {phi:g}")
+    rng = _numbers(t["size_range"], (2,), "target.size_range")
+    if not (np.all(np.isfinite(rng)) and 0 < rng[0] < rng[1]):
+        raise MesostructureError(f"target.size_range must be [dmin, dmax] with 0 < dmin < dmax, got {rng.tolist()}")
+    g = t["grading"]
+    if not isinstance(g, list) or len(g) < 2:
+        raise MesostructureError("target.grading must be a list of at least two [sieve mm, passing %] pairs")
+    pts = _numbers(g, (len(g), 2), "target.grading")
+    if not np.all(np.isfinite(pts)) or np.any(pts[:, 0] <= 0) or np.any(np.diff(pts[:, 0]) <= 0) \
+            or np.any(np.diff(pts[:, 1]) < 0):
+        raise MesostructureError("target.grading must hold finite [sieve mm, passing %] pairs, sieves increasing "
+                                 "and passing non-decreasing")
+    if pts[0, 0] > rng[0] * (1 + 1e-9) or pts[-1, 0] < rng[1] * (1 - 1e-9):
+        raise MesostructureError("target.grading does not cover target.size_range")
+    p0 = np.interp(rng[0], pts[:, 0], pts[:, 1])
+    p1 = np.interp(rng[1], pts[:, 0], pts[:, 1])
+    if not p1 > p0:
+        raise MesostructureError("target.grading holds no volume in target.size_range")
+    if t.get("interpolation", "linear") not in ("linear", "log"):
+        raise MesostructureError(f"target.interpolation must be 'linear' or 'log', got {_short(t['interpolation'])}")
+
+
+def _umask():
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    m = os.umask(0o022)
+    os.umask(m)
+    return m
 
 
 def load_mesostructure(path):

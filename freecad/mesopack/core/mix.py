@@ -29,6 +29,12 @@ NON_CUBIC_LE = 3.0
 
 _TOL_SHARE = 1e-6
 
+#: Refused before anything is allocated: more inclusions than this (the estimate from the grading, the box and
+#: the shapes), more size classes than this (``class_step``), more trials per inclusion than this (``n_max``).
+MAX_INCLUSIONS = 1_000_000
+MAX_CLASSES = 1000
+MAX_N_MAX = 10_000
+
 
 class MixError(ValueError):
     """A mix that cannot be packed; ``str(err)`` is one line naming the problem."""
@@ -106,9 +112,16 @@ def _num(d, where, key, default=None, positive=False, nonneg=False, integer=Fals
     v = d[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise MixError(f"'{path}' must be a number, got {v!r}")
+    if isinstance(v, int) and abs(v) > 2 ** 63:
+        raise MixError(f"'{path}' is out of range, got a number with {len(str(abs(v)))} digits")
     if integer and (not float(v).is_integer()):
         raise MixError(f"'{path}' must be a whole number, got {v!r}")
-    v = int(v) if integer else float(v)
+    try:
+        v = int(v) if integer else float(v)
+    except OverflowError:
+        raise MixError(f"'{path}' is out of range, got a number with {len(str(int(v)))} digits") from None
+    if integer and abs(v) > 2 ** 53:
+        raise MixError(f"'{path}' is out of range ({v:.3g})")
     if not math.isfinite(v):
         raise MixError(f"'{path}' must be finite, got {v!r}")
     if positive and v <= 0:
@@ -134,6 +147,8 @@ def _vec(d, where, key, n, default=None, positive=False):
     if not isinstance(v, (list, tuple)) or len(v) != n or any(
             isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
         raise MixError(f"'{path}' must be a list of {n} numbers, got {v!r}")
+    if any(isinstance(x, int) and abs(x) > 2 ** 63 for x in v):
+        raise MixError(f"'{path}' is out of range (a number with more than 19 digits)")
     arr = np.array(v, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise MixError(f"'{path}' must hold finite numbers, got {v!r}")
@@ -182,7 +197,7 @@ class Mix:
                 f"can hold (at most {MAX_FRACTION}, the densest known ellipsoid packings)")
         self.min_gap = _num(pk, "packing", "min_gap", default=0.0, nonneg=True)
         self.wall_gap = _num(pk, "packing", "wall_gap", default=0.0, nonneg=True)
-        self.n_max = _num(pk, "packing", "n_max", default=100, integer=True, lo=1)
+        self.n_max = _num(pk, "packing", "n_max", default=100, integer=True, lo=1, hi=MAX_N_MAX)
         self.seed = _num(pk, "packing", "seed", default=1, integer=True, lo=0)
         self.max_time = _num(pk, "packing", "max_time", default=0.0, nonneg=True)
         for key in ("dislocation", "densify"):
@@ -265,9 +280,15 @@ class Mix:
                 raise MixError(f"'grading.classes' must hold positive diameters in mm, got {cl!r}")
             if len(np.unique(cls)) != len(cls):
                 raise MixError("'grading.classes' holds a diameter twice")
+            if len(cls) > MAX_CLASSES:
+                raise MixError(f"'grading.classes' holds {len(cls)} classes (at most {MAX_CLASSES})")
         elif "class_step" in g:
             step = _num(g, "grading", "class_step", positive=True)
-            n = int(math.floor((self.dmax - self.dmin) / step + 1e-9))
+            nf = (self.dmax - self.dmin) / step
+            if not nf <= MAX_CLASSES:
+                raise MixError(f"'grading.class_step' = {step:g} mm gives {nf:.3g} classes in "
+                               f"[{self.dmin:g}, {self.dmax:g}] mm (at most {MAX_CLASSES})")
+            n = int(math.floor(nf + 1e-9))
             cls = self.dmin + step * np.arange(n + 1)
             cls = cls[cls < self.dmax - 1e-9]
         else:
@@ -335,8 +356,12 @@ class Mix:
             if any(not math.isfinite(x) or x < 1.0 for x in r):
                 raise MixError(f"'{pw}.ratios' must each be >= 1 (axis lengths relative to the smallest, E = 1), "
                                f"got {r!r}")
+            if max(r) > 1e12 or max(r) / min(r) > 1e6:
+                raise MixError(f"'{pw}.ratios' = {r!r}: L/E = {max(r) / min(r):.3g} with values up to "
+                               f"{max(r):.3g} is no aggregate shape (L/E at most 1e6, values at most 1e12)")
             share = _num(p, pw, "share", default=None if len(pl) > 1 else 1.0, nonneg=True)
             proto = Prototype(r, share)
+            proto.where = pw
             if proto.le > NON_CUBIC_LE + 1e-12:
                 warnings.warn(f"{pw}: L/E = {proto.le:.3g} is above 3 (non-cubic per EN 933-4); the ellipsoidal "
                               "idealisation is meant for 1 <= L/E <= 3", ShapeWarning, stacklevel=3)
@@ -405,6 +430,42 @@ class Mix:
                     else "twice the largest inclusion plus the gap (periodic images)")
             raise MixError(f"specimen size {float(np.min(self.size)):g} mm is smaller than {what} "
                            f"({need:g} mm)")
+        if self.min_gap > 0 and float(np.min(self.size)) < dmax_incl + self.min_gap:
+            raise MixError(f"'packing.min_gap' = {self.min_gap:g} mm does not fit in the specimen: its smallest "
+                           f"edge ({float(np.min(self.size)):g} mm) is below the largest inclusion plus the gap "
+                           f"({dmax_incl + self.min_gap:g} mm)")
+        self.check_population()
+
+    def estimated_counts(self, fraction=None):
+        """[(count, class, prototype)] expected per class and prototype (floats, nothing allocated)."""
+        phi = self.volume_fraction if fraction is None else float(fraction)
+        vtot = phi * self.box_volume
+        out = []
+        for (c, _up), share in zip(self.class_bounds(), self.class_volume_shares()):
+            for p in self.shapes[c]:
+                v1 = p.volume(c)
+                want = vtot * share * p.share
+                out.append((want / v1 if v1 > 0 else (math.inf if want > 0 else 0.0), c, p))
+        return out
+
+    def check_population(self, fraction=None):
+        """Raise MixError (naming the key) when the population cannot be allocated or holds no inclusion."""
+        size_txt = " x ".join(f"{x:g}" for x in self.size)
+        if not math.isfinite(self.box_volume):
+            raise MixError(f"'specimen.size' = {size_txt} mm: the box volume is not a finite number")
+        phi = self.volume_fraction if fraction is None else float(fraction)
+        est = self.estimated_counts(fraction)
+        total = sum(n for n, _c, _p in est)
+        if not total <= MAX_INCLUSIONS:
+            n, c, p = max(est, key=lambda t: (t[0], t[1]))
+            key = getattr(p, "where", "shapes")
+            why = (f"most of them in class {c:g} mm, '{key}.ratios' L/E = {p.le:.3g}" if p.le > NON_CUBIC_LE
+                   else f"most of them in class {c:g} mm")
+            raise MixError(f"'specimen.size' = {size_txt} mm at 'packing.volume_fraction' = {phi:g} needs about "
+                           f"{total:.3g} inclusions ({why}); at most {MAX_INCLUSIONS:,} can be packed")
+        if sum(p["count"] for c in self.class_targets(fraction) for p in c["prototypes"]) == 0:
+            raise MixError(f"'packing.volume_fraction' = {phi:g} gives no inclusion in a {size_txt} mm specimen "
+                           f"(the smallest holds {min(p.volume(c) for _n, c, p in est):.3g} mm3)")
 
     def target_grading_points(self):
         return self.grading.sample_points(self.dmin, self.dmax, self.classes)
@@ -474,4 +535,8 @@ def load_mix(path):
         raise MixError(f"{path} is not a valid TOML file: {e}") from None
     except (OSError, UnicodeDecodeError) as e:
         raise MixError(f"cannot read mix file {path}: {e}") from None
+    except RecursionError:
+        raise MixError(f"{path} is not a valid TOML file: nested too deeply") from None
+    except ValueError as e:  # e.g. an integer beyond Python's int-str limit
+        raise MixError(f"{path} is not a valid TOML file: {e}") from None
     return mix_from_dict(d)

@@ -641,13 +641,22 @@ class _Packer:
                 best, best_depth, since_best = min(best, n_over), min(best_depth, depth), 0
             else:
                 since_best += 25
+            if not ok and (since_best >= 400 or sweeps >= 500) and n_over > len(ids):
+                # a global jam (more overlapping pairs than inclusions after 500 sweeps or 400 without progress):
+                # neither relocation nor evicting 1 % at a time gets anywhere in reasonable time
+                self._say(f"compaction: stalled (jammed) with {n_over} overlapping pairs after {sweeps} sweeps")
+                break
             if not ok and since_best >= 400:
                 # stalled: the smaller inclusion of each pair still overlapping tries a place elsewhere
                 if self._relocate(ids, 1.0):
                     ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
                 cache.clear()
                 if not ok and (since_best >= (2000 if evictions == 0 else 400) or sweeps >= 30000):
-                    if evictions >= 25 or sweeps >= 30000:
+                    if evictions == 0:
+                        first_jam = n_over
+                    # stalled: 25 evictions, the sweep cap, or evictions that do not thin the jam (three of them
+                    # left more than 90 % of the overlapping pairs: a global jam, the rest would take long)
+                    if evictions >= 25 or sweeps >= 30000 or (evictions >= 3 and n_over > 0.9 * first_jam):
                         self._say(f"compaction: stalled with {n_over} overlapping pairs after {sweeps} sweeps")
                         break
                     # jammed with this many: take out the smaller inclusion of each overlapping pair, go on

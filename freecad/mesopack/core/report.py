@@ -32,7 +32,7 @@ def grading_errors(meso):
     vol = meso.volumes()
     classes = np.array(sorted({float(x) for x in meso.sieve}))
     all_classes = sorted(set(classes.tolist()) | set(_classes_from_target(meso)))
-    sieves = np.array([c for c in all_classes if c > min(all_classes) + 1e-12])
+    sieves = np.array([c for c in all_classes if c > min(all_classes) + 1e-12]) if all_classes else np.zeros(0)
     total = float(vol.sum())
     rows = []
     for s in sieves:
@@ -45,8 +45,10 @@ def grading_errors(meso):
 
 def _classes_from_target(meso):
     mix = meso.extra.get("mix") if isinstance(meso.extra, dict) else None
-    if mix and "grading" in mix and "classes" in mix["grading"]:
-        return [float(c) for c in mix["grading"]["classes"]]
+    g = mix.get("grading") if isinstance(mix, dict) else None
+    cl = g.get("classes") if isinstance(g, dict) else None
+    if isinstance(cl, list):
+        return [float(c) for c in cl if isinstance(c, (int, float)) and not isinstance(c, bool) and 0 < c < 1e300]
     return []
 
 
@@ -62,7 +64,7 @@ def summary(meso, stats=None):
     lines.append(f"volume fraction: {phi:.4f} of target {phi_t:.4f} ({status})")
     vol = meso.volumes()
     lines.append("class [mm]   count  target   volume [mm3]  target [mm3]")
-    per = {c["sieve"]: c for c in (stats or {}).get("classes", [])}
+    per = _per_class(stats)
     for c in sorted({float(x) for x in meso.sieve} | set(per), reverse=True):
         sel = meso.sieve == c
         t = per.get(c, {})
@@ -75,6 +77,23 @@ def summary(meso, stats=None):
     lines.append(f"per-sieve passing error: max {ge['max_error']:.2f}, mean {ge['mean_error']:.2f} "
                  "percentage points")
     return lines
+
+
+def _per_class(stats):
+    """Per-class targets from a packing summary (``stats['classes']``); rows that are not well formed are
+    skipped (a file's ``stats`` is informative only, the numbers shown are recomputed from the inclusions)."""
+    rows = stats.get("classes") if isinstance(stats, dict) else None
+    per = {}
+    for c in rows if isinstance(rows, list) else []:
+        if not isinstance(c, dict):
+            continue
+        s, n, v = c.get("sieve"), c.get("target_count", ""), c.get("target_volume", float("nan"))
+        num = lambda x: isinstance(x, (int, float)) and not isinstance(x, bool) and abs(x) < 1e300  # noqa: E731
+        if not num(s) or not (s > 0):
+            continue
+        per[float(s)] = {"target_count": int(n) if num(n) else "",
+                         "target_volume": float(v) if num(v) else float("nan")}
+    return per
 
 
 def plot_grading(meso, path, title=None):
