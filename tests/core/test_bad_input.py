@@ -198,10 +198,16 @@ def test_symlink_output_writes_the_target(tmp_path, mix):
 
 
 # ---------------------------------------------------------------------------------------------- signals
+def _default_sigint():
+    # as at a terminal: a test run started in the background (CI: `nohup ... &`) inherits SIGINT ignored, and
+    # Python keeps an ignored SIGINT ignored
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(args, tmp_path):
     env = dict(os.environ, PYTHONPATH=ROOT)
     return subprocess.Popen([sys.executable, "-m", "freecad.mesopack", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env)
+                            stderr=subprocess.PIPE, text=True, env=env, preexec_fn=_default_sigint)
 
 
 @pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
