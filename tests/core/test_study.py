@@ -23,6 +23,15 @@ MIX = {"specimen": {"size": 20.0}, "packing": {"volume_fraction": 0.15, "min_gap
 MATS = {"mortar": {"E": 25000, "nu": 0.2}, "aggregate": {"E": 70000, "nu": 0.2}}
 
 
+def _freecad_owns_the_freecad_package():
+    """FreeCAD 1.x installs a regular ``freecad`` package (its ``__init__`` imports FreeCAD): there
+    ``freecad.mesopack`` is only reachable with FreeCAD, whatever MesoPack itself imports."""
+    import importlib.util
+    spec = importlib.util.find_spec("freecad")
+    return spec is not None and spec.origin is not None and not os.path.abspath(spec.origin).startswith(ROOT)
+
+
+@pytest.mark.skipif(_freecad_owns_the_freecad_package(), reason="FreeCAD's own regular 'freecad' package imports FreeCAD")
 def test_import_needs_neither_freecad_nor_dask():
     code = ("import sys; sys.modules['FreeCAD'] = None; sys.modules['distributed'] = None; sys.modules['dask'] = None\n"
             "import freecad.mesopack.study as s, freecad.mesopack.cli\n"
