@@ -341,7 +341,9 @@ def finish_read(tools, rep, fem_mesh):
     report; raises :class:`MeshError` without setting anything when an element is invalid."""
     if rep.get("inverted"):
         _after_read(tools, rep)  # raises
-    tools.mesh_obj.FemMesh = fem_mesh
+    t = time.perf_counter()
+    tools.mesh_obj.FemMesh = fem_mesh  # FreeCAD copies the mesh here, in the GUI thread (about 20 us per element)
+    rep["femmesh_assign"] = time.perf_counter() - t
     _after_read(tools, rep)
 
 
