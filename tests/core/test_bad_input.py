@@ -15,26 +15,11 @@ import time
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, SMALL
 from freecad.mesopack.core import Mesostructure, MesostructureError, MixError, mix_from_dict
 from freecad.mesopack.core.report import grading_errors, summary
 from freecad.mesopack.core.verify import check_mesostructure
 
-SMALL = """
-[specimen]
-size = [50.0, 50.0, 50.0]
-[packing]
-volume_fraction = 0.25
-min_gap = 0.1
-seed = 2
-[grading]
-type = "fuller"
-dmax = 12.0
-size_range = [4.0, 12.0]
-classes = [8.0, 4.0]
-[[shapes]]
-prototypes = [{ratios = [2.0, 1.5, 1.0], share = 1.0}]
-"""
 
 TIMEOUT = 60
 

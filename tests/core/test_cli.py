@@ -7,25 +7,9 @@ import sys
 
 import pytest
 
-from conftest import ROOT
+from conftest import ROOT, SMALL
 
 EX = os.path.join(ROOT, "examples")
-
-SMALL = """
-[specimen]
-size = [50.0, 50.0, 50.0]
-[packing]
-volume_fraction = 0.25
-min_gap = 0.1
-seed = 2
-[grading]
-type = "fuller"
-dmax = 12.0
-size_range = [4.0, 12.0]
-classes = [8.0, 4.0]
-[[shapes]]
-prototypes = [{ratios = [2.0, 1.5, 1.0], share = 1.0}]
-"""
 
 
 def run(*args, cwd=None):

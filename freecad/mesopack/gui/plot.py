@@ -7,7 +7,7 @@ import math
 
 from .qt import QtCore, QtGui, QtWidgets, translate
 
-__all__ = ["GradingPlot", "Series"]
+__all__ = ["GradingPlot", "Series", "draw_series", "draw_legend"]
 
 
 class Series:
@@ -20,6 +20,51 @@ class Series:
         self.color = QtGui.QColor(color)
         self.style = style
         self.width = width
+
+
+def _pen(s):
+    pen = QtGui.QPen(s.color, s.width)
+    if s.style == "dash":
+        pen.setStyle(QtCore.Qt.DashLine)
+    return pen
+
+
+def draw_series(p, series, X, Y, radius=3.0):  # noqa: N803 - the plots' coordinate maps
+    """Draw each :class:`Series` with painter ``p``: lines (``line``, ``dash``) and/or filled dots
+    (``markers``) of ``radius``; ``X``/``Y`` map data to widget coordinates."""
+    for s in series:
+        pts = [QtCore.QPointF(X(x), Y(y)) for x, y in s.points]
+        if not pts:
+            continue
+        if s.style in ("line", "dash", "line+markers"):
+            p.setPen(_pen(s))
+            p.drawPolyline(QtGui.QPolygonF(pts))
+        if s.style in ("markers", "line+markers"):
+            p.setPen(QtGui.QPen(s.color, 1.5))
+            p.setBrush(QtGui.QBrush(s.color))
+            for q in pts:
+                p.drawEllipse(q, radius, radius)
+            p.setBrush(QtCore.Qt.NoBrush)
+
+
+def draw_legend(p, series, left, y, text_color):
+    """The labelled series, one per line from ``y`` down at ``left`` + 8: a line (or a dot) and the label."""
+    fm = p.fontMetrics()
+    for s in series:
+        if not s.label:
+            continue
+        mid = y + fm.height() / 2
+        if s.style == "markers":
+            p.setPen(QtGui.QPen(s.color, 1.5))
+            p.setBrush(QtGui.QBrush(s.color))
+            p.drawEllipse(QtCore.QPointF(left + 18, mid), 4.0, 4.0)
+            p.setBrush(QtCore.Qt.NoBrush)
+        else:
+            p.setPen(_pen(s))
+            p.drawLine(QtCore.QPointF(left + 8, mid), QtCore.QPointF(left + 28, mid))
+        p.setPen(text_color)
+        p.drawText(QtCore.QPointF(left + 32, y + fm.ascent()), s.label)
+        y += fm.height() + 2
 
 
 class GradingPlot(QtWidgets.QWidget):
@@ -118,34 +163,7 @@ class GradingPlot(QtWidgets.QWidget):
             p.drawText(QtCore.QRectF(left + 8, top + 8, w - 16, h - 16),
                        QtCore.Qt.AlignCenter | QtCore.Qt.TextWordWrap, self.message)
         p.setClipRect(QtCore.QRectF(left, top - 4, w, h + 8))
-        for s in self.series:
-            pts = [QtCore.QPointF(X(d), Y(v)) for d, v in s.points]
-            if not pts:
-                continue
-            if s.style in ("line", "dash", "line+markers"):
-                pen = QtGui.QPen(s.color, s.width)
-                if s.style == "dash":
-                    pen.setStyle(QtCore.Qt.DashLine)
-                p.setPen(pen)
-                p.drawPolyline(QtGui.QPolygonF(pts))
-            if s.style in ("markers", "line+markers"):
-                p.setPen(QtGui.QPen(s.color, 1.5))
-                p.setBrush(QtGui.QBrush(s.color))
-                for q in pts:
-                    p.drawEllipse(q, 3.0, 3.0)
-                p.setBrush(QtCore.Qt.NoBrush)
+        draw_series(p, self.series, X, Y, radius=3.0)
         p.setClipping(False)
-        # legend, top left inside the frame
-        y = top + 6
-        for s in self.series:
-            if not s.label:
-                continue
-            pen = QtGui.QPen(s.color, s.width)
-            if s.style == "dash":
-                pen.setStyle(QtCore.Qt.DashLine)
-            p.setPen(pen)
-            p.drawLine(QtCore.QPointF(left + 8, y + fm.height() / 2), QtCore.QPointF(left + 28, y + fm.height() / 2))
-            p.setPen(text_color)
-            p.drawText(QtCore.QPointF(left + 32, y + fm.ascent()), s.label)
-            y += fm.height() + 2
+        draw_legend(p, self.series, left, top + 6, pal.color(QtGui.QPalette.Text))
         p.end()

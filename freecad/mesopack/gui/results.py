@@ -10,7 +10,7 @@ import json
 import math
 import os
 
-from .plot import Series
+from .plot import Series, draw_legend, draw_series
 from .qt import QtCore, QtGui, QtWidgets, translate
 
 __all__ = ["ElasticResultsDialog", "BoundsPlot", "bound_curves", "show_results", "open_json", "result_text"]
@@ -172,40 +172,9 @@ class BoundsPlot(QtWidgets.QWidget):
             p.drawText(QtCore.QRectF(left + 8, top + 8, w - 16, h - 16),
                        QtCore.Qt.AlignCenter | QtCore.Qt.TextWordWrap, self.message)
         p.setClipRect(QtCore.QRectF(left, top - 6, w + 6, h + 12))
-        for s in self.series:
-            pts = [QtCore.QPointF(X(x), Y(y)) for x, y in s.points]
-            if s.style in ("line", "dash"):
-                pen = QtGui.QPen(s.color, s.width)
-                if s.style == "dash":
-                    pen.setStyle(QtCore.Qt.DashLine)
-                p.setPen(pen)
-                p.drawPolyline(QtGui.QPolygonF(pts))
-            else:
-                p.setPen(QtGui.QPen(s.color, 1.5))
-                p.setBrush(QtGui.QBrush(s.color))
-                for q in pts:
-                    p.drawEllipse(q, 4.0, 4.0)
-                p.setBrush(QtCore.Qt.NoBrush)
+        draw_series(p, self.series, X, Y, radius=4.0)
         p.setClipping(False)
-        y = top + 6
-        for s in self.series:
-            if not s.label:
-                continue
-            mid = y + fm.height() / 2
-            if s.style == "markers":
-                p.setPen(QtGui.QPen(s.color, 1.5))
-                p.setBrush(QtGui.QBrush(s.color))
-                p.drawEllipse(QtCore.QPointF(left + 18, mid), 4.0, 4.0)
-                p.setBrush(QtCore.Qt.NoBrush)
-            else:
-                pen = QtGui.QPen(s.color, s.width)
-                if s.style == "dash":
-                    pen.setStyle(QtCore.Qt.DashLine)
-                p.setPen(pen)
-                p.drawLine(QtCore.QPointF(left + 8, mid), QtCore.QPointF(left + 28, mid))
-            p.setPen(text)
-            p.drawText(QtCore.QPointF(left + 32, y + fm.ascent()), s.label)
-            y += fm.height() + 2
+        draw_legend(p, self.series, left, top + 6, text)
         p.end()
 
 
