@@ -227,7 +227,7 @@ def _midpoints(nodes, tets):
     return base
 
 
-def relax_interior(nodes, tets, phases=None, sign=None, iterations=10):
+def relax_interior(nodes, tets, phases=None, sign=None, iterations=10, bad=None):
     """Fix invalid curved elements by moving only the mid-side nodes inside each phase; the phase volumes do
     not change.
 
@@ -241,7 +241,8 @@ def relax_interior(nodes, tets, phases=None, sign=None, iterations=10):
     boundary node moves, so every phase keeps its volume exactly; the box faces stay planar and periodic meshes
     periodic.
 
-    nodes (m, 3) float, modified in place; tets (n, 10); phases (n,) element labels (None: one phase).
+    nodes (m, 3) float, modified in place; tets (n, 10); phases (n,) element labels (None: one phase); bad:
+    the indices of the invalid elements when the caller knows them (else found here).
     Returns dict ``invalid_before``, ``invalid_after``, ``relaxed`` (mid-side nodes moved), and when some
     moved, ``elements`` (the invalid ones after) and ``checked`` (every element that could have changed)."""
     from scipy import sparse
@@ -250,7 +251,7 @@ def relax_interior(nodes, tets, phases=None, sign=None, iterations=10):
     if sign is None:
         v = linear_volumes(nodes[tets[:, :4]])
         sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
-    bad = np.flatnonzero(invalid(nodes[tets], sign))
+    bad = np.flatnonzero(invalid(nodes[tets], sign)) if bad is None else np.asarray(bad)
     out = {"invalid_before": int(len(bad)), "invalid_after": int(len(bad)), "relaxed": 0}
     if not len(bad):
         return out
@@ -320,7 +321,7 @@ def repair_curved(nodes, tets, sign=None, factors=(0.9, 0.8, 0.7, 0.6, 0.5, 0.4,
     initially_invalid = todo
     relaxed = 0
     if relax and before:
-        r = relax_interior(nodes, tets, phases, sign)
+        r = relax_interior(nodes, tets, phases, sign, bad=todo)
         relaxed = r["relaxed"]
         if relaxed:
             todo = r["elements"]
