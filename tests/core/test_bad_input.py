@@ -15,7 +15,7 @@ import time
 import numpy as np
 import pytest
 
-from conftest import ROOT, SMALL
+from core_common import ROOT, SMALL
 from freecad.mesopack.core import Mesostructure, MesostructureError, MixError, mix_from_dict
 from freecad.mesopack.core.report import grading_errors, summary
 from freecad.mesopack.core.verify import check_mesostructure

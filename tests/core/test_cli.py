@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from conftest import ROOT, SMALL
+from core_common import ROOT, SMALL
 
 EX = os.path.join(ROOT, "examples")
 

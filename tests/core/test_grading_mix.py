@@ -11,7 +11,7 @@ from numpy.testing import assert_allclose
 from freecad.mesopack.core import Bolomey, Fuller, MixError, SieveTable, ShapeWarning, load_mix, mix_from_dict
 from freecad.mesopack.core.grading import GradingError
 
-from conftest import ROOT
+from core_common import ROOT
 
 EX = os.path.join(ROOT, "examples")
 

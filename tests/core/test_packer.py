@@ -12,7 +12,7 @@ from freecad.mesopack.core import MixError, PackCancelled, load_mix, mix_from_di
 from freecad.mesopack.core.rotations import random_axes
 from freecad.mesopack.core.verify import check_mesostructure
 
-from conftest import ROOT
+from core_common import ROOT
 from test_grading_mix import base_mix
 
 EX = os.path.join(ROOT, "examples")

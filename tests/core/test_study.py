@@ -12,7 +12,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from conftest import ROOT
+from core_common import ROOT
 
 from freecad.mesopack import study
 from freecad.mesopack.core import MixError
