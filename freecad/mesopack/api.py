@@ -18,6 +18,7 @@ Every function that changes the document runs in one transaction; on an error th
 
 from __future__ import annotations
 
+import math
 import os
 
 __all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "estimate_mesh", "solve_elastic", "export", "load_mix"]
@@ -179,7 +180,10 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     stiffness tensor and its isotropic fit) or "pbc" (periodic boundary conditions, six load cases: the
     effective stiffness of a periodic structure, ``specimen.boundary = "periodic"``; on any other structure
     an apparent one). ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
-    analysis' material cards. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
+    analysis' material cards; ``aggregate`` may also give materials per size class, ``{16: {"E": .., "nu": ..},
+    8: {...}}`` keyed by the class's nominal diameter in mm (the classes not given keep the aggregate
+    material): each aggregate element is then assigned to the inclusion it lies in
+    (:func:`freecad.mesopack.core.locate.locate`), and the phase averages are given per class. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
     with that setting. ``solver``: "auto" (the direct solver up to 200,000 unknowns, CalculiX's iterative
     Cholesky-preconditioned CG above: it stops at its own tolerance, E to about 1e-3, nu to about 1e-2),
     "SPOOLES" or "ITERATIVE CHOLESKY". See :mod:`freecad.mesopack.fem.elastic`."""
@@ -205,6 +209,10 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     roles = {g.Name: getattr(g, "MesoPackRole", "") for g in mesh_obj.MeshGroupList}
     cards = {getattr(o, "MesoPackRole", ""): o.Material for o in an.Group if hasattr(o, "MesoPackRole")
              and hasattr(o, "Material")}
+    m = obj.Proxy.mesostructure(obj)
+    mortar = _material(mortar, "mortar")
+    per_class = _class_materials(aggregate, m)
+    aggregate = None if per_class is not None else _material(aggregate, "aggregate")
     override = {"matrix": mortar, "aggregates": aggregate}
     materials = {}
     for name in set(arrays["names"].values()):
@@ -212,25 +220,34 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         if role not in ("matrix", "aggregates"):
             raise ElasticError(f"mesh group {name} is not a MesoPack phase group (matrix or aggregates)")
         if override.get(role):
-            m = override[role]
-            materials[name] = (float(m["E"]), float(m["nu"]))
+            materials[name] = override[role]
         else:
             card = cards.get(role)
             if card is None:
                 raise ElasticError(f"{an.Label} has no material for the {role}")
-            materials[name] = (Units.Quantity(card["YoungsModulus"]).getValueAs("MPa").Value,
-                               float(card["PoissonRatio"]))
-    m = obj.Proxy.mesostructure(obj)
+            materials[name] = _material({"E": Units.Quantity(card["YoungsModulus"]).getValueAs("MPa").Value,
+                                         "nu": float(card["PoissonRatio"])}, f"the {role}' material card")
+    labels = {}  # element set -> what the results call it
+    for name in materials:
+        labels[name] = roles[name]
+    if per_class is not None:
+        arrays, split = _split_classes(arrays, [n for n in materials if roles[n] == "aggregates"], m)
+        for name, (base, d) in split.items():
+            materials[name] = per_class.get(d, materials[base])
+            labels[name] = f"aggregates {d:g} mm"
+        for base in {b for b, _ in split.values()}:
+            materials.pop(base, None)
+            labels.pop(base, None)
     res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir, progress=progress,
                 cancel=cancel, solver=solver)
     rep = report(mesh_obj)
     agg = sum(v["volume"] for k, v in rep.get("phases", {}).items() if roles.get(k) == "aggregates")
     res["fraction"] = float(agg / float(m.size.prod()))
     res["elements"] = int(len(arrays["tets"]))
-    res["materials"] = {roles[k]: {"E": v[0], "nu": v[1]} for k, v in materials.items()}
-    if "phases" in res:  # per phase and load case: volume, averaged stress and strain (tensor components)
+    res["materials"] = {labels[k]: {"E": v[0], "nu": v[1]} for k, v in materials.items()}
+    if "phases" in res:  # per phase (and class) and load case: volume, averaged stress and strain (tensor components)
         from .fem.elastic import _set_name
-        by_set = {_set_name(k): roles[k] for k in materials}
+        by_set = {_set_name(k): labels[k] for k in materials}
         res["phases"] = {by_set.get(k, k): v for k, v in res["phases"].items()}
     res["times"] = dict(times, **res["times"])
     res["mesostructure"] = obj.Label
@@ -239,6 +256,74 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     with open(res["json"], "w") as f:  # the result as a file beside CalculiX's (E, nu, C, phases, times...)
         json.dump(res, f, indent=1, default=float)
     return res
+
+
+def _material(m, what):
+    """``m`` ({"E": MPa, "nu": x} or None) as (E, nu), checked: E > 0 and -1 < nu < 0.5."""
+    from .fem.elastic import ElasticError
+    if m is None:
+        return None
+    try:
+        e, nu = float(m["E"]), float(m["nu"])
+    except (TypeError, KeyError, ValueError):
+        raise ElasticError(f"{what}: a material is {{'E': MPa, 'nu': x}}, got {m!r}"[:300]) from None
+    if not (math.isfinite(e) and e > 0):
+        raise ElasticError(f"{what}: E must be a positive number of MPa, got {e!r}")
+    if not (math.isfinite(nu) and -1.0 < nu < 0.5):
+        raise ElasticError(f"{what}: Poisson's ratio nu must lie in (-1, 0.5), got {nu!r}")
+    return e, nu
+
+
+def _class_materials(aggregate, meso):
+    """Materials per size class ({class diameter: (E, nu)}) when ``aggregate`` is keyed by class, else None."""
+    from .fem.elastic import ElasticError
+    if not isinstance(aggregate, dict) or not aggregate or set(aggregate) <= {"E", "nu"}:
+        return None
+    classes = meso.classes()
+    out = {}
+    for key, mat in aggregate.items():
+        try:
+            d = float(str(key).replace("mm", "").strip())
+        except ValueError:
+            raise ElasticError(f"aggregate: {key!r} is neither 'E', 'nu' nor a class diameter in mm") from None
+        match = [c for c in classes if abs(c - d) <= 1e-9 * max(1.0, abs(c))]
+        if not match:
+            have = ", ".join(f"{c:g}" for c in classes)
+            raise ElasticError(f"aggregate: the mesostructure has no size class of {d:g} mm (its classes: {have} mm)")
+        out[match[0]] = _material(mat, f"aggregate, class {d:g} mm")
+    return out
+
+
+def _split_classes(arrays, agg_names, meso):
+    """The mesh arrays with each aggregate element set split by size class: every element goes to the class of
+    the inclusion its corner centroid lies in. Returns (arrays, {new set name: (old set name, class)})."""
+    import numpy as np
+
+    from .core.locate import locate
+    phys = arrays["phys"].copy()
+    names = dict(arrays["names"])
+    label = {v: k for k, v in names.items()}
+    nxt = max(names) + 1
+    split = {}
+    for base in agg_names:
+        sel = np.nonzero(arrays["phys"] == label[base])[0]
+        centroid = arrays["nodes"][arrays["tets"][sel, :4]].mean(axis=1)
+        idx, rho = locate(meso, centroid)
+        lost = (idx < 0) | (rho > 1.5)
+        if lost.any():
+            from .fem.elastic import ElasticError
+            raise ElasticError(f"{int(lost.sum())} of {len(sel)} aggregate elements lie in no inclusion of the "
+                               "packing: the mesh is not of this packing (remesh)")
+        cls = meso.sieve[idx]
+        for d in meso.classes():
+            mine = sel[cls == d]
+            if len(mine):
+                name = f"{base}_{d:g}mm"
+                names[nxt] = name
+                phys[mine] = nxt
+                split[name] = (base, d)
+                nxt += 1
+    return dict(arrays, phys=phys, names=names), split
 
 
 def export(meso, path):

@@ -170,3 +170,41 @@ def test_calculix_output_larger_than_a_pipe_does_not_block(meshed, tmp_path, mon
     assert r["E"] == pytest.approx(SAME["E"], rel=5e-3)
     log = open(os.path.join(r["work_dir"], "elastic_uniaxial.log")).read()
     assert log.count("x") >= 1000000  # the whole output is in the log
+
+
+def test_materials_per_size_class(meshed, tmp_path):
+    """Aggregate materials per size class: every class given the aggregate material reproduces the one-material
+    run; the class element sets hold the classes' volumes (against the exact ellipsoid volumes); softening one
+    class lowers E, and bad keys or materials are clear errors."""
+    agg = {"E": 70000.0, "nu": 0.2}
+    mor = {"E": 25000.0, "nu": 0.2}
+    m = meshed.Proxy.mesostructure(meshed)
+    classes = m.classes()
+    assert len(classes) >= 2
+    one = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "one"))
+    per = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate={c: agg for c in classes},
+                            work_dir=str(tmp_path / "per"))
+    assert per["E"] == pytest.approx(one["E"], rel=1e-9) and per["nu"] == pytest.approx(one["nu"], rel=1e-9)
+    assert set(per["phases"]) == {"matrix"} | {f"aggregates {c:g} mm" for c in classes}
+    vol = m.volumes()
+    total = sum(per["phases"][f"aggregates {c:g} mm"][0]["volume"] for c in classes)
+    assert total == pytest.approx(one["phases"]["aggregates"][0]["volume"], rel=1e-9)
+    for c in classes:
+        assert per["phases"][f"aggregates {c:g} mm"][0]["volume"] == pytest.approx(vol[m.sieve == c].sum(), rel=0.03)
+    soft = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate={str(classes[0]): mor},  # a key as text
+                             work_dir=str(tmp_path / "soft"))
+    assert soft["materials"][f"aggregates {classes[0]:g} mm"] == {"E": mor["E"], "nu": mor["nu"]}
+    from FreeCAD import Units
+    from freecad.mesopack.fem.analysis import find_analysis
+    card = [o.Material for o in find_analysis(meshed)[-1].Group
+            if getattr(o, "MesoPackRole", "") == "aggregates" and hasattr(o, "Material")][0]
+    assert soft["materials"][f"aggregates {classes[-1]:g} mm"]["E"] == pytest.approx(  # not given: the card's
+        Units.Quantity(card["YoungsModulus"]).getValueAs("MPa").Value)
+    allmor = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=mor, work_dir=str(tmp_path / "mor"))
+    assert allmor["E"] < soft["E"] < one["E"]
+    with pytest.raises(ElasticError, match="no size class of 999 mm"):
+        api.solve_elastic(meshed, bc="uniaxial", aggregate={999: agg}, work_dir=str(tmp_path / "x"))
+    with pytest.raises(ElasticError, match="nu must lie in"):
+        api.solve_elastic(meshed, bc="uniaxial", aggregate={classes[0]: {"E": 1.0, "nu": 0.5}}, work_dir=str(tmp_path / "y"))
+    with pytest.raises(ElasticError, match="E must be a positive"):
+        api.solve_elastic(meshed, bc="uniaxial", mortar={"E": -1, "nu": 0.2}, work_dir=str(tmp_path / "z"))
