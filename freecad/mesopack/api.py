@@ -169,7 +169,7 @@ def estimate_mesh(target, size=None, **kw):
 
 
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
-                  size=None, progress=None, cancel=None, work_dir=None, solver="auto"):
+                  size=None, progress=None, cancel=None, work_dir=None, solver="auto", memory_limit=None):
     """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
     ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume
     fraction of the mesh), ``elements``, ``times`` (s per stage), ``json`` (the result written as a JSON file
@@ -186,7 +186,10 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     (:func:`freecad.mesopack.core.locate.locate`), and the phase averages are given per class. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
     with that setting. ``solver``: "auto" (the direct solver up to 200,000 unknowns, CalculiX's iterative
     Cholesky-preconditioned CG above: it stops at its own tolerance, E to about 1e-3, nu to about 1e-2),
-    "SPOOLES" or "ITERATIVE CHOLESKY". See :mod:`freecad.mesopack.fem.elastic`."""
+    "SPOOLES" or "ITERATIVE CHOLESKY"; with "auto" a direct solve that runs out of memory is done again with
+    the iterative solver (said in ``warnings``). ``memory_limit``: CalculiX's memory limit in MB (default: the
+    environment's ``MESOPACK_CCX_MEMORY``, else 90 % of the memory available; 0 = none), so that a solve too
+    large fails cleanly instead of swapping. See :mod:`freecad.mesopack.fem.elastic`."""
     import time
     from FreeCAD import Units
 
@@ -239,7 +242,7 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
             materials.pop(base, None)
             labels.pop(base, None)
     res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir, progress=progress,
-                cancel=cancel, solver=solver)
+                cancel=cancel, solver=solver, memory_limit=memory_limit)
     rep = report(mesh_obj)
     agg = sum(v["volume"] for k, v in rep.get("phases", {}).items() if roles.get(k) == "aggregates")
     res["fraction"] = float(agg / float(m.size.prod()))

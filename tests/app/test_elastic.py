@@ -208,3 +208,40 @@ def test_materials_per_size_class(meshed, tmp_path):
         api.solve_elastic(meshed, bc="uniaxial", aggregate={classes[0]: {"E": 1.0, "nu": 0.5}}, work_dir=str(tmp_path / "y"))
     with pytest.raises(ElasticError, match="E must be a positive"):
         api.solve_elastic(meshed, bc="uniaxial", mortar={"E": -1, "nu": 0.2}, work_dir=str(tmp_path / "z"))
+
+
+def test_direct_solver_out_of_memory_falls_back_to_the_iterative_one(meshed, tmp_path, monkeypatch):
+    """A direct solve that runs out of memory is solved again with the iterative solver (solver="auto"), with a
+    warning; asked for explicitly, it is a clear error. The stand-in CalculiX fails the way CalculiX 2.20 does
+    under an address-space limit (measured: "*ERROR in u_calloc: error allocating memory", exit 16) when the
+    input asks for SPOOLES, and runs the real one otherwise; it also records the limit it was started with."""
+    import stat
+    from freecad.mesopack.fem import elastic
+    real = elastic.ccx_binary()
+    wrapper = tmp_path / "ccx_small_memory"
+    wrapper.write_text("#!/bin/sh\nulimit -v >> limits.txt\n"
+                       "if grep -q 'SOLVER=SPOOLES' \"$2.inp\"; then echo ' *ERROR in u_calloc: error allocating memory';"
+                       f" exit 16; fi\nexec {real} \"$@\"\n")
+    wrapper.chmod(wrapper.stat().st_mode | stat.S_IXUSR)
+    monkeypatch.setattr(elastic, "ccx_binary", lambda: str(wrapper))
+    r = api.solve_elastic(meshed, bc="uniaxial", mortar=SAME, aggregate=SAME, memory_limit=3000,
+                          work_dir=str(tmp_path / "auto"))
+    assert r["solver"] == "ITERATIVE CHOLESKY" and r["memory_limit_mb"] == 3000
+    assert any("ran out of memory" in w and "ITERATIVE CHOLESKY" in w for w in r["warnings"])
+    assert r["E"] == pytest.approx(SAME["E"], rel=5e-3) and "ccx_direct_failed" in r["times"]
+    limits = (tmp_path / "auto" / "limits.txt").read_text().split()
+    assert limits == [str(3000 * 1024)] * 2  # both runs under the limit (ulimit -v is in kB)
+    with pytest.raises(ElasticError, match="ran out of memory with SPOOLES.*ITERATIVE CHOLESKY"):
+        api.solve_elastic(meshed, bc="uniaxial", mortar=SAME, aggregate=SAME, solver="SPOOLES",
+                          work_dir=str(tmp_path / "direct"))
+    monkeypatch.setenv("MESOPACK_CCX_MEMORY", "lots")
+    with pytest.raises(ElasticError, match="MESOPACK_CCX_MEMORY must be a number"):
+        api.solve_elastic(meshed, bc="uniaxial", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "env"))
+
+
+def test_memory_limit_default():
+    from freecad.mesopack.fem.elastic import MEMORY_FLOOR, memory_limit_mb
+    assert memory_limit_mb(0) is None and memory_limit_mb(100) == MEMORY_FLOOR and memory_limit_mb(2048) == 2048
+    with open("/proc/meminfo") as f:
+        avail = [int(ln.split()[1]) for ln in f if ln.startswith("MemAvailable")][0] / 1024
+    assert 0.8 * avail < memory_limit_mb() <= 0.9 * avail * 1.05

@@ -895,12 +895,28 @@ class EventGaps:
 
     def largest(self, start=None, end=None):
         """The longest gap between ticks (clipped to [start, end] when given), in seconds."""
-        best = 0.0
+        return self.largest_at(start, end)[0]
+
+    def largest_at(self, start=None, end=None):
+        """(the longest gap, the time it began)."""
+        best, at = 0.0, None
         for a, b in zip(self.ticks, self.ticks[1:]):
             lo = a if start is None else max(a, start)
             hi = b if end is None else min(b, end)
-            best = max(best, hi - lo)
-        return best
+            if hi - lo > best:
+                best, at = hi - lo, lo
+        return best, at
+
+    def gaps_over(self, limit):
+        """Every gap longer than ``limit`` s: [(start, length)]."""
+        return [(a, b - a) for a, b in zip(self.ticks, self.ticks[1:]) if b - a > limit]
+
+
+def around(marks, t, n=2):
+    """The progress messages just before and after time ``t`` (for saying where an event gap happened)."""
+    before = [m for tm, m in marks if tm <= t][-n:]
+    after = [m for tm, m in marks if tm > t][:n]
+    return f"after {before} / before {after}"
 
 
 def mesh_dialogs():
@@ -1216,9 +1232,11 @@ def test_elastic_command():
     ccx_t = [t for t, m in marks if m.startswith("CalculiX")]
     check(ccx_t, f"no progress while CalculiX ran: {[m for _t, m in marks][:10]}")
     gap_ccx = gaps.largest(ccx_t[0], ccx_t[-1])
-    gap_all = gaps.largest()
+    gap_all, gap_at = gaps.largest_at()
     log(f"elastic command: bc {res['bc']}, E {res['E']:.0f} MPa, nu {res['nu']:.4f}, {res['elements']} elements, "
         f"times {res['times']}; largest event gap while CalculiX ran {gap_ccx:.3f} s, whole command {gap_all:.3f} s")
+    for t0, g in gaps.gaps_over(0.25):
+        log(f"elastic command: event gap {g:.3f} s at +{t0 - gaps.ticks[0]:.2f} s, {around(marks, t0)}")
     STATE["elastic_gaps"] = (gap_ccx, gap_all)
     check(res["bc"] == "pbc" and res["ties_interpolated"] == 0, f"bc {res['bc']}, {res.get('ties_interpolated')}")
     hs = hashin_shtrikman(*bulk_shear(25000.0, 0.2), *bulk_shear(70000.0, 0.2), res["fraction"])
@@ -1230,10 +1248,24 @@ def test_elastic_command():
     from freecad.mesopack.fem.gmshpatch import report as mesh_report
     from freecad.mesopack.fem.analysis import gmsh_mesh_of
     analysis = [o for o in doc.Objects if o.isDerivedFrom("Fem::FemAnalysis")][-1]
-    copy_s = float(mesh_report(gmsh_mesh_of(analysis)).get("femmesh_assign", 0.0))
-    log(f"elastic command: FreeCAD's FemMesh assignment took {copy_s:.3f} s")
-    check(gap_all < 0.5 + copy_s, f"the event loop stopped for {gap_all:.2f} s during the elastic command "
-          f"(FreeCAD's FemMesh copy {copy_s:.2f} s)")
+    mrep = mesh_report(gmsh_mesh_of(analysis))
+    copy_s = float(mrep.get("femmesh_assign", 0.0))
+    read_s = float(mrep.get("femmesh_read", 0.0))
+    log(f"elastic command: FreeCAD's Fem.read took {read_s:.3f} s, its FemMesh assignment {copy_s:.3f} s")
+    # FreeCAD's reader and its FemMesh property copy are C++ calls that hold the interpreter lock (one in the
+    # reader thread, one in the GUI thread): the event loop stops for each; they happen between the first
+    # "checking and reading the mesh" message and the next message. Everything else must keep the loop running.
+    reading = [t for t, m in marks if m.startswith("checking and reading the mesh")]
+    check(reading, f"no 'checking and reading the mesh' progress: {[m for _t, m in marks][:20]}")
+    after = [t for t, m in marks if t > reading[-1]]
+    r0, r1 = reading[0], after[0] if after else gaps.ticks[-1]
+    gap_out = max(gaps.largest(gaps.ticks[0], r0), gaps.largest(r1, gaps.ticks[-1]))
+    gap_read = gaps.largest(r0, r1)
+    log(f"elastic command: largest gap outside the mesh read {gap_out:.3f} s, during it {gap_read:.3f} s")
+    check(gap_out < 0.5, f"the event loop stopped for {gap_out:.2f} s during the elastic command (outside "
+          f"FreeCAD's mesh read and copy)")
+    check(gap_read < 0.5 + max(copy_s, read_s), f"the event loop stopped for {gap_read:.2f} s while the mesh was "
+          f"read (FreeCAD's Fem.read {read_s:.2f} s, FemMesh copy {copy_s:.2f} s)")
     new_console = console_text()[len(console_before):]
     line = "api.solve_elastic(FreeCAD.getDocument('GuiElastic').getObject(%r), bc='pbc')" % meso.Name
     check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")

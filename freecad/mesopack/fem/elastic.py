@@ -188,26 +188,49 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", 
     return sets
 
 
-def _read_dat_blocks(path, what):
-    """Blocks of a CalculiX .dat file: list of {node tag: (3,)} for "forces" or "displacements"."""
-    key = {"RF": "forces", "U": "displacements"}[what]
-    blocks, cur = [], None
+def _dat_sections(path):
+    """(header, data lines) of each section of a CalculiX .dat file. The lines stay strings (which the garbage
+    collector does not track): one small Python object per number, as before, made the collector's passes
+    over millions of objects hold the interpreter lock for seconds, which froze the GUI while a worker
+    thread read the results."""
+    head, rows = None, []
     with open(path) as f:
         for line in f:
-            s = line.strip()
+            s = line.lstrip()
             if not s:
                 continue
-            if s.startswith(key):
-                cur = {}
-                blocks.append(cur)
-                continue
             if s[0].isalpha():
-                cur = None
-                continue
-            if cur is not None:
-                parts = s.split()
-                if len(parts) == 4:
-                    cur[int(parts[0])] = np.array([float(v) for v in parts[1:]])
+                if head is not None:
+                    yield head, rows
+                head, rows = s.rstrip(), []
+            elif head is not None:
+                rows.append(line)
+    if head is not None:
+        yield head, rows
+
+
+def _table(rows, ncol, chunk=20_000):
+    """The data lines ``rows`` as a float array (n, ncol), converted in chunks (each a short call)."""
+    out = np.empty((len(rows), ncol))
+    for k in range(0, len(rows), chunk):
+        part = rows[k:k + chunk]
+        vals = np.fromstring(" ".join(part), dtype=float, sep=" ")
+        if vals.size != len(part) * ncol:
+            raise ElasticError(f"unexpected CalculiX output: {len(part)} lines, {vals.size} numbers "
+                               f"(expected {ncol} per line)")
+        out[k:k + len(part)] = vals.reshape(len(part), ncol)
+    return out
+
+
+def _read_dat_blocks(path, what):
+    """Blocks of a CalculiX .dat file for "RF" (forces) or "U" (displacements): a list of (node tags (n,),
+    values (n, 3)) in the order of the steps."""
+    key = {"RF": "forces", "U": "displacements"}[what]
+    blocks = []
+    for head, rows in _dat_sections(path):
+        if head.startswith(key):
+            t = _table(rows, 4)
+            blocks.append((t[:, 0].astype(np.int64), t[:, 1:]))
     return blocks
 
 
@@ -217,45 +240,32 @@ def _read_phase_averages(path, set_names):
     xx, yy, zz, xy, xz, yz as CalculiX prints them: tensor shear strains). An element's value is the mean
     of its integration points (exact for straight elements, whose Jacobian is constant)."""
     want = {n.upper(): n for n in set_names}
-    acc = {}  # (set, step) -> per element sums
+    acc = {}  # (set, step) -> {kind: array}
     step_of = {}
-    kind = cur = None
-    with open(path) as f:
-        for line in f:
-            s = line.strip()
-            if not s:
-                continue
-            if s[0].isalpha():
-                kind = cur = None
-                m = re.match(r"(stresses|strains|volume) \(.*\) for set (\S+) and time", s)
-                if m and m.group(2).upper() in want:
-                    kind = m.group(1)
-                    name = want[m.group(2).upper()]
-                    k = (name, kind)
-                    step_of[k] = step_of.get(k, -1) + 1
-                    cur = acc.setdefault((name, step_of[k]), {"stresses": {}, "strains": {}, "volume": {}})[kind]
-                continue
-            if cur is None:
-                continue
-            parts = s.split()
-            if kind == "volume":
-                cur[int(parts[0])] = float(parts[1])
-            else:
-                e = int(parts[0])
-                v = np.array([float(x) for x in parts[2:8]])
-                if e in cur:
-                    cur[e][0] += v
-                    cur[e][1] += 1
-                else:
-                    cur[e] = [v, 1]
+    for head, rows in _dat_sections(path):
+        m = re.match(r"(stresses|strains|volume) \(.*\) for set (\S+) and time", head)
+        if not m or m.group(2).upper() not in want:
+            continue
+        kind, name = m.group(1), want[m.group(2).upper()]
+        step_of[(name, kind)] = step = step_of.get((name, kind), -1) + 1
+        t = _table(rows, 2 if kind == "volume" else 8)
+        acc.setdefault((name, step), {})[kind] = t
     out = {}
     for (name, step), d in sorted(acc.items(), key=lambda kv: kv[0][1]):
-        ids = list(d["volume"])
-        vol = np.array([d["volume"][e] for e in ids])
-        sig = np.array([d["stresses"][e][0] / d["stresses"][e][1] for e in ids])
-        eps = np.array([d["strains"][e][0] / d["strains"][e][1] for e in ids])
-        out.setdefault(name, []).append({"volume": float(vol.sum()), "stress": (vol @ sig / vol.sum()).tolist(),
-                                         "strain": (vol @ eps / vol.sum()).tolist()})
+        vt = d["volume"]
+        ids = vt[:, 0].astype(np.int64)
+        order = np.argsort(ids)
+        ids, vol = ids[order], vt[order, 1]
+        means = {}
+        for kind in ("stresses", "strains"):
+            t = d[kind]
+            pos = np.searchsorted(ids, t[:, 0].astype(np.int64))
+            sums = np.zeros((len(ids), 6))
+            np.add.at(sums, pos, t[:, 2:8])
+            means[kind] = sums / np.bincount(pos, minlength=len(ids))[:, None]
+        out.setdefault(name, []).append({"volume": float(vol.sum()),
+                                         "stress": (vol @ means["stresses"] / vol.sum()).tolist(),
+                                         "strain": (vol @ means["strains"] / vol.sum()).tolist()})
     return out
 
 
@@ -278,6 +288,73 @@ def _read_totals(path):
 #: elements under PBC's six cases, whose parsing then took minutes)
 PHASE_AVERAGES_UP_TO = 100_000
 PHASE_AVERAGES_CASES = 400_000
+
+
+#: CalculiX's default memory limit: this share of the memory available when it starts (Linux; none elsewhere)
+MEMORY_SHARE = 0.9
+#: the smallest limit applied, MB: CalculiX 2.20 hung at start (instead of failing) with 200 MB here
+MEMORY_FLOOR = 512.0
+
+
+def memory_limit_mb(limit=None):
+    """CalculiX's address-space limit in MB: ``limit`` if given, else the environment's ``MESOPACK_CCX_MEMORY``,
+    else MEMORY_SHARE of the memory available now; 0 or None = no limit. A solve that needs more fails cleanly
+    ("error allocating memory") instead of swapping or drawing the kernel's out-of-memory killer, which might
+    pick FreeCAD itself."""
+    if limit is None:
+        env = os.environ.get("MESOPACK_CCX_MEMORY", "").strip()
+        if env:
+            try:
+                limit = float(env)
+            except ValueError:
+                raise ElasticError(f"MESOPACK_CCX_MEMORY must be a number of MB (0 = no limit), got {env!r}") from None
+        else:
+            try:
+                with open("/proc/meminfo") as f:
+                    info = {ln.split(":")[0]: ln.split()[1] for ln in f if ":" in ln}
+                limit = MEMORY_SHARE * int(info["MemAvailable"]) / 1024.0
+            except (OSError, KeyError, ValueError, IndexError):
+                return None
+    limit = float(limit)
+    if not limit > 0:
+        return None
+    return max(limit, MEMORY_FLOOR)
+
+
+def _limit_text(limit):
+    return f"limit {limit:,.0f} MB" if limit else "no memory limit"
+
+
+def _run_ccx(stem, work, env, limit, progress, cancel, t0):
+    """Run CalculiX on ``stem.inp``; None when it succeeded, else ("memory" | "error", one-line message)."""
+    def preexec():
+        if limit:
+            import resource
+            b = int(limit * 1024 * 1024)
+            resource.setrlimit(resource.RLIMIT_AS, (b, b))
+    # CalculiX's output goes to the log file, not to a pipe: a pipe that nobody reads while CalculiX runs fills
+    # up (64 kB) and blocks it for good (the iterative solver's output on a 68,900-element PBC run did)
+    with open(stem + ".log", "w") as log:
+        proc = subprocess.Popen([ccx_binary(), "-i", os.path.basename(stem)], cwd=work, stdout=log,
+                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
+                                preexec_fn=preexec if limit and os.name == "posix" else None)
+        while proc.poll() is None:
+            if cancel is not None and cancel():
+                proc.kill()
+                proc.wait()
+                raise ElasticError("cancelled")
+            if progress:
+                progress(0.5, f"CalculiX ({time.perf_counter() - t0:.0f} s)")
+            time.sleep(0.2)
+    with open(stem + ".log", errors="replace") as f:
+        out = f.read()
+    if proc.returncode == 0 and "*ERROR" not in out and os.path.exists(stem + ".dat"):
+        return None
+    low = out.lower()
+    if "allocating memory" in low or "out of memory" in low or "bad_alloc" in low or proc.returncode in (-9, 137):
+        return "memory", out
+    err = [ln for ln in out.splitlines() if "ERROR" in ln] or out.strip().splitlines()[-1:]
+    return "error", f"CalculiX failed (exit {proc.returncode}): {err[0][:300] if err else ''} (see {stem}.log)"
 
 
 def _polled(fn, progress, message, poll=0.1):
@@ -303,9 +380,12 @@ def _polled(fn, progress, message, poll=0.1):
 
 
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=None, progress=None,
-          cancel=None, solver="auto", phase_averages=None):
+          cancel=None, solver="auto", phase_averages=None, memory_limit=None):
     """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}.
-    ``threads``: CalculiX's threads (default: the environment's ``MESOPACK_CCX_THREADS``, else 2)."""
+    ``threads``: CalculiX's threads (default: the environment's ``MESOPACK_CCX_THREADS``, else 2).
+    ``memory_limit``: CalculiX's address-space limit in MB (see :func:`memory_limit_mb`); with ``solver="auto"``
+    a direct solve that runs out of it is done again with the iterative solver (a warning in ``"warnings"``)."""
+    warnings = []
     import tempfile
     work = work_dir or tempfile.mkdtemp(prefix="mesopack_ccx_")
     os.makedirs(work, exist_ok=True)
@@ -323,34 +403,48 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
     if threads is None:  # one per Dask worker in a study (study.run_task sets MESOPACK_CCX_THREADS=1)
         threads = int(os.environ.get("MESOPACK_CCX_THREADS", "2") or 2)
     env = dict(os.environ, OMP_NUM_THREADS=str(threads), CCX_NPROC_EQUATION_SOLVER=str(threads))
+    limit = memory_limit_mb(memory_limit)
+    if limit:  # glibc reserves 64 MB of address space per thread's arena: keep the limit close to real use
+        env.setdefault("MALLOC_ARENA_MAX", "2")
+    used = solver_for(len(arrays["nodes"]), solver)
     t = time.perf_counter()
-    # CalculiX's output goes to the log file, not to a pipe: a pipe that nobody reads while CalculiX runs fills
-    # up (64 kB) and blocks it for good (the iterative solver's output on a 68,900-element PBC run did)
-    with open(stem + ".log", "w") as log:
-        proc = subprocess.Popen([ccx_binary(), "-i", os.path.basename(stem)], cwd=work, stdout=log,
-                                stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env)
-        while proc.poll() is None:
-            if cancel is not None and cancel():
-                proc.kill()
-                proc.wait()
-                raise ElasticError("cancelled")
-            if progress:
-                progress(0.5, f"CalculiX ({time.perf_counter() - t:.0f} s)")
-            time.sleep(0.2)
+    fail = _run_ccx(stem, work, env, limit, progress, cancel, t)
+    if fail and fail[0] == "memory" and used == "SPOOLES" and solver == "auto":
+        # the direct solver ran out of memory: the iterative one needs a fraction of it (same input otherwise)
+        warnings.append(f"the direct solver (SPOOLES) ran out of memory ({_limit_text(limit)}) after "
+                        f"{time.perf_counter() - t:.0f} s; solved again with the iterative one (ITERATIVE CHOLESKY)")
+        times["ccx_direct_failed"] = time.perf_counter() - t
+        with open(stem + ".inp") as f:
+            text = f.read()
+        with open(stem + ".inp", "w") as f:
+            f.write(text.replace("*STATIC, SOLVER=SPOOLES", "*STATIC, SOLVER=ITERATIVE CHOLESKY"))
+        used = "ITERATIVE CHOLESKY"
+        t = time.perf_counter()
+        fail = _run_ccx(stem, work, env, limit, progress, cancel, t)
     times["ccx"] = time.perf_counter() - t
-    with open(stem + ".log", errors="replace") as f:
-        out = f.read()
-    if proc.returncode != 0 or "*ERROR" in out or not os.path.exists(stem + ".dat"):
-        err = [ln for ln in out.splitlines() if "ERROR" in ln] or out.strip().splitlines()[-1:]
-        raise ElasticError(f"CalculiX failed (exit {proc.returncode}): {err[0][:300] if err else ''} (see {stem}.log)")
+    if fail:
+        kind, msg = fail
+        if kind == "memory":
+            hint = ("use solver='ITERATIVE CHOLESKY'" if used == "SPOOLES" else "use a coarser mesh")
+            raise ElasticError(f"CalculiX ran out of memory with {used} ({_limit_text(limit)}): {hint}, or set "
+                               f"MESOPACK_CCX_MEMORY (MB, 0 = no limit) (see {stem}.log)")
+        raise ElasticError(msg)
 
     def results():  # numbers from CalculiX's .dat (pure Python parsing: seconds on big meshes)
         nodes, tags, tets = arrays["nodes"], arrays["tags"], arrays["tets"]
-        index = {int(tg): k for k, tg in enumerate(tags)}
+        lut = np.full(int(tags.max()) + 1, -1, dtype=np.int64)
+        lut[tags] = np.arange(len(tags))
+
+        def index(t):  # node tags -> row indices (an array lookup: no dict of a million entries)
+            if len(t) and (t.max() >= len(lut) or np.any(lut[t] < 0)):
+                raise ElasticError(f"{stem}.dat names nodes that are not in the mesh")
+            return lut[t]
         L = np.asarray(size, float)
         volume = float(L.prod())
         res = {"bc": bc, "strain": strain, "work_dir": work, "inp": stem + ".inp", "times": times,
-               "solver": solver_for(len(nodes), solver)}
+               "solver": used, "memory_limit_mb": limit}
+        if warnings:
+            res["warnings"] = list(warnings)
         if bc == "pbc":
             res["ties"], res["ties_interpolated"] = (int(v) for v in sets["ties"])
             if res["ties_interpolated"]:
@@ -363,10 +457,9 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
                 raise ElasticError(f"no reaction force in {stem}.dat")
             fz = total[0][2]
             e_app = fz / (L[0] * L[1]) / strain
-            disp = _read_dat_blocks(stem + ".dat", "U")[0]
+            dtags, dvals = _read_dat_blocks(stem + ".dat", "U")[0]
             u = np.zeros((len(nodes), 3))
-            for tg, v in disp.items():
-                u[index[tg]] = v
+            u[index(dtags)] = dvals
             lat = []
             for k, ax in ((0, "x"), (1, "y")):
                 means = []
@@ -383,10 +476,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
                 raise ElasticError(f"expected 6 load cases in {stem}.dat, found {len(blocks)}")
             o = np.asarray(origin, float)
             C = np.zeros((6, 6))
-            for col, block in enumerate(blocks):
-                ids = np.array([index[tg] for tg in block])
-                rf = np.array(list(block.values()))
-                x = nodes[ids] - o - 0.5 * L
+            for col, (btags, rf) in enumerate(blocks):
+                x = nodes[index(btags)] - o - 0.5 * L
                 sig = rf.T @ x / volume
                 sig = 0.5 * (sig + sig.T)
                 C[:, col] = [sig[i, j] for i, j in VOIGT]

@@ -145,15 +145,23 @@ def _read_polled(tools, mesh_obj, progress, cancel, poll=0.1):
     access) while this thread keeps calling ``progress``; then set it on the mesh object here."""
     import Fem
 
-    from .gmshpatch import finish_read, prepare_read
+    from .gmshpatch import cad_inputs, cad_volumes, finish_read, prepare_read
     box = {}
+    ours = is_mesopack_mesh(mesh_obj)
+    cad = cad_inputs(tools) if ours else None  # document access here, the measuring in the worker
 
     def work():
         try:
-            if is_mesopack_mesh(mesh_obj):
+            if ours:
                 box["rep"] = prepare_read(tools)
+                box["rep"]["_cad_volumes"] = cad_volumes(cad)
             if not box.get("rep", {}).get("inverted"):
+                t = time.perf_counter()
+                # FreeCAD's reader holds the interpreter lock throughout (C++): the GUI stops for its duration
+                # (about 20 us per element; 1.0-1.5 s for 56,773 linear tetrahedra here), measured in the report
                 box["mesh"] = Fem.read(tools.temp_file_mesh)
+                if ours:
+                    box["rep"]["femmesh_read"] = time.perf_counter() - t
         except BaseException as e:  # noqa: BLE001 - handed to the caller below
             box["error"] = e
 
@@ -173,7 +181,7 @@ def _read_polled(tools, mesh_obj, progress, cancel, poll=0.1):
         raise MeshCancelled("meshing cancelled")
     if "error" in box:
         raise box["error"]
-    if is_mesopack_mesh(mesh_obj):
+    if ours:
         finish_read(tools, box["rep"], box.get("mesh"))
     else:
         mesh_obj.FemMesh = box["mesh"]

@@ -353,7 +353,9 @@ def _after_read(tools, rep):
     src = _meshed_object(mesh_obj)
     if src is not None and "PackingId" in getattr(src, "PropertiesList", ()):
         rep["packing"] = src.PackingId
-    cad = _cad_volumes(tools)
+    cad = rep.pop("_cad_volumes", None)
+    if cad is None:
+        cad = _cad_volumes(tools)
     if cad:
         rep["cad_volumes"] = cad
         for name, ph in rep.get("phases", {}).items():
@@ -375,20 +377,49 @@ def _meshed_object(mesh_obj):
     return None
 
 
-def _cad_volumes(tools):
-    """CAD volume of each mesh group (volumes of the referenced solids of the meshed shape)."""
+def cad_inputs(tools):
+    """What :func:`cad_volumes` needs, read from the document (call it in the GUI thread): the meshed shape's
+    solids, the mesh groups' solid indices, and the specimen box volume when the shape is a Mesostructure's FEM
+    compound (which partitions the box); None when there is nothing to measure."""
     part = _meshed_object(tools.mesh_obj)
     groups = getattr(tools, "group_elements", None) or {}
     if part is None or not groups:
-        return {}
+        return None
     from .fastrefs import subshapes
     solids = subshapes(part.Shape, "Solids")
-    out = {}
+    idx = {}
     for name, elems in groups.items():
         ks = [int(e[5:]) - 1 for e in elems if str(e).startswith("Solid") and str(e)[5:].isdigit()]
         if ks and all(0 <= k < len(solids) for k in ks):
-            out[name] = float(sum(solids[k].Volume for k in ks))
-    return out
+            idx[name] = ks
+    box = _box_of(tools.mesh_obj)
+    return {"solids": solids, "groups": idx,
+            "box_volume": float(box[1][0] * box[1][1] * box[1][2]) if box is not None else None}
+
+
+def cad_volumes(inputs):
+    """CAD volume of each mesh group: the sum of its solids' volumes. On a FEM compound (a partition of the
+    specimen box) the solid with the most faces, the matrix with its voids, is the box volume minus all the
+    others: its own volume integral took 0.6 s of the 1.16 s for 27 solids here, in one call that holds
+    the interpreter lock; each of the others takes a few hundredths of a second, so a worker thread can
+    measure them while the GUI keeps running."""
+    if not inputs:
+        return {}
+    solids, groups, box = inputs["solids"], inputs["groups"], inputs["box_volume"]
+    used = sorted({k for ks in groups.values() for k in ks})
+    vol = {}
+    big = max(used, key=lambda k: len(solids[k].Faces)) if box and set(used) == set(range(len(solids))) else None
+    for k in used:
+        if k != big:
+            vol[k] = float(solids[k].Volume)
+    if big is not None:
+        vol[big] = box - sum(vol.values())
+    return {name: float(sum(vol[k] for k in ks)) for name, ks in groups.items()}
+
+
+def _cad_volumes(tools):
+    """CAD volume of each mesh group (see :func:`cad_volumes`)."""
+    return cad_volumes(cad_inputs(tools))
 
 
 def _wrap_read(orig_read):
