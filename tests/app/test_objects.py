@@ -227,3 +227,97 @@ def test_moved_view_provider_names_resolve_to_the_registered_classes():
     finally:
         ms.VIEW_PROVIDERS.clear()
         ms.VIEW_PROVIDERS.update(saved)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# issue 8: mix properties validated on set, one transaction per run, a GUI recompute that does not pack
+
+def test_broken_property_keeps_the_last_valid_mix(doc, examples):
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    proxy = meso.Proxy
+    mix, mixjson, packing = proxy.get_mix(meso), meso.MixJSON, meso.Packing
+    assert meso.Status == "Up to date"
+    meso.Grading = meso.Grading[:-2]  # broken JSON
+    assert meso.MixJSON == mixjson
+    assert meso.Status.startswith("Invalid mix: 'Grading' is not valid JSON")
+    d, err = proxy.check_mix(meso)
+    assert d is None and "'Grading' is not valid JSON" in err and "\n" not in err
+    assert proxy.last_valid_mix(meso) == mix
+    assert isinstance(proxy.get_mix(meso)["grading"], str)  # what is there, no exception
+    doc.recompute()  # headless: the object is marked invalid, nothing is rebuilt
+    assert "Invalid" in meso.State and meso.Packing == packing
+    with pytest.raises(MixError, match="not valid JSON"):
+        proxy.run(meso)
+    assert meso.Packing == packing
+    proxy.set_mix(meso, mix)
+    assert proxy.check_mix(meso) == (mix, "") and meso.Status == "Up to date"
+    # a value that parses but is not a valid mix: named, the mix kept; fixed again: valid and current
+    meso.Shapes = json.dumps([{"class": "all", "ratios": [1, 1, 1], "share": 0.5}])
+    assert meso.Status.startswith("Invalid mix") and meso.MixJSON == mixjson
+    proxy.set_mix(meso, mix)
+    meso.VolumeFraction = 0.1
+    assert json.loads(meso.MixJSON)["packing"]["volume_fraction"] == 0.1
+    assert meso.Status.startswith("Re-pack needed")
+    meso.VolumeFraction = 0.12
+    assert meso.MixJSON == mixjson and meso.Status == "Up to date"
+
+
+def test_run_with_a_mix_is_one_undo_step(doc, examples):
+    doc.UndoMode = 1
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    proxy = meso.Proxy
+    mix0, p0 = proxy.get_mix(meso), meso.Packing
+    n0 = len(doc.UndoNames)
+    mix1 = small_mix(examples, volume_fraction=0.1, seed=4)
+    calls = {"n": 0}
+
+    def cancel():
+        calls["n"] += 1
+        return calls["n"] > 1
+
+    with pytest.raises(PackCancelled):  # a cancelled run: nothing set, no undo step
+        proxy.run(meso, mix=mix1, cancel=cancel)
+    assert proxy.get_mix(meso) == mix0 and meso.Packing == p0 and len(doc.UndoNames) == n0
+    proxy.run(meso, mix=mix1)
+    assert proxy.get_mix(meso) == load_mix_dict(mix1) and meso.Packing != p0
+    assert len(doc.UndoNames) == n0 + 1 and doc.UndoNames[0] == "MesoPack: pack and build"
+    p1 = meso.Packing
+    doc.undo()
+    assert proxy.get_mix(meso) == mix0 and meso.Packing == p0 and not proxy.is_stale(meso)
+    doc.recompute()
+    assert meso.Packing == p0  # no re-pack after the undo
+    doc.redo()
+    assert meso.Packing == p1 and not proxy.is_stale(meso)
+
+
+def load_mix_dict(d):
+    from freecad.mesopack.core import mix_from_dict
+    return mix_from_dict(d).to_dict()
+
+
+def test_gui_recompute_leaves_the_repack_to_the_handler(doc, examples, monkeypatch):
+    """With the GUI up (simulated) execute calls the registered handler instead of packing; without a handler or
+    headless it packs as before."""
+    from freecad.mesopack.objects import mesostructure as ms
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    packing = meso.Packing
+    calls = []
+    monkeypatch.setattr(FreeCAD, "GuiUp", True, raising=False)
+    saved = list(ms._GUI_HANDLER)
+    try:
+        ms.register_gui_handler(lambda kind, obj, info: calls.append((kind, info)) or "Re-pack needed: test")
+        meso.Seed = 4
+        doc.recompute()
+        assert meso.Packing == packing and meso.Status == "Re-pack needed: test"
+        assert calls and calls[-1][0] == "stale" and calls[-1][1] == meso.Proxy.estimate_inclusions(
+            meso.Proxy.get_mix(meso))
+        meso.Grading = "{"
+        doc.recompute()
+        assert calls[-1][0] == "invalid" and "not valid JSON" in calls[-1][1]
+        assert "Invalid" not in meso.State and meso.Packing == packing  # no exception, nothing rebuilt
+        meso.Grading = json.dumps(json.loads(meso.MixJSON)["grading"], sort_keys=True)
+        ms.register_gui_handler(None)
+        doc.recompute()  # no handler: packs synchronously
+        assert meso.Packing != packing and meso.Status == "Up to date"
+    finally:
+        ms._GUI_HANDLER[:] = saved

@@ -673,6 +673,245 @@ def test_failed_run_message_and_restore():
     check("Traceback" not in text and "could not be built (test)" in text, f"report view: {text[-300:]!r}")
 
 
+# ------------------------------------------------------------------------------------------------------------
+# issue 8 items 1 and 2: a recompute from the property path never packs in the GUI thread; broken mix properties
+# never lose the mix; one undo step per change and per run
+
+MESOPACK_PARAMS = "User parameter:BaseApp/Preferences/Mod/MesoPack"
+
+
+def pump_for(seconds):
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        QtWidgets.QApplication.processEvents()
+        time.sleep(0.01)
+
+
+def pump_until(cond, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        QtWidgets.QApplication.processEvents()
+        if cond():
+            return True
+        time.sleep(0.02)
+    return cond()
+
+
+def _set_property_recorded(obj, prop, value_src):
+    """What the property editor does: one transaction, the assignment echoed in the Python console."""
+    doc = obj.Document
+    doc.openTransaction(f"Edit {prop}")
+    Gui.doCommand(f"FreeCAD.getDocument({doc.Name!r}).getObject({obj.Name!r}).{prop} = {value_src}")
+    doc.commitTransaction()
+
+
+def _report_since(n):
+    return report_text()[n:]
+
+
+def test_property_recompute_keeps_events_flowing():
+    doc_name, obj_name, _mix = STATE["fuller"]
+    doc = FreeCAD.getDocument(doc_name)
+    FreeCAD.setActiveDocument(doc_name)
+    obj = doc.getObject(obj_name)
+    close_dialog()
+    proxy = obj.Proxy
+    packing = obj.Packing
+    vf0 = float(obj.VolumeFraction)
+    est = proxy.estimate_inclusions(proxy.get_mix(obj))
+    params = FreeCAD.ParamGet(MESOPACK_PARAMS)
+    # 1. a structure above the auto re-pack limit (limit 0 here; Example 5.1 is about 2,393 against 150): the
+    #    recompute only marks it
+    params.SetInt("AutoRepackMaxInclusions", 0)
+    n_report = len(report_text())
+    undo0 = list(doc.UndoNames)
+    try:
+        gaps = EventGaps(50).start()
+        t0 = time.monotonic()
+        _set_property_recorded(obj, "VolumeFraction", repr(round(vf0 - 0.02, 6)))
+        Gui.doCommand(f"FreeCAD.getDocument({doc.Name!r}).recompute()")
+        took = time.monotonic() - t0
+        pump_for(1.0)
+        gaps.stop()
+    finally:
+        params.RemInt("AutoRepackMaxInclusions")
+    text = _report_since(n_report)
+    log(f"property recompute (large path, {est} inclusions estimated): {took:.3f} s, largest event gap "
+        f"{gaps.largest():.3f} s; Status {obj.Status!r}; state {obj.State}; report {text.strip()[-300:]!r}")
+    grab_window(os.path.join(SHOTS, "property_repack_needed_window.png"))
+    check(obj.Packing == packing, "the recompute re-packed in the GUI thread")
+    check(obj.Status.startswith("Re-pack needed"), f"Status {obj.Status!r}")
+    check("Touched" in obj.State, f"the object does not stay marked: {obj.State}")
+    check("did not re-pack" in text and "Re-pack" in text, f"no message in the report view: {text[-300:]!r}")
+    check("Traceback" not in text, "traceback in the report view")
+    check(gaps.largest() < 0.5, f"event gap {gaps.largest():.3f} s during a property recompute")
+    check(list(doc.UndoNames)[:1] == ["Edit VolumeFraction"] and len(doc.UndoNames) == len(undo0) + 1,
+          f"undo steps {undo0} -> {list(doc.UndoNames)}")
+    # 2. Re-pack: the runner with progress and Cancel, one undo step
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(obj)
+    check(Gui.isCommandActive("MesoPack_Rebuild"), "Re-pack not active")
+    seen = []
+    from freecad.mesopack.gui import commands
+    commands.run_with_progress.hook = lambda done, msg, state: seen.append((round(done, 3), msg))
+    gaps = EventGaps(50).start()
+    t0 = time.monotonic()
+    try:
+        Gui.runCommand("MesoPack_Rebuild")
+        pump(10)
+    finally:
+        commands.run_with_progress.hook = None
+    took = time.monotonic() - t0
+    gaps.stop()
+    log(f"Re-pack after the property change: {took:.2f} s, {len(seen)} progress calls, largest event gap "
+        f"{gaps.largest():.3f} s; undo {list(doc.UndoNames)[:3]}")
+    STATE["repack_gap"] = gaps.largest()
+    check(seen, "Re-pack reported no progress")
+    check(obj.Packing != packing and not proxy.is_stale(obj), "Re-pack did not pack the new mix")
+    check(obj.Status == "Up to date", f"Status {obj.Status!r}")
+    check(list(doc.UndoNames)[:2] == ["MesoPack: pack and build", "Edit VolumeFraction"],
+          f"undo steps {list(doc.UndoNames)[:3]}")
+    # 3. a small structure (below the limit; 1,000 here, the default is 300): the recompute returns at once, the
+    #    re-pack follows through the same runner (progress, Cancel, one undo step)
+    packing = obj.Packing
+    n_report = len(report_text())
+    params.SetInt("AutoRepackMaxInclusions", 1000)
+    try:
+        gaps = EventGaps(50).start()
+        _set_property_recorded(obj, "VolumeFraction", repr(vf0))
+        t0 = time.monotonic()
+        Gui.doCommand(f"FreeCAD.getDocument({doc.Name!r}).recompute()")
+        t1 = time.monotonic()
+        done = pump_until(lambda: obj.Packing != packing and not proxy.is_stale(obj), 120)
+        t2 = time.monotonic()
+        gaps.stop()
+    finally:
+        params.RemInt("AutoRepackMaxInclusions")
+    text = _report_since(n_report)
+    log(f"property recompute (small path): recompute {t1 - t0:.3f} s (largest gap in it "
+        f"{gaps.largest(t0, t1 + 0.05):.3f} s), re-packed after {t2 - t0:.2f} s, largest gap overall "
+        f"{gaps.largest():.3f} s; Status {obj.Status!r}")
+    check(done, f"the small structure was not re-packed after the recompute: Status {obj.Status!r}")
+    check(gaps.largest(t0, t1 + 0.05) < 0.5, f"the recompute blocked {gaps.largest(t0, t1 + 0.05):.3f} s")
+    check("re-packing it with progress" in text and "Traceback" not in text, f"report {text[-300:]!r}")
+    check(obj.Status == "Up to date", f"Status {obj.Status!r}")
+    check(list(doc.UndoNames)[:2] == ["MesoPack: pack and build", "Edit VolumeFraction"],
+          f"undo steps {list(doc.UndoNames)[:3]}")
+    STATE["fuller"] = (doc_name, obj_name, proxy.get_mix(obj))
+    Gui.Selection.clearSelection()
+
+
+def test_broken_json_keeps_mix():
+    doc_name, obj_name, mix = STATE["fuller"]
+    doc = FreeCAD.getDocument(doc_name)
+    FreeCAD.setActiveDocument(doc_name)
+    obj = doc.getObject(obj_name)
+    close_dialog()
+    proxy = obj.Proxy
+    packing, mixjson, grading = obj.Packing, obj.MixJSON, obj.Grading
+    n_report = len(report_text())
+    doc.openTransaction("Edit Grading")
+    obj.Grading = grading[:-3] + "},{"  # what a slip in the property editor gives
+    doc.commitTransaction()
+    pump(5)
+    text = _report_since(n_report)
+    log(f"broken Grading: report {text.strip()!r}; Status {obj.Status!r}")
+    check("'Grading' is not valid JSON" in text, f"no clear message: {text!r}")
+    check(len([ln for ln in text.splitlines() if "Grading" in ln]) == 1, f"not one line: {text!r}")
+    check(obj.MixJSON == mixjson, "MixJSON lost the last valid mix")
+    check(obj.Status.startswith("Invalid mix"), f"Status {obj.Status!r}")
+    doc.recompute()
+    pump(5)
+    text = _report_since(n_report)
+    check("Traceback" not in text, f"traceback in the report view: {text!r}")
+    check("nothing was rebuilt" in text, f"no message for the recompute: {text!r}")
+    check(obj.Packing == packing, "the packing changed")
+    grab_window(os.path.join(SHOTS, "broken_json_window.png"))
+    # the panel opens with the last valid mix and says the property was invalid; OK puts it back, no re-pack
+    how = _open_by_double_click(obj)
+    panel = active_panel()
+    check(panel is not None and panel.obj is obj, f"double-click ({how}) opened no panel on the object")
+    check(panel.validation.ok and panel.validation.mix.to_dict() == mix, "the panel does not show the last valid mix")
+    check("not valid" in panel.warn.text() and "last valid mix" in panel.warn.text(), panel.warn.text())
+    shot_panel(panel, "broken_json")
+    undo0 = list(doc.UndoNames)
+    check(panel.accept(), "OK refused")
+    pump(5)
+    check(not Gui.Control.activeDialog(), "OK did not close the panel")
+    check(proxy.check_mix(obj) == (mix, ""), f"the properties are not the mix again: {proxy.check_mix(obj)[1]}")
+    check(obj.Grading == grading and obj.Packing == packing, "OK re-packed or changed the grading")
+    check(obj.Status == "Up to date", f"Status {obj.Status!r}")
+    check(list(doc.UndoNames)[:1] == ["MesoPack: set the mix"] and len(doc.UndoNames) == len(undo0) + 1,
+          f"undo {list(doc.UndoNames)[:3]}")
+    # broken Shapes, then Undo: the valid value, MixJSON and Status come back
+    doc.openTransaction("Edit Shapes")
+    obj.Shapes = "[{"
+    doc.commitTransaction()
+    check(obj.Status.startswith("Invalid mix") and obj.MixJSON == mixjson, f"Status {obj.Status!r}")
+    doc.undo()
+    pump(5)
+    check(proxy.check_mix(obj) == (mix, "") and obj.Status == "Up to date", f"after undo: {obj.Status!r}")
+    # a valid JSON value that is not a valid mix: named in one line, the mix kept
+    n_report = len(report_text())
+    obj.Length = 5.0
+    pump(5)
+    text = _report_since(n_report)
+    log(f"Length 5 mm: {text.strip()!r}")
+    check("Length" in text and "specimen size" in text and obj.MixJSON == mixjson, f"report {text!r}")
+    obj.Length = 60.0
+    pump(5)
+    check(proxy.check_mix(obj) == (mix, "") and obj.Status == "Up to date", f"after the fix: {obj.Status!r}")
+    doc.recompute()
+    check(obj.Packing == packing and "Traceback" not in report_text(), "recompute after the fix")
+
+
+def test_undo_after_run_restores_mix_and_packing():
+    doc_name, obj_name, mix0 = STATE["fuller"]
+    doc = FreeCAD.getDocument(doc_name)
+    FreeCAD.setActiveDocument(doc_name)
+    obj = doc.getObject(obj_name)
+    proxy = obj.Proxy
+    close_dialog()
+    from freecad.mesopack.objects.mesostructure import outputs
+    p0 = obj.Packing
+    v0 = outputs(obj)["matrix"].Shape.Volume
+    undo0 = list(doc.UndoNames)
+    from freecad.mesopack.gui.task_panel import MesostructureTaskPanel
+    panel = MesostructureTaskPanel(obj)
+    Gui.Control.showDialog(panel)
+    pump()
+    panel.set_values(volume_fraction=0.21, seed=5)
+    check(panel.run(), f"run failed: {panel.last_error}")
+    check(panel.accept(), "OK refused")
+    pump(5)
+    mix1, p1 = proxy.get_mix(obj), obj.Packing
+    v1 = outputs(obj)["matrix"].Shape.Volume
+    check(p1 != p0 and mix1 != mix0, "the run changed nothing")
+    check(list(doc.UndoNames)[:1] == ["MesoPack: pack and build"] and len(doc.UndoNames) == len(undo0) + 1,
+          f"one undo step per run: {undo0[:3]} -> {list(doc.UndoNames)[:3]}")
+    Gui.doCommandGui("FreeCADGui.runCommand('Std_Undo', 0)")  # Edit > Undo
+    pump(10)
+    log(f"undo after a run: mix back {proxy.get_mix(obj) == mix0}, packing back {obj.Packing == p0}, "
+        f"matrix volume {outputs(obj)['matrix'].Shape.Volume:.1f} (before {v0:.1f}, after the run {v1:.1f})")
+    check(proxy.get_mix(obj) == mix0, "Undo did not bring back the previous mix")
+    check(obj.Packing == p0 and not proxy.is_stale(obj), "Undo did not bring back the previous packing")
+    check(abs(outputs(obj)["matrix"].Shape.Volume - v0) < 1e-6 * v0, "Undo did not bring back the solids")
+    gaps = EventGaps(50).start()
+    t0 = time.monotonic()
+    doc.recompute()  # Refresh after the undo: no re-pack
+    took = time.monotonic() - t0
+    pump_for(0.5)
+    gaps.stop()
+    log(f"recompute after the undo: {took:.3f} s, largest gap {gaps.largest():.3f} s, Status {obj.Status!r}")
+    check(obj.Packing == p0 and proxy.get_mix(obj) == mix0, "the recompute after Undo re-packed")
+    check(took < 0.5, f"the recompute after Undo took {took:.2f} s")
+    grab_window(os.path.join(SHOTS, "undo_after_run_window.png"))
+    Gui.doCommandGui("FreeCADGui.runCommand('Std_Redo', 0)")
+    pump(10)
+    check(proxy.get_mix(obj) == mix1 and obj.Packing == p1, "Redo did not bring back the run")
+    STATE["fuller"] = (doc_name, obj_name, mix1)
+
+
 VP_MODULE = "freecad.mesopack.gui.view_providers"
 OLD_VP_MODULE = "freecad.mesopack.objects.mesostructure"  # where the view providers were before they moved
 OLD_DOC = os.path.join(HERE, "fixtures", "old_view_provider.FCStd")
@@ -1607,7 +1846,9 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_defaul
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,
          test_bad_values_clear_message, test_rebuild_command_and_cancel, test_fem_and_export_commands,
-         test_failed_run_message_and_restore, test_save_reopen_double_click, test_old_document_view_provider,
+         test_failed_run_message_and_restore, test_property_recompute_keeps_events_flowing,
+         test_broken_json_keeps_mix, test_undo_after_run_restores_mix_and_packing,
+         test_save_reopen_double_click, test_old_document_view_provider,
          test_view_provider_colours, test_mesh_command, test_mesh_cancel,
          test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 

@@ -193,8 +193,10 @@ class EditMesostructure(_Command):
 class RebuildMesostructure(_Command):
     name = "MesoPack_Rebuild"
     pixmap = "MesoPack_Rebuild"
-    menu = "Rebuild"
-    tip = "Pack the selected mesostructure again and rebuild its solids"
+    menu = "Re-pack"
+    tip = ("Pack the selected mesostructure again with its mix and rebuild its solids (progress and Cancel; one "
+           "undo step). A recompute does not re-pack a large mesostructure whose mix was changed in the property "
+           "editor: this does")
 
     def Activated(self):  # noqa: N802
         obj = selected_mesostructure()

@@ -1,7 +1,7 @@
 """Running a Mesostructure from the GUI: progress and Cancel, and a macro that replays headless.
 
-``run_recorded(obj, progress, cancel, mix=None)`` applies ``mix`` (``obj.Proxy.set_mix``) and runs
-``obj.Proxy.run(obj, progress, cancel)`` directly, so the GUI gets progress and can cancel. Only when the run
+``run_recorded(obj, progress, cancel, mix=None)`` runs ``obj.Proxy.run(obj, progress, cancel, mix=mix)`` directly
+(the new mix and its packing in one transaction), so the GUI gets progress and can cancel. Only when the run
 succeeds are the equivalent lines sent through ``Gui.doCommand``::
 
     obj = FreeCAD.getDocument('Doc').getObject('Mesostructure')
@@ -12,13 +12,20 @@ so the Python console and a recorded macro hold exactly what changed the documen
 ``freecadcmd`` gives the same packing (same mix, same seed). While these recorded lines run in the GUI, the
 proxy's ``set_mix``/``run`` are shadowed on the instance by no-ops (the work is already done); the shadowing
 is removed right after. A cancelled or failed run records nothing and leaves the document as it was
-(``run`` itself undoes its changes; a mix set here is put back).
+(``run`` itself undoes its changes, the mix included).
+
+``on_recompute`` is what a Mesostructure's ``execute`` calls in the GUI (registered with the object layer by
+``view_providers.register``): an invalid mix is reported in one line (no traceback, nothing rebuilt); a changed
+mix is not packed inside the recompute: a small one (at most ``AutoRepackMaxInclusions`` estimated inclusions,
+preference, default 300) is re-packed right after it through ``commands.run_with_progress`` (progress, Cancel,
+one undo step), a larger one waits for the Re-pack command (its ``Status`` says so, it stays touched).
 """
 
 import FreeCAD
 import FreeCADGui as Gui
 
-__all__ = ["run_recorded", "record", "record_done", "one_line", "obj_ref"]
+__all__ = ["run_recorded", "record", "record_done", "one_line", "obj_ref", "on_recompute", "auto_repack_limit",
+           "BUSY"]
 
 
 def one_line(e):
@@ -55,29 +62,23 @@ def _noop(*_args, **_kwargs):
 
 
 def run_recorded(obj, progress=None, cancel=None, mix=None, mix_source=None):
-    """Set ``mix`` (a mix dict, optional) and run ``obj`` with the callbacks; record it when it succeeded.
+    """Run ``obj`` with the callbacks, packing ``mix`` (a mix dict, optional) when given; record it when it
+    succeeded. The new mix and its packing are written in one transaction (``run(obj, mix=...)``), so one Undo
+    brings back the previous mix and its packing.
 
-    Raises what ``run`` raised (``PackCancelled`` on cancel) after restoring the previous mix."""
+    Raises what ``run`` raised (``PackCancelled`` on cancel); the document is then as it was."""
     proxy = obj.Proxy
-    old_mix = None
-    was_touched = "Touched" in obj.State
-    if mix is not None:
-        old_mix = proxy.get_mix(obj)
-        if old_mix == mix:
-            old_mix = mix = None
-        else:
-            proxy.set_mix(obj, mix)
+    key = _key(obj)
+    if mix is not None and mix == proxy.get_mix(obj) and not proxy.check_mix(obj)[1]:
+        mix = None
+    BUSY.add(key)
     try:
-        proxy.run(obj, progress=progress, cancel=cancel)
-    except BaseException:
-        if old_mix is not None:
-            try:
-                proxy.set_mix(obj, old_mix)
-                if not was_touched:
-                    obj.purgeTouched()
-            except Exception as e:  # noqa: BLE001
-                FreeCAD.Console.PrintError(f"MesoPack: could not put the previous mix back: {one_line(e)}\n")
-        raise
+        if mix is not None:
+            proxy.run(obj, progress=progress, cancel=cancel, mix=mix)
+        else:
+            proxy.run(obj, progress=progress, cancel=cancel)
+    finally:
+        BUSY.discard(key)
     record("import FreeCAD")
     record(f"obj = {obj_ref(obj)}")
     if mix is not None:
@@ -85,3 +86,105 @@ def run_recorded(obj, progress=None, cancel=None, mix=None, mix_source=None):
             mix_source = repr(mix)
         record_done(obj, f"obj.Proxy.set_mix(obj, {mix_source})", ["set_mix"])
     record_done(obj, "obj.Proxy.run(obj)", ["run", "set_mix"])
+
+
+# ------------------------------------------------------------------------------------------------------------
+# A recompute in the GUI (property editor, Refresh) of a Mesostructure whose mix changed or is invalid: the object
+# layer calls ``on_recompute`` (registered by view_providers.register) instead of packing in the GUI thread.
+
+#: (document name, object name) of the Mesostructures being run now
+BUSY = set()
+_PENDING = set()
+
+PARAMS = "User parameter:BaseApp/Preferences/Mod/MesoPack"
+#: a changed mix estimated to hold at most this many inclusions is re-packed right after the recompute, through
+#: the same run as the Re-pack command (progress, Cancel, one undo step); a larger one waits for Re-pack.
+#: (Measured: the 60 mm Fuller test mix, about 250, re-packs in 2.7 s; Example 5.1, about 2,400, in 117 s.)
+AUTO_REPACK_DEFAULT = 300
+
+
+def auto_repack_limit():
+    """The preference ``AutoRepackMaxInclusions`` (default :data:`AUTO_REPACK_DEFAULT`; 0: never)."""
+    return int(FreeCAD.ParamGet(PARAMS).GetInt("AutoRepackMaxInclusions", AUTO_REPACK_DEFAULT))
+
+
+def _key(obj):
+    return (obj.Document.Name, obj.Name)
+
+
+def _object(key):
+    try:
+        doc = FreeCAD.getDocument(key[0])
+    except Exception:  # noqa: BLE001 - closed
+        return None
+    return doc.getObject(key[1]) if doc is not None else None
+
+
+def _dialog_open():
+    d = Gui.Control.activeDialog()
+    return bool(d) and d is not False
+
+
+def _keep_touched(key):
+    """Touch the object once the recompute that is running has finished (it stays marked for recompute)."""
+    from .qt import QtCore
+
+    def touch():
+        obj = _object(key)
+        if obj is not None and key not in BUSY:
+            try:
+                obj.touch()
+            except Exception:  # noqa: BLE001
+                pass
+    QtCore.QTimer.singleShot(0, touch)
+
+
+def on_recompute(kind, obj, info):
+    """``execute`` of a Mesostructure in the GUI: ``kind`` "invalid" (``info``: the one-line message) or "stale"
+    (``info``: the estimated number of inclusions). Returns the Status text ("" would mean: pack here, as
+    headless; never returned)."""
+    key = _key(obj)
+    if kind == "invalid":
+        FreeCAD.Console.PrintError(f"MesoPack: {info}\n")
+        _keep_touched(key)
+        return "invalid"
+    n = int(info)
+    if key in BUSY:  # (the run itself recomputes once its result is written: then the mix is current)
+        return "Re-packing..."
+    limit = auto_repack_limit()
+    _keep_touched(key)
+    if n <= limit and not _dialog_open():
+        if key not in _PENDING:
+            _PENDING.add(key)
+            from .qt import QtCore
+            QtCore.QTimer.singleShot(0, lambda: _auto_repack(key))
+            FreeCAD.Console.PrintMessage(
+                f"MesoPack: the mix of {obj.Label} changed (about {n:,} inclusions): re-packing it with progress "
+                f"and Cancel (one undo step)\n")
+        return "Re-pack needed: re-packing..."
+    why = "a task dialog is open" if n <= limit else f"about {n:,} inclusions, more than {limit:,}"
+    FreeCAD.Console.PrintWarning(
+        f"MesoPack: the mix of {obj.Label} changed ({why}): the recompute did not re-pack it; run MesoPack > "
+        f"Re-pack (progress and Cancel) or double-click it to edit and run the mix\n")
+    return f"Re-pack needed: the mix changed since the packing ({why}); use Re-pack"
+
+
+def _auto_repack(key):
+    """Re-pack a small Mesostructure whose mix changed, as the Re-pack command does (if it still needs it)."""
+    _PENDING.discard(key)
+    obj = _object(key)
+    if obj is None or key in BUSY or _dialog_open():
+        return
+    proxy = obj.Proxy
+    try:
+        if proxy.check_mix(obj)[1] or not proxy.is_stale(obj):
+            return
+    except Exception:  # noqa: BLE001
+        return
+    from .commands import run_with_progress
+    run_with_progress(obj, title=translate("Re-packing (the mix changed)..."))
+
+
+def translate(text):
+    from .qt import translate as _tr
+    return _tr(text)

@@ -319,11 +319,10 @@ class MesostructureTaskPanel:
             Gui.doCommand("FreeCAD.newDocument()")
             self.doc = FreeCAD.ActiveDocument
         self.model = PanelModel()
+        #: why the panel does not show the object's properties (they are not a valid mix), "" when it does
+        self.invalid_note = ""
         if obj is not None:
-            try:
-                self.model = PanelModel.from_mix_dict(obj.Proxy.get_mix(obj))
-            except Exception as e:  # noqa: BLE001 - show the panel with defaults and say why
-                FreeCAD.Console.PrintWarning(f"MesoPack: cannot read the mix of {obj.Label}: {e}\n")
+            self.model = self._model_of(obj)
         self.result = None
         self.running = False
         self._cancel_requested = False
@@ -336,6 +335,32 @@ class MesostructureTaskPanel:
         self.revalidate()
         if obj is not None:
             self._show_existing_result()
+
+    def _model_of(self, obj):
+        """The panel model of ``obj``'s mix; when its properties are not a valid mix (e.g. broken JSON typed in
+        the property editor), of the last valid mix (``MixJSON``), and ``invalid_note`` says so."""
+        proxy = obj.Proxy
+        d, err = proxy.check_mix(obj) if hasattr(proxy, "check_mix") else (proxy.get_mix(obj), "")
+        if err:
+            last = proxy.last_valid_mix(obj) if hasattr(proxy, "last_valid_mix") else None
+            if last is not None:
+                d = last
+                self.invalid_note = tr("The mix properties of {label} are not valid ({reason}). The panel shows "
+                                       "the last valid mix; OK applies it.").format(label=obj.Label, reason=err)
+            else:
+                self.invalid_note = tr("The mix properties of {label} are not valid ({reason}) and there is no "
+                                       "valid mix to show: the panel starts from the default mix.").format(
+                                           label=obj.Label, reason=err)
+            FreeCAD.Console.PrintWarning(f"MesoPack: {self.invalid_note}\n")
+            if last is None:
+                return PanelModel()
+        try:
+            return PanelModel.from_mix_dict(d)
+        except Exception as e:  # noqa: BLE001 - show the panel with defaults and say why
+            self.invalid_note = tr("Cannot show the mix of {label} ({reason}): the panel starts from the default "
+                                   "mix.").format(label=obj.Label, reason=_one_line(e))
+            FreeCAD.Console.PrintWarning(f"MesoPack: {self.invalid_note}\n")
+            return PanelModel()
 
     # ------------------------------------------------------------------ building the widgets
     def _build(self):
@@ -809,12 +834,18 @@ class MesostructureTaskPanel:
         self.shape_table.setStyleSheet(FIELD_ERROR_STYLE if "shapes" in res.fields else "")
         self.sieve_table.setStyleSheet(FIELD_ERROR_STYLE if "sieves" in res.fields else "")
         if res.ok:
-            self._set_status(tr("Ready.") + " " + (tr("Press Run to pack, or OK to pack and close.")
-                                                    if not self.running else ""))
+            if self.running:
+                hint = ""
+            elif self.obj is not None and self._ran_values is None and not self._needs_run():
+                hint = tr("The stored packing is of this mix: OK closes without packing; Run packs again.")
+            else:
+                hint = tr("Press Run to pack, or OK to pack and close.")
+            self._set_status(tr("Ready.") + " " + hint)
         else:
             self._set_status(res.message, error=True)
-        self.warn.setText("\n".join(res.warnings))
-        self.warn.setVisible(bool(res.warnings))
+        warnings = ([self.invalid_note] if self.invalid_note else []) + list(res.warnings)
+        self.warn.setText("\n".join(warnings))
+        self.warn.setVisible(bool(warnings))
         self._update_preview(res)
         self._update_buttons()
         return res
@@ -1035,6 +1066,8 @@ class MesostructureTaskPanel:
         if self._needs_run():
             if not self.run():
                 return False
+        elif self._mix_differs():
+            self._apply_mix_only()
         self._close()
         return True
 
@@ -1061,10 +1094,51 @@ class MesostructureTaskPanel:
             if self.obj is None:
                 return True
             try:
+                if self._packed_mix() == self.validation.mix.to_dict():
+                    return False  # the stored packing is of this mix (at most the properties need it back)
                 return self.validation.mix.to_dict() != self.obj.Proxy.get_mix(self.obj) or not self._has_result()
             except Exception:  # noqa: BLE001
                 return True
         return self.validation.mix.to_dict() != self._ran_values
+
+    def _packed_mix(self):
+        """The mix the object's stored packing was made with (None without a packing and its outputs)."""
+        import json
+        obj = self.obj
+        if obj is None or not self._has_result() or not list(getattr(obj, "Group", []) or []):
+            return None
+        try:
+            return json.loads(getattr(obj, "PackedMix", "") or "null")
+        except ValueError:
+            return None
+
+    def _mix_differs(self):
+        if self.obj is None:
+            return False
+        try:
+            d, err = self.obj.Proxy.check_mix(self.obj)
+        except Exception:  # noqa: BLE001
+            return True
+        return bool(err) or d != self.validation.mix.to_dict()
+
+    def _apply_mix_only(self):
+        """OK with the mix of the stored packing while the properties say something else (e.g. broken JSON):
+        set the properties back to it, one undo step, recorded; no re-pack."""
+        from . import runner
+        doc, obj = self.doc, self.obj
+        doc.openTransaction("MesoPack: set the mix")
+        try:
+            runner.record("import FreeCAD")
+            runner.record(f"obj = {runner.obj_ref(obj)}")
+            runner.record(f"obj.Proxy.set_mix(obj, {mix_to_source(self.validation.mix.to_dict())})")
+        except Exception as e:  # noqa: BLE001
+            doc.abortTransaction()
+            FreeCAD.Console.PrintError(f"MesoPack: {runner.one_line(e)}\n")
+            return False
+        doc.commitTransaction()
+        doc.recompute()
+        self.invalid_note = ""
+        return True
 
     def _has_result(self):
         return bool(getattr(self.obj, "Packing", "")) if self.obj is not None else False
@@ -1151,6 +1225,7 @@ class MesostructureTaskPanel:
                 raise
             return False
         self.running = False
+        self.invalid_note = ""
         self._set_editable(True)
         self._ran_values = mix_d
         self.progress.setValue(1000)
@@ -1193,7 +1268,7 @@ class MesostructureTaskPanel:
         try:
             from freecad.mesopack.core import Mesostructure, mix_from_dict
             meso = Mesostructure.from_json(text)
-            mix = mix_from_dict(self.obj.Proxy.get_mix(self.obj))
+            mix = mix_from_dict(self._packed_mix() or self.obj.Proxy.get_mix(self.obj))
             self.result = self.results.show_result(mix, meso)
             self._set_results_visible(True)
         except Exception as e:  # noqa: BLE001

@@ -117,10 +117,19 @@ class ViewProviderOutput(_ViewProviderBase):
         return ""
 
 
+def _on_recompute(kind, obj, info):
+    """A Mesostructure's recompute in the GUI with an invalid or changed mix: see :func:`.runner.on_recompute`."""
+    from . import runner
+    return runner.on_recompute(kind, obj, info)
+
+
 def register():
-    """Make these the view providers of MesoPack's objects (done when this module is imported)."""
+    """Make these the view providers of MesoPack's objects (done when this module is imported), and let a
+    recompute in the GUI hand a re-pack to the runner (:func:`.runner.on_recompute`) instead of packing there."""
     _objects.register_view_provider(_objects.TYPE, ViewProviderMesostructure)
     _objects.register_view_provider(_objects.OUTPUT_TYPE, ViewProviderOutput)
+    if hasattr(_objects, "register_gui_handler"):
+        _objects.register_gui_handler(_on_recompute)
 
 
 register()

@@ -21,7 +21,12 @@ the view providers moved there, which name them by this module (``ViewProviderMe
 solids) is done before the document is touched; an error or a cancel there leaves the document as it was, and
 the step that writes the results is undone (transaction aborted, new objects removed) if it fails.
 A recompute (``execute``) re-packs only when the mix differs from the one the stored packing was made with
-(``PackedMix``); otherwise it rebuilds the solids from ``Packing``, so a reopened document never re-packs.
+(``PackedMix``); otherwise it rebuilds the solids from ``Packing`` (nothing when the outputs were built from it),
+so a reopened document never re-packs. With the GUI up it never packs itself: the GUI's handler
+(:func:`register_gui_handler`) re-packs a small structure through its runner (progress, Cancel) and leaves a
+large one marked "Re-pack needed" (``Status``). ``run(obj, mix=...)`` sets a new mix in the same transaction as
+its packing (one undo step). Mix properties are validated when set (``onChanged``): an invalid value is reported
+in one line and ``MixJSON`` keeps the last valid mix.
 """
 
 from __future__ import annotations
@@ -32,7 +37,8 @@ import time
 import FreeCAD
 
 __all__ = ["make_mesostructure", "MesostructureProxy", "OutputProxy", "is_mesostructure", "outputs", "source_of",
-           "register_view_provider", "TYPE", "OUTPUT_TYPE", "PROXY_VERSION"]
+           "register_view_provider", "register_gui_handler", "MIX_PROPERTIES", "TYPE", "OUTPUT_TYPE",
+           "PROXY_VERSION"]
 
 TYPE = "Mesostructure"
 OUTPUT_TYPE = "MesostructureOutput"
@@ -117,6 +123,8 @@ class MesostructureProxy:
              "Aggregate solids (periodic images and trimmed pieces counted)", 1)
         _add(obj, "App::PropertyFloat", "AchievedFraction", "Result", "Aggregate volume fraction reached", 1)
         _add(obj, "App::PropertyFloat", "BuildTime", "Result", "Time to build the solids, s", 1)
+        _add(obj, "App::PropertyString", "Status", "Result",
+             "Up to date | Re-pack needed: ... | Invalid mix: ... (what the last change or recompute found)", 1)
         _add(obj, "App::PropertyLinkList", "Group", "Result", "Output objects", 1)
         _add(obj, "App::PropertyInteger", "ProxyVersion", "Base", "MesoPack object version", 2)
         obj.ProxyVersion = PROXY_VERSION
@@ -126,8 +134,18 @@ class MesostructureProxy:
         self._add_properties(obj)  # adds properties introduced by newer versions (migration)
 
     # ------------------------------------------------------------------ mix <-> properties
-    def get_mix(self, obj):
-        """The canonical mix dict from the properties."""
+    def _mix_from_properties(self, obj):
+        """(mix dict from the properties, one-line error or ""). The dict is canonical when there is no error;
+        a property that is not valid JSON is handed back as its raw text."""
+        from ..core import mix_from_dict
+        parsed, bad = {}, []
+        for prop, empty in (("Grading", {}), ("Shapes", [])):
+            text = getattr(obj, prop)
+            try:
+                parsed[prop] = json.loads(text) if text else empty
+            except ValueError as e:
+                parsed[prop] = text
+                bad.append(f"'{prop}' is not valid JSON ({e})")
         d = {
             "specimen": {"size": [_q(obj.Length), _q(obj.Width), _q(obj.Height)],
                          "origin": [float(obj.Origin.x), float(obj.Origin.y), float(obj.Origin.z)],
@@ -135,33 +153,65 @@ class MesostructureProxy:
             "packing": {"volume_fraction": float(obj.VolumeFraction), "min_gap": _q(obj.MinGap),
                         "wall_gap": _q(obj.WallGap), "n_max": int(obj.NMax), "dislocation": bool(obj.Dislocation),
                         "densify": bool(obj.Densify), "seed": int(obj.Seed), "max_time": float(obj.MaxTime)},
-            "grading": json.loads(obj.Grading) if obj.Grading else {},
-            "shapes": json.loads(obj.Shapes) if obj.Shapes else [],
+            "grading": parsed["Grading"],
+            "shapes": parsed["Shapes"],
         }
         if obj.MixName:
             d["name"] = str(obj.MixName)
         if obj.Description:
             d["description"] = str(obj.Description)
-        from ..core import mix_from_dict
+        if bad:
+            return d, "; ".join(bad)
         try:
             d = mix_from_dict(d).to_dict()
-        except Exception:  # an invalid edit in the property editor: hand back what is there
-            return d
+        except Exception as e:  # noqa: BLE001 - an invalid edit in the property editor: hand back what is there
+            return d, _one_line(e)
         # the document stores floats with 16 digits: when the properties still say what the last set_mix said,
         # hand back its exact numbers
-        try:
-            stored = json.loads(obj.MixJSON) if obj.MixJSON else None
-        except ValueError:
-            stored = None
+        stored = self.last_valid_mix(obj)
         if stored is not None and _close(d, stored):
-            return stored
-        return d
+            return stored, ""
+        return d, ""
+
+    def get_mix(self, obj):
+        """The canonical mix dict from the properties (when they are not a valid mix: what they hold, a property
+        that is not valid JSON as its text; :meth:`check_mix` says what is wrong)."""
+        return self._mix_from_properties(obj)[0]
+
+    def check_mix(self, obj):
+        """``(mix dict, "")`` when the properties form a valid mix, else ``(None, one-line reason)``."""
+        d, err = self._mix_from_properties(obj)
+        return (None, err) if err else (d, "")
+
+    def last_valid_mix(self, obj):
+        """The last valid mix (``MixJSON``: kept when a property is set to something invalid), or None."""
+        try:
+            d = json.loads(obj.MixJSON) if getattr(obj, "MixJSON", "") else None
+        except ValueError:
+            return None
+        return d if isinstance(d, dict) else None
+
+    @staticmethod
+    def estimate_inclusions(mix):
+        """About how many inclusions a packing of ``mix`` (a Mix or a mix dict) holds (from the targets)."""
+        from ..core import Mix, mix_from_dict
+        m = mix if isinstance(mix, Mix) else mix_from_dict(mix)
+        return int(round(sum(n for n, _c, _p in m.estimated_counts())))
 
     def set_mix(self, obj, mix):
         """Validate ``mix`` (a Mix or a mix dict) with ``mix_from_dict``, set the properties, mark for recompute."""
         from ..core import Mix, mix_from_dict
         m = mix if isinstance(mix, Mix) else mix_from_dict(mix)
         d = m.to_dict()
+        self._setting = True  # onChanged: no validation of the half-set mix
+        try:
+            self._set_mix_properties(obj, d)
+        finally:
+            self._setting = False
+        obj.touch()
+        return d
+
+    def _set_mix_properties(self, obj, d):
         obj.MixName = d.get("name", "")
         obj.Description = d.get("description", "")
         sp, pk = d["specimen"], d["packing"]
@@ -179,8 +229,8 @@ class MesostructureProxy:
         obj.Grading = json.dumps(d["grading"], sort_keys=True)
         obj.Shapes = json.dumps(d["shapes"], sort_keys=True)
         obj.MixJSON = json.dumps(d, sort_keys=True)
-        obj.touch()
-        return d
+        if "Status" in obj.PropertiesList:
+            obj.Status = STATUS_OK if obj.Packing and not self.is_stale(obj) else _stale_status(obj, d)
 
     # ------------------------------------------------------------------ results
     def mesostructure(self, obj):
@@ -215,9 +265,10 @@ class MesostructureProxy:
             return True
 
     # ------------------------------------------------------------------ the work
-    def compute(self, obj, progress=None, cancel=None, repack=True, meso=None):
+    def compute(self, obj, progress=None, cancel=None, repack=True, meso=None, mix=None):
         """Pack (unless ``meso`` is given or ``repack`` is False and the packing is current) and build the solids.
-        Touches nothing in the document. Returns (mesostructure, packing JSON, stats dict, MesoGeometry)."""
+        ``mix`` (a mix dict) is packed instead of the properties' mix. Touches nothing in the document.
+        Returns (mesostructure, packing JSON, stats dict, MesoGeometry)."""
         from ..core import Mesostructure, mix_from_dict, pack
         from ..geometry import build_geometry
 
@@ -226,12 +277,13 @@ class MesostructureProxy:
                 return None
             return lambda done, msg="": progress(lo + (hi - lo) * max(0.0, min(1.0, float(done))), msg)
 
+        mix_d = mix if mix is not None else self.get_mix(obj)
         stats = json.loads(obj.Stats) if obj.Stats else {}
-        if meso is None and (repack or self.is_stale(obj)):
-            mix = mix_from_dict(self.get_mix(obj))
+        if meso is None and (repack or mix is not None or self.is_stale(obj)):
+            m = mix_from_dict(mix_d)
             if progress:
                 progress(0.0, "packing")
-            res = pack(mix, seed=int(obj.Seed), progress=sub(0.0, 0.7), cancel=cancel)
+            res = pack(m, seed=int(m.seed), progress=sub(0.0, 0.7), cancel=cancel)
             meso = res.meso
             stats = _jsonable(res.stats)
             stats["ok"] = bool(res.ok)
@@ -240,7 +292,7 @@ class MesostructureProxy:
         elif not isinstance(meso, Mesostructure):
             raise TypeError("meso must be a Mesostructure")
         if "mix" not in meso.extra:
-            meso.extra["mix"] = self.get_mix(obj)
+            meso.extra["mix"] = mix_d
         text = meso.to_json()
         t = time.perf_counter()
         geo = build_geometry(meso, progress=sub(0.7 if repack else 0.0, 0.95), cancel=cancel)
@@ -256,28 +308,42 @@ class MesostructureProxy:
         obj.NumberOfAggregates = len(geo.aggregates)
         obj.AchievedFraction = float(meso.volume_fraction())
         obj.BuildTime = float(geo.timings.get("total", 0.0))
+        if "Status" in obj.PropertiesList:
+            obj.Status = STATUS_OK
         self._geometry = (hash(obj.Packing), geo)
         return _update_outputs(obj, geo)
 
-    def run(self, obj, progress=None, cancel=None, meso=None):
+    def run(self, obj, progress=None, cancel=None, meso=None, mix=None):
         """Pack and build in one transaction. On error or cancel the document is left as it was and the exception
         propagates (``PackCancelled`` on cancel). With ``meso`` (a core Mesostructure) it builds that packing
-        instead of packing."""
+        instead of packing. With ``mix`` (a Mix or a mix dict) it packs that mix and sets it (``set_mix``) in the
+        same transaction as the result, so one Undo brings back the previous mix and its packing."""
+        from ..core import Mix, MixError, mix_from_dict
         doc = obj.Document
-        meso, text, stats, geo = self.compute(obj, progress=progress, cancel=cancel, meso=meso)
-        if meso.extra.get("mix") and meso.extra["mix"] != self.get_mix(obj):
+        if mix is not None:
+            mix_d = (mix if isinstance(mix, Mix) else mix_from_dict(mix)).to_dict()
+        else:
+            mix_d, err = self.check_mix(obj)
+            if err:
+                raise MixError(f"{obj.Label}: {err}")
+        meso, text, stats, geo = self.compute(obj, progress=progress, cancel=cancel, meso=meso,
+                                              mix=mix_d if mix is not None else None)
+        if meso.extra.get("mix") and meso.extra["mix"] != mix_d:
             packed_mix = None  # a foreign packing: it was not made with this object's mix
         else:
-            packed_mix = self.get_mix(obj)
+            packed_mix = mix_d
         before = {o.Name for o in doc.Objects}
         saved = {p: getattr(obj, p) for p in ("Packing", "PackedMix", "Stats", "NumberOfInclusions",
-                                               "NumberOfAggregates", "AchievedFraction", "BuildTime")}
+                                               "NumberOfAggregates", "AchievedFraction", "BuildTime", "Status")
+                 + MIX_PROPERTIES + ("MixJSON",) if p in obj.PropertiesList}
         saved_group = list(obj.Group)
         saved_shapes = {o.Name: o.Shape for o in saved_group if hasattr(o, "Shape")}  # handles, not copies
         doc.openTransaction("MesoPack: pack and build")
         try:
             if progress:
                 progress(0.96, "writing the document objects")
+            if mix is not None and mix_d != self.get_mix(obj):
+                self.set_mix(obj, mix_d)
             stale = self.apply(obj, meso, text, stats, geo, packed_mix)
             doc.recompute()
             bad = [o.Name for o in obj.Group if "Invalid" in o.State or "Error" in o.State]
@@ -287,11 +353,16 @@ class MesostructureProxy:
             doc.abortTransaction()
             # without undo (headless documents may have it off) restore by hand
             remove_new_objects(doc, before)
-            for p, v in saved.items():
-                try:
-                    setattr(obj, p, v)
-                except Exception:  # noqa: BLE001
-                    pass
+            self._setting = True
+            try:
+                for p, v in saved.items():
+                    try:
+                        if getattr(obj, p) != v:
+                            setattr(obj, p, v)
+                    except Exception:  # noqa: BLE001
+                        pass
+            finally:
+                self._setting = False
             try:
                 obj.Group = [o for o in saved_group if o.Name in {x.Name for x in doc.Objects}]
                 for o in obj.Group:
@@ -312,22 +383,117 @@ class MesostructureProxy:
             progress(1.0, f"{len(meso)} inclusions, {len(geo.aggregates)} aggregate solids")
         return obj
 
+    def outputs_current(self, obj):
+        """True when every output exists with a shape built from the stored packing (nothing to rebuild)."""
+        pid = packing_id(obj)
+        group = list(obj.Group)
+        out = outputs(obj)
+        if not group or out["matrix"] is None or out["fem"] is None or not out["aggregates"]:
+            return False
+        return all(getattr(o, "PackingId", "") == pid and not o.Shape.isNull() for o in group
+                   if getattr(o, "Role", ""))
+
     def execute(self, obj):
-        """Recompute: re-pack only when the mix changed since the stored packing, else rebuild from it."""
+        """Recompute: re-pack only when the mix changed since the stored packing, else rebuild from it.
+
+        An invalid mix (a property set to something that is not a valid mix) builds nothing; headless it raises
+        ``MixError`` (the object is marked invalid). With the GUI up a registered handler
+        (:func:`register_gui_handler`) decides instead, without a traceback: it reports an invalid mix in one
+        line, and for a mix that changed it may leave the re-pack to a run with progress and Cancel (so a
+        recompute from the property editor never blocks the GUI on a large packing)."""
         if not obj.Packing and not obj.Grading:
             return
+        d, err = self.check_mix(obj)
+        handler = _gui_handler()
+        if err:
+            msg = (f"{obj.Label}: {err}; nothing was rebuilt, the last valid mix is kept (MixJSON): fix the "
+                   f"property, undo, or edit the mix in the task panel")
+            _set_status(obj, "Invalid mix: " + err)
+            if handler is not None:
+                handler("invalid", obj, msg)
+                return
+            from ..core import MixError
+            raise MixError(msg)
         if self.is_stale(obj):
+            if handler is not None:
+                status = handler("stale", obj, self.estimate_inclusions(d))
+                if status:
+                    _set_status(obj, status)
+                    return
             meso, text, stats, geo = self.compute(obj, repack=True)
             for o in self.apply(obj, meso, text, stats, geo):
                 obj.Document.removeObject(o.Name)
         else:
+            _set_status(obj, STATUS_OK)
+            if self.outputs_current(obj):
+                return  # (after an undo: the outputs' shapes came back with the packing)
             geo = self.geometry(obj)
             if geo is None:
                 return
             _update_outputs(obj, geo, create=False)
 
     def onChanged(self, obj, prop):  # noqa: N802 - FreeCAD API
-        pass
+        """A mix property was set (property editor, script): validate the mix; a valid one becomes ``MixJSON``
+        (the last valid mix), an invalid one is reported in one line and in ``Status`` and ``MixJSON`` stays."""
+        if prop not in MIX_PROPERTIES or getattr(self, "_setting", False):
+            return
+        doc = getattr(obj, "Document", None)
+        if doc is None or getattr(doc, "Restoring", False) or getattr(doc, "Transacting", False):
+            return  # (an undo/redo brings back MixJSON and Status with the property)
+        if "Status" not in obj.PropertiesList or not getattr(obj, "MixJSON", ""):
+            return  # still being made or migrated
+        try:
+            d, err = self.check_mix(obj)
+            if err:
+                status = "Invalid mix: " + err
+                if obj.Status != status:
+                    where = obj.Label if f"'{prop}'" in err else f"{obj.Label}.{prop}"
+                    FreeCAD.Console.PrintError(f"MesoPack: {where}: {err}; the last valid mix is kept (MixJSON)\n")
+                obj.Status = status
+                return
+            text = json.dumps(d, sort_keys=True)
+            if text != obj.MixJSON:
+                obj.MixJSON = text
+            status = STATUS_OK if obj.Packing and not self.is_stale(obj) else _stale_status(obj, d)
+            if obj.Status != status:
+                obj.Status = status
+        except Exception as e:  # noqa: BLE001 - never a traceback from a property change
+            FreeCAD.Console.PrintError(f"MesoPack: {obj.Label}.{prop}: {_one_line(e)}\n")
+
+
+#: the properties that make up the mix (validated when set)
+MIX_PROPERTIES = ("MixName", "Description", "Length", "Width", "Height", "Origin", "Boundary", "VolumeFraction",
+                  "MinGap", "WallGap", "NMax", "Seed", "Dislocation", "Densify", "MaxTime", "Grading", "Shapes")
+
+STATUS_OK = "Up to date"
+
+#: set by the GUI layer (:func:`register_gui_handler`): ``handler(kind, obj, info)``
+_GUI_HANDLER = []
+
+
+def register_gui_handler(handler):
+    """With the GUI up, ``execute`` calls ``handler("invalid", obj, message)`` for an invalid mix (instead of
+    raising) and ``handler("stale", obj, estimated_inclusions)`` when the mix changed since the packing: a
+    non-empty string returned is the new ``Status`` and nothing is packed; "" or None packs as headless."""
+    _GUI_HANDLER[:] = [handler] if handler is not None else []
+
+
+def _gui_handler():
+    return _GUI_HANDLER[0] if FreeCAD.GuiUp and _GUI_HANDLER else None
+
+
+def _set_status(obj, text):
+    if "Status" in obj.PropertiesList and obj.Status != text:
+        obj.Status = text
+
+
+def _stale_status(obj, d=None):
+    return "Re-pack needed: the mix changed since the packing" if obj.Packing else "Not packed yet"
+
+
+def _one_line(e):
+    s = str(e).strip().splitlines()
+    return s[0] if s else type(e).__name__
 
 
 def remove_new_objects(doc, before):
