@@ -709,6 +709,20 @@ def _report_since(n):
     return report_text()[n:]
 
 
+def frozen_3d_views():
+    """The 3D views whose repaints are off (runner.FrozenViews turns them off while a run writes its results)."""
+    area = main_window().findChild(QtWidgets.QMdiArea)
+    subs = list(area.subWindowList()) if area is not None else []
+    KEEP.extend([area] + subs)  # (dropping a parent's wrapper marks the wrappers found through it deleted)
+    out = []
+    for sub in subs:
+        w = sub.widget()
+        KEEP.append(w)
+        if w is not None and w.metaObject().className() == "Gui::View3DInventor" and not w.updatesEnabled():
+            out.append(sub.windowTitle())
+    return out
+
+
 def test_property_recompute_keeps_events_flowing():
     doc_name, obj_name, _mix = STATE["fuller"]
     doc = FreeCAD.getDocument(doc_name)
@@ -767,6 +781,12 @@ def test_property_recompute_keeps_events_flowing():
         f"{gaps.largest():.3f} s; undo {list(doc.UndoNames)[:3]}")
     STATE["repack_gap"] = gaps.largest()
     check(seen, "Re-pack reported no progress")
+    check(any(str(m).startswith("writing the document objects: ") for _d, m in seen),
+          f"no progress while the objects are written: {seen[-6:]}")
+    check(not frozen_3d_views(), f"3D views left frozen after the run: {frozen_3d_views()}")
+    # (timing-sensitive on a loaded machine: the largest gap here was 0.31-0.38 s, 0.93-0.99 s before the
+    # objects were written with progress and frozen views)
+    check(gaps.largest() < 0.5, f"event gap {gaps.largest():.3f} s during Re-pack (60 mm Fuller mix)")
     check(obj.Packing != packing and not proxy.is_stale(obj), "Re-pack did not pack the new mix")
     check(obj.Status == "Up to date", f"Status {obj.Status!r}")
     check(list(doc.UndoNames)[:2] == ["MesoPack: pack and build", "Edit VolumeFraction"],

@@ -72,13 +72,15 @@ def run_recorded(obj, progress=None, cancel=None, mix=None, mix_source=None):
     if mix is not None and mix == proxy.get_mix(obj) and not proxy.check_mix(obj)[1]:
         mix = None
     BUSY.add(key)
+    views = FrozenViews()
     try:
         if mix is not None:
-            proxy.run(obj, progress=progress, cancel=cancel, mix=mix)
+            proxy.run(obj, progress=views.wrap(progress), cancel=cancel, mix=mix)
         else:
-            proxy.run(obj, progress=progress, cancel=cancel)
+            proxy.run(obj, progress=views.wrap(progress), cancel=cancel)
     finally:
         BUSY.discard(key)
+        views.thaw()
     record("import FreeCAD")
     record(f"obj = {obj_ref(obj)}")
     if mix is not None:
@@ -86,6 +88,58 @@ def run_recorded(obj, progress=None, cancel=None, mix=None, mix_source=None):
             mix_source = repr(mix)
         record_done(obj, f"obj.Proxy.set_mix(obj, {mix_source})", ["set_mix"])
     record_done(obj, "obj.Proxy.run(obj)", ["run", "set_mix"])
+
+
+class FrozenViews:
+    """The 3D views are not repainted while a run writes its results into the document.
+
+    The progress callbacks process events between the outputs (so the event loop keeps running); without this,
+    each of them would repaint the whole scene (on Example 5.1, 1.8 M triangles: 1-2 s a frame), once per output.
+    ``wrap(progress)`` freezes the views at the first "writing the document objects" message; ``thaw()`` (always
+    called, also on error or cancel) lets them repaint once."""
+
+    WRITING = "writing the document objects"
+
+    def __init__(self):
+        self.frozen = []
+        self._keep = ()
+
+    def wrap(self, progress):
+        if progress is None:
+            return None
+
+        def wrapped(done, message=""):
+            if not self.frozen and str(message).startswith(self.WRITING):
+                self.freeze()
+            progress(done, message)
+        return wrapped
+
+    def freeze(self):
+        # only the MDI area and its sub-windows get Python wrappers (a findChildren over every widget would make
+        # shiboken wrappers for all of them, and dropping those marks live wrappers of the task panel as deleted)
+        from .qt import QtWidgets
+        try:
+            # (the wrappers of the parents are kept too: dropping one marks the wrappers found through it deleted)
+            area = Gui.getMainWindow().findChild(QtWidgets.QMdiArea)
+            subs = list(area.subWindowList()) if area is not None else []
+            self._keep = (area, subs)
+            for sub in subs:
+                w = sub.widget()
+                if w is not None and w.metaObject().className() == "Gui::View3DInventor" and w.updatesEnabled():
+                    w.setUpdatesEnabled(False)
+                    self.frozen.append(w)
+        except Exception as e:  # noqa: BLE001 - never let the view break a run
+            FreeCAD.Console.PrintLog(f"MesoPack: views not frozen: {e}\n")
+
+    def thaw(self):
+        for w in self.frozen:
+            try:
+                w.setUpdatesEnabled(True)
+                w.update()
+            except RuntimeError as e:  # (the view was closed meanwhile)
+                FreeCAD.Console.PrintLog(f"MesoPack: view not thawed: {e}\n")
+        self.frozen = []
+        self._keep = ()
 
 
 # ------------------------------------------------------------------------------------------------------------

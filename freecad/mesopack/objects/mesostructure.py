@@ -299,8 +299,9 @@ class MesostructureProxy:
         geo.timings["build_call"] = time.perf_counter() - t
         return meso, text, stats, geo
 
-    def apply(self, obj, meso, text, stats, geo, packed_mix=None):
-        """Write a computed result into the document (properties and output objects)."""
+    def apply(self, obj, meso, text, stats, geo, packed_mix=None, progress=None):
+        """Write a computed result into the document (properties and output objects). ``progress(done, message)``
+        (``done`` in [0, 1]) is called before each output is written (the GUI keeps its events flowing there)."""
         obj.Packing = text
         obj.PackedMix = json.dumps(packed_mix if packed_mix is not None else self.get_mix(obj), sort_keys=True)
         obj.Stats = json.dumps(stats, sort_keys=True)
@@ -311,7 +312,7 @@ class MesostructureProxy:
         if "Status" in obj.PropertiesList:
             obj.Status = STATUS_OK
         self._geometry = (hash(obj.Packing), geo)
-        return _update_outputs(obj, geo)
+        return _update_outputs(obj, geo, progress=progress, meso=meso)
 
     def run(self, obj, progress=None, cancel=None, meso=None, mix=None):
         """Pack and build in one transaction. On error or cancel the document is left as it was and the exception
@@ -344,8 +345,16 @@ class MesostructureProxy:
                 progress(0.96, "writing the document objects")
             if mix is not None and mix_d != self.get_mix(obj):
                 self.set_mix(obj, mix_d)
-            stale = self.apply(obj, meso, text, stats, geo, packed_mix)
+            sub = None
+            if progress:
+                def sub(done, msg=""):
+                    progress(0.96 + 0.035 * max(0.0, min(1.0, float(done))), msg)
+            stale = self.apply(obj, meso, text, stats, geo, packed_mix, progress=sub)
+            if progress:
+                progress(0.996, "writing the document objects: drawing, recompute")
             doc.recompute()
+            if progress:
+                progress(0.998, "writing the document objects: checking")
             bad = [o.Name for o in obj.Group if "Invalid" in o.State or "Error" in o.State]
             if "Invalid" in obj.State or bad:
                 raise RuntimeError("recompute failed for " + ", ".join([obj.Name] * ("Invalid" in obj.State) + bad))
@@ -378,6 +387,8 @@ class MesostructureProxy:
                 doc.removeObject(o.Name)
             except Exception:  # noqa: BLE001
                 pass
+        if progress:
+            progress(0.999, "writing the document objects: undo step")
         doc.commitTransaction()
         if progress:
             progress(1.0, f"{len(meso)} inclusions, {len(geo.aggregates)} aggregate solids")
@@ -622,15 +633,20 @@ def _make_output(doc, obj, role, sieve=None):
     return o
 
 
-def _update_outputs(obj, geo, create=True):
+def _update_outputs(obj, geo, create=True, progress=None, meso=None):
     """Make the outputs match ``geo``: set their shapes, add missing ones; returns the outputs of classes that
-    are gone (taken out of the Group; the caller removes them)."""
+    are gone (taken out of the Group; the caller removes them). ``progress(done, message)`` is called before each
+    output (``meso``: the packing, when the caller has it, so it is not parsed again)."""
     doc = obj.Document
     have = outputs(obj)
     group = list(obj.Group)
     wanted = [("matrix", None)] + [("aggregate", c) for c in geo.classes()] + [("fem", None)]
     keep = []
-    for role, sieve in wanted:
+    new_id = packing_id(obj)
+    for k, (role, sieve) in enumerate(wanted):
+        if progress is not None:
+            what = {"matrix": "the matrix", "fem": "the FEM compound"}.get(role) or f"aggregates D={sieve:g} mm"
+            progress(k / len(wanted), f"writing the document objects: {what}")
         o = have["aggregates"].get(float(sieve)) if role == "aggregate" else have[role]
         if o is None:
             if not create:
@@ -639,7 +655,6 @@ def _update_outputs(obj, geo, create=True):
             group.append(o)
         shape = _output_shape(geo, role, sieve)
         old_id = getattr(o, "PackingId", "")
-        new_id = packing_id(obj)
         # FreeCAD 1.x re-maps the element names of every shape assigned, which marks the references of the FEM
         # objects to it missing ("?Solid2"): assign only a shape that really changed. A shape built from the
         # packing it was built from before (a recompute, a reopened document) is the same geometry: kept.
@@ -650,8 +665,10 @@ def _update_outputs(obj, geo, create=True):
         if changed:
             o.Shape = shape
         if role == "fem" and (changed or not getattr(o, "Boundaries", None)):
-            _set_boundaries(obj, o)
-        o.Count = len(o.Shape.Solids)
+            if progress is not None:
+                progress((k + 0.5) / len(wanted), "writing the document objects: naming the box faces")
+            _set_boundaries(obj, o, meso)
+        o.Count = len(shape.Solids) if changed else len(o.Shape.Solids)
         if "PackingId" not in o.PropertiesList:
             _add(o, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
         o.PackingId = new_id
@@ -670,13 +687,13 @@ def is_mesostructure(obj):
     return getattr(getattr(obj, "Proxy", None), "Type", None) == TYPE
 
 
-def _set_boundaries(meso_obj, fem_obj):
+def _set_boundaries(meso_obj, fem_obj, meso=None):
     """Name the box faces and corners of the FEM compound (property ``Boundaries``: x0..z1 -> "Face3,Face8",
     c000..c111 -> "Vertex5"), for constraints and mesh groups."""
     from ..geometry import boundary_names
     _add(fem_obj, "App::PropertyMap", "Boundaries", "Base",
          "Box faces (x0, x1, y0, y1, z0, z1) and corners (c000..c111) of the compound: their element names", 1)
-    m = meso_obj.Proxy.mesostructure(meso_obj)
+    m = meso if meso is not None else meso_obj.Proxy.mesostructure(meso_obj)
     if m is None:
         return
     names = boundary_names(fem_obj.Shape, m.origin, m.size)
