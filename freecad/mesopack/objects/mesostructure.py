@@ -662,8 +662,16 @@ def _update_outputs(obj, geo, create=True, progress=None, meso=None):
             changed = not o.Shape.isSame(shape)
         else:
             changed = old_id != new_id
+        detached = []
+        if changed and role == "fem" and old_id:
+            detached = detach_role_references(o)
         if changed:
-            o.Shape = shape
+            try:
+                o.Shape = shape
+            except BaseException:
+                for d, refs in detached:
+                    d.References = refs
+                raise
         if role == "fem" and (changed or not getattr(o, "Boundaries", None)):
             if progress is not None:
                 progress((k + 0.5) / len(wanted), "writing the document objects: naming the box faces")
@@ -674,7 +682,7 @@ def _update_outputs(obj, geo, create=True, progress=None, meso=None):
         o.PackingId = new_id
         o.purgeTouched()
         if role == "fem" and old_id and old_id != o.PackingId:
-            follow_fem_compound(o)
+            follow_fem_compound(o, detached)
         keep.append(o)
     stale = []
     if create:
@@ -720,16 +728,37 @@ def _ref_names(role, n_solids):
     return None
 
 
-def follow_fem_compound(fem_obj):
+def detach_role_references(fem_obj):
+    """Before the FEM compound ``fem_obj`` gets a new shape: take the references of MesoPack's mesh groups and
+    materials (``MesoPackRole``) to it off; :func:`follow_fem_compound` sets them again (pass it what this
+    returns). FreeCAD 1.x updates every element reference to a shape that is replaced: with 216 aggregates the
+    assignment took 8.4 s with the references on, 0.03 s without (and 0.17 s to set them again).
+
+    Returns [(object, its references before)]."""
+    detached = []
+    for o in list(dict.fromkeys(fem_obj.InList)):
+        if getattr(o, "MesoPackRole", "") not in ("matrix", "aggregates"):
+            continue
+        refs = list(getattr(o, "References", None) or [])
+        others = [r for r in refs if r[0] != fem_obj]
+        if len(others) != len(refs):
+            o.References = others
+            detached.append((o, refs))
+    return detached
+
+
+def follow_fem_compound(fem_obj, detached=()):
     """After the FEM compound ``fem_obj`` got a new shape: point the references of every object with a
-    ``MesoPackRole`` (MesoPack's mesh groups and materials) to the solids of the new compound, empty the meshes
-    of the Gmsh mesh objects that mesh it (they need a remesh: their mesh is of the old geometry), and warn,
-    naming them, about other objects whose references name solids the new compound does not have.
+    ``MesoPackRole`` (MesoPack's mesh groups and materials) to the solids of the new compound (also those
+    :func:`detach_role_references` took off: ``detached``), empty the meshes of the Gmsh mesh objects that mesh
+    it (they need a remesh: their mesh is of the old geometry), and warn, naming them, about other objects whose
+    references name solids the new compound does not have.
 
     Returns {"updated": [names], "emptied": [names], "stale": [names]}."""
     n = len(fem_obj.Shape.Solids)
     out = {"updated": [], "emptied": [], "stale": []}
-    for o in list(fem_obj.InList):
+    detached_objs = [o for o, _refs in detached]
+    for o in list(dict.fromkeys(list(fem_obj.InList) + detached_objs)):
         if o.isDerivedFrom("Fem::FemMeshObject"):
             try:
                 o.FemMesh = type(o.FemMesh)()
@@ -740,8 +769,9 @@ def follow_fem_compound(fem_obj):
             except Exception as e:  # noqa: BLE001
                 FreeCAD.Console.PrintWarning(f"MesoPack: could not empty the mesh of {o.Label}: {e}\n")
         refs = getattr(o, "References", None)
-        if not refs:
+        if not refs and o not in detached_objs:
             continue
+        refs = list(refs or [])
         role = getattr(o, "MesoPackRole", "")
         names = _ref_names(role, n)
         if names is not None:
