@@ -756,7 +756,7 @@ def test_property_recompute_keeps_events_flowing():
     check(obj.Packing == packing, "the recompute re-packed in the GUI thread")
     check(obj.Status.startswith("Re-pack needed"), f"Status {obj.Status!r}")
     check("Touched" in obj.State, f"the object does not stay marked: {obj.State}")
-    check("did not re-pack" in text and "Re-pack" in text, f"no message in the report view: {text[-300:]!r}")
+    check("did not pack" in text and "Re-pack" in text, f"no message in the report view: {text[-300:]!r}")
     check("Traceback" not in text, "traceback in the report view")
     check(gaps.largest() < 0.5, f"event gap {gaps.largest():.3f} s during a property recompute")
     check(list(doc.UndoNames)[:1] == ["Edit VolumeFraction"] and len(doc.UndoNames) == len(undo0) + 1,
@@ -825,6 +825,26 @@ def test_property_recompute_keeps_events_flowing():
     check(obj.Status == "Up to date", f"Status {obj.Status!r}")
     check(list(doc.UndoNames)[:2] == ["MesoPack: pack and build", "Edit VolumeFraction"],
           f"undo steps {list(doc.UndoNames)[:3]}")
+    STATE["fuller"] = (doc_name, obj_name, proxy.get_mix(obj))
+    # 4. the automatic re-pack cancelled: the document as it was, the object still marked
+    packing, n_undo = obj.Packing, len(doc.UndoNames)
+    params.SetInt("AutoRepackMaxInclusions", 1000)
+    commands.run_with_progress.hook = lambda done, msg, state: state.update(cancel=True)
+    try:
+        _set_property_recorded(obj, "VolumeFraction", repr(round(vf0 - 0.01, 6)))
+        Gui.doCommand(f"FreeCAD.getDocument({doc.Name!r}).recompute()")
+        finished = pump_until(lambda: "did not finish" in obj.Status, 60)
+    finally:
+        commands.run_with_progress.hook = None
+        params.RemInt("AutoRepackMaxInclusions")
+    pump(5)
+    log(f"automatic re-pack cancelled: Status {obj.Status!r}, state {obj.State}, undo {list(doc.UndoNames)[:2]}")
+    check(finished and obj.Packing == packing and "Touched" in obj.State, f"after Cancel: {obj.Status!r}")
+    check(len(doc.UndoNames) == n_undo + 1, f"undo steps after Cancel {list(doc.UndoNames)[:3]}")
+    _set_property_recorded(obj, "VolumeFraction", repr(vf0))  # back to the mix of the packing: up to date
+    Gui.doCommand(f"FreeCAD.getDocument({doc.Name!r}).recompute()")
+    pump(5)
+    check(obj.Packing == packing and obj.Status == "Up to date", f"back to the packed mix: {obj.Status!r}")
     STATE["fuller"] = (doc_name, obj_name, proxy.get_mix(obj))
     Gui.Selection.clearSelection()
     # (timing-sensitive on a loaded machine: the largest gap of the whole Re-pack was 0.31-0.53 s, 0.93-0.99 s

@@ -207,20 +207,21 @@ def on_recompute(kind, obj, info):
         return "Re-packing..."
     limit = auto_repack_limit()
     _keep_touched(key)
+    what = f"the mix of {obj.Label} changed" if obj.Packing else f"{obj.Label} is not packed yet"
     if n <= limit and not _dialog_open():
         if key not in _PENDING:
             _PENDING.add(key)
             from .qt import QtCore
             QtCore.QTimer.singleShot(0, lambda: _auto_repack(key))
             FreeCAD.Console.PrintMessage(
-                f"MesoPack: the mix of {obj.Label} changed (about {n:,} inclusions): re-packing it with progress "
-                f"and Cancel (one undo step)\n")
+                f"MesoPack: {what} (about {n:,} inclusions): re-packing it with progress and Cancel (one undo "
+                f"step)\n")
         return "Re-pack needed: re-packing..."
     why = "a task dialog is open" if n <= limit else f"about {n:,} inclusions, more than {limit:,}"
     FreeCAD.Console.PrintWarning(
-        f"MesoPack: the mix of {obj.Label} changed ({why}): the recompute did not re-pack it; run MesoPack > "
-        f"Re-pack (progress and Cancel) or double-click it to edit and run the mix\n")
-    return f"Re-pack needed: the mix changed since the packing ({why}); use Re-pack"
+        f"MesoPack: {what} ({why}): the recompute did not pack it; run MesoPack > Re-pack (progress and Cancel) "
+        f"or double-click it to edit and run the mix\n")
+    return f"Re-pack needed: {what} ({why}); use Re-pack"
 
 
 def _auto_repack(key):
@@ -236,7 +237,13 @@ def _auto_repack(key):
     except Exception:  # noqa: BLE001
         return
     from .commands import run_with_progress
-    run_with_progress(obj, title=translate("Re-packing (the mix changed)..."))
+    if not run_with_progress(obj, title=translate("Re-packing (the mix changed)...")):
+        try:  # cancelled or failed: the document is as it was, the object still needs it
+            if _object(key) is not None and proxy.is_stale(obj):
+                obj.Status = "Re-pack needed: the last re-pack did not finish; use Re-pack"
+                obj.touch()
+        except Exception:  # noqa: BLE001
+            pass
 
 
 def translate(text):
