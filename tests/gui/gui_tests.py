@@ -752,6 +752,9 @@ def test_property_recompute_keeps_events_flowing():
     text = _report_since(n_report)
     log(f"property recompute (large path, {est} inclusions estimated): {took:.3f} s, largest event gap "
         f"{gaps.largest():.3f} s; Status {obj.Status!r}; state {obj.State}; report {text.strip()[-300:]!r}")
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(obj)  # (the property view shows Status)
+    pump(5)
     grab_window(os.path.join(SHOTS, "property_repack_needed_window.png"))
     check(obj.Packing == packing, "the recompute re-packed in the GUI thread")
     check(obj.Status.startswith("Re-pack needed"), f"Status {obj.Status!r}")
