@@ -53,6 +53,11 @@ for m in /proc /sys /dev /dev/pts /tmp "$REPO"; do bind "$m"; done
 # MesoPack as a FreeCAD addon in the root's user Mod folder
 MODDIR="$DIR/root/.local/share/FreeCAD/Mod"
 mkdir -p "$MODDIR"
+# in the private namespace the Mod folder is a private tmpfs: runs from different checkouts at the same time
+# (a CI rehearsal beside a worktree's tests) do not re-point each other's link
+if [ -n "${FC1_IN_NS:-}" ] && mount -t tmpfs -o size=1m mesopack-mod "$MODDIR" 2>/dev/null; then
+    MOUNTED+=("$MODDIR")
+fi
 if [ "$(readlink "$MODDIR/MesoPack" 2>/dev/null)" != "$REPO" ]; then
     rm -rf "$MODDIR/MesoPack"
     ln -s "$REPO" "$MODDIR/MesoPack"
