@@ -38,6 +38,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .compaction import grow_compaction
 from .mesostructure import Mesostructure
 from .mix import MAX_FRACTION, Mix, MixError
 from .overlap import contact_function, overlap_kernel, separation
@@ -47,6 +48,10 @@ __all__ = ["pack", "PackCancelled", "PackResult", "population", "FRACTION_TOL"]
 
 #: The target counts as reached when the achieved fraction is within this of it.
 FRACTION_TOL = 0.005
+
+#: Stage 4: "grow" (growth with relaxation and rotations, :mod:`.compaction`) or "legacy" (the rearrangement at
+#: full size with fixed orientations, kept for comparison).
+COMPACTION = "grow"
 
 
 class PackCancelled(Exception):
@@ -866,7 +871,10 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
         # a few left: more trials, in free space only, before rearranging everything
         waiting = pk._place_by_class(waiting, 10 * mix.n_max, "take-and-place (free space)", free_space=True)
     if len(waiting) and mix.densify:
-        waiting = pk.compaction(waiting)
+        if COMPACTION == "legacy":
+            waiting = pk.compaction(waiting)
+        else:
+            waiting = grow_compaction(pk, waiting)
     timings["compaction"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -1,0 +1,117 @@
+"""Compaction benchmark (issue 11): today's packer (main's stage 4) against the growth compaction, same run.
+
+Run: /usr/bin/python3 bench/bench_compaction.py [--quick] [--legacy-cap SECONDS] [--skip-legacy]
+
+For each case it prints: inclusions (placed / target), the achieved fraction, the time of the legacy packer
+(``git show main:freecad/mesopack/core/packer.py`` loaded as a module next to the current core, so the rest of the
+core is shared) and of the current one, the ratio, and the independent exact check (overlaps/gap, walls), plus the
+grading error. The legacy packer's compaction is capped by ``max_time`` (``--legacy-cap``); where it hits the cap
+the line says so and the ratio is a lower bound. Compare ratios, not seconds, on a shared machine.
+"""
+
+import argparse
+import importlib.util
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+
+from freecad.mesopack.core import packer  # noqa: E402
+from freecad.mesopack.core.verify import check_mesostructure  # noqa: E402
+from compaction_mixes import bolomey, fuller, needle_plate  # noqa: E402
+
+
+def legacy_module():
+    """main's packer.py as module ``freecad.mesopack.core._packer_main`` (its relative imports resolve in core)."""
+    try:
+        src = subprocess.run(["git", "-C", ROOT, "show", "main:freecad/mesopack/core/packer.py"], check=True,
+                             capture_output=True, text=True).stdout
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"(legacy packer unavailable: {e})")
+        return None
+    path = os.path.join(tempfile.mkdtemp(prefix="mesopack_legacy_"), "packer_main.py")
+    with open(path, "w") as f:
+        f.write(src)
+    spec = importlib.util.spec_from_file_location("freecad.mesopack.core._packer_main", path)
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def run(fn, mix):
+    t, c = time.perf_counter(), time.process_time()
+    res = fn(mix)
+    return res, time.perf_counter() - t, time.process_time() - c
+
+
+def summary(res, t, cpu):
+    st = res.stats
+    chk = check_mesostructure(res.meso)
+    capped = any("time budget" in line for line in st["log"])
+    return {"n": st["n_placed"], "N": st["n_target"], "phi": st["achieved_fraction"], "t": t, "cpu": cpu,
+            "ok": res.ok, "over": len(chk["pairs"]), "walls": len(chk["walls"]), "tested": chk["pairs_tested"],
+            "grading": st["grading"]["max_error"], "capped": capped, "sweeps": st["counters"]["relax_iterations"],
+            "tp": st["take_and_place_fraction"]}
+
+
+def fmt(tag, s):
+    return (f"  {tag:<7} n={s['n']:>6}/{s['N']:<6} phi={s['phi']:.4f} (take-and-place {s['tp']:.4f}) "
+            f"{'reached' if s['ok'] else 'NOT reached'} | {s['t']:7.1f} s wall, {s['cpu']:7.1f} s cpu"
+            f"{' (CAPPED by max_time)' if s['capped'] else ''} | sweeps {s['sweeps']} | check: {s['over']} overlaps/gap, "
+            f"{s['walls']} walls ({s['tested']} pairs) | grading err max {s['grading']:.3f} pp")
+
+
+def case(name, mix, legacy, cap, skip_legacy):
+    print(f"== {name}", flush=True)
+    new, t, c = run(packer.pack, mix)
+    s_new = summary(new, t, c)
+    print(fmt("new", s_new), flush=True)
+    if legacy is None or skip_legacy:
+        return s_new, None
+    lmix = mix.replace(max_time=cap) if cap > 0 else mix
+    old, t, c = run(legacy.pack, lmix)
+    s_old = summary(old, t, c)
+    print(fmt("legacy", s_old), flush=True)
+    bound = ">=" if (s_old["capped"] or not s_old["ok"]) else ""
+    print(f"  ratio legacy/new: {bound}{s_old['t'] / s_new['t']:.1f}x wall, {bound}{s_old['cpu'] / s_new['cpu']:.1f}x cpu"
+          + ("" if s_old["ok"] else " (legacy did not reach the target)"), flush=True)
+    return s_new, s_old
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="scaled-down boxes (about 1/5 of the inclusions)")
+    ap.add_argument("--legacy-cap", type=float, default=600.0, help="max_time for the legacy packer (s)")
+    ap.add_argument("--skip-legacy", action="store_true")
+    ap.add_argument("--highest", action="store_true", help="also the highest fraction search (Fuller 2:1.5:1)")
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")  # L/E above 3 warns (needles, plates): expected here
+    legacy = None if args.skip_legacy else legacy_module()
+    q = args.quick
+    e1, e2 = (60.0, 90.0) if q else (100.0, 150.0)
+    print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start (shared: ratios, not "
+          f"seconds)", flush=True)
+    case(f"needles 3:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45), legacy,
+         args.legacy_cap, args.skip_legacy)
+    case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, 0.60", fuller(e1, 0.60), legacy, args.legacy_cap,
+         args.skip_legacy)
+    case(f"Bolomey A=10 4-31.5 mm mixed shapes, {e2:g} mm cube, 0.45", bolomey(e2, 0.45), legacy, args.legacy_cap,
+         args.skip_legacy)
+    if args.highest:
+        for phi in (0.62, 0.64, 0.65, 0.66):
+            s, _ = case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, {phi}", fuller(e1, phi), legacy, args.legacy_cap,
+                        True)
+            if not s["ok"]:
+                break
+    print(f"load average at the end {os.getloadavg()[0]:.2f}", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,396 @@
+"""Compaction by growth and force-biased relaxation with rotations (issue 11).
+
+The packer's stage 4. What is waiting after take-and-place is put in at a reduced size, then every inclusion grows
+back to its full size in small steps, each followed by a collective relaxation that moves *and rotates* the
+inclusions until no pair overlaps at the new size:
+
+* **Sizes.** Inclusion i has its own scale ``sig[i]`` (semi-axes ``sig[i] * L0[i]``). The placed ones are shrunk
+  by one common factor (which keeps them disjoint); the waiting ones are put in at that scale by take-and-place,
+  and those that still do not fit at ever smaller scales of their own. A growth step multiplies every scale by
+  ``1 + delta`` (capped at 1).
+* **Overlap measure.** The Perram-Wertheim contact function F of every neighbour pair, on *working shapes*: the
+  shapes themselves when the minimum gap is 0, else their outer bounds ``sig l + (gap / 2) l / c`` (which contain
+  the gap/2 parallel bodies, so F >= 1 of the working shapes implies a distance >= gap). F(k r) = k^2 F(r) and, for
+  a pair grown by the same factor g, F -> F / g^2 exactly: with no gap a growth step costs no contact evaluation
+  (only the pairs of inclusions that grew by different factors are recomputed).
+* **Relaxation sweep (vectorised over all overlapping pairs).** Each pair with F < F_t is pushed apart along its
+  centre line by the exact amount that separates it, ``|r| (sqrt(F_t / F) - 1)``, shared in inverse proportion to
+  the sizes; and each member is turned about its centre so that its contact point (the PW touching point, from
+  lambda: ``p = c1 + (1 - lam) Q1 x``, ``x = G^-1 r``) moves away along the contact normal. The share of the push
+  done by turning is ``beta sin^2`` of the angle between the lever arm and the normal (0 for spheres). Walls are
+  hard constraints (centres clamped with the exact extents after turning). Only pairs with a member that moved are
+  evaluated again.
+* **Neighbour list (Verlet).** Pairs whose bounding spheres at full size are within a skin, from one k-d tree
+  query (per-point radii); rebuilt only when some inclusion has moved more than skin / 2 since. Turning and growing
+  never invalidate it (bounding spheres at full size).
+* **Step control.** A step resolved within ``K`` sweeps is kept (the configuration is then valid at the new scales
+  and saved) and delta grows; otherwise delta is halved and the target goes back to the last valid scales grown by
+  the smaller delta. When delta falls below ``delta_min`` the packing is jammed at these sizes: the smaller member
+  of each overlapping pair (at most 1 % at a time) is taken out and waits for the final free-space insertion at
+  full size.
+
+Every state the relaxation calls resolved has all working-shape pairs at F >= F_t > 1 and all inclusions inside
+the walls; the packer's exact final check (and fix-up) still runs on the result.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .overlap import contact_function
+from .rotations import shape_matrices
+
+__all__ = ["grow_compaction", "neighbour_pairs"]
+
+PARAMS = {"delta0": 1.0, "delta_min": 2e-4, "delta_max": 1.0, "K": 3000}
+
+
+def neighbour_pairs(c, rad, skin, origin, size, periodic):
+    """Index pairs (a < b) whose spheres (centres ``c``, radii ``rad``) are closer than ``skin``; sorted.
+
+    The inclusions are grouped by radius (a factor of 1.5 per group) and every pair of groups is searched with
+    one k-d tree query at the reach of the group's largest radii, so that small inclusions are not searched at
+    the reach of the largest."""
+    n = len(c)
+    if n < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    pts = c - origin
+    if periodic:
+        pts = np.mod(pts, size)
+        pts = np.minimum(pts, np.nextafter(size, 0))
+    rmin = float(rad.min())
+    gid = np.floor(np.log(rad / rmin) / math.log(1.5)).astype(np.int64)
+    groups = [np.flatnonzero(gid == g) for g in np.unique(gid)]
+    trees = [cKDTree(pts[g], boxsize=size if periodic else None) for g in groups]
+    gmax = [float(rad[g].max()) for g in groups]
+    out_a, out_b = [], []
+    for x in range(len(groups)):
+        for y in range(x, len(groups)):
+            m = trees[x].sparse_distance_matrix(trees[y], gmax[x] + gmax[y] + skin, output_type="ndarray")
+            i, j = groups[x][m["i"]], groups[y][m["j"]]
+            out_a.append(np.minimum(i, j))
+            out_b.append(np.maximum(i, j))
+    a, b = np.concatenate(out_a), np.concatenate(out_b)
+    keep = a < b
+    a, b = a[keep], b[keep]
+    r = c[b] - c[a]
+    if periodic:
+        r = r - size * np.round(r / size)
+    d2 = np.einsum("ij,ij->i", r, r)
+    keep = d2 < (rad[a] + rad[b] + skin) ** 2
+    a, b = a[keep], b[keep]
+    key = np.unique(a * n + b)      # one of each (a pair of one group is found twice), sorted
+    return key // n, key % n
+
+
+def _rodrigues(w):
+    """(n, 3, 3) rotation matrices for rotation vectors ``w`` (angle |w| about w / |w|)."""
+    th = np.sqrt(np.einsum("ij,ij->i", w, w))
+    safe = np.where(th > 0, th, 1.0)
+    k = w / safe[:, None]
+    K = np.zeros((len(w), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c1 = np.sin(th)[:, None, None], (1.0 - np.cos(th))[:, None, None]
+    return np.eye(3)[None] + s * K + c1 * np.einsum("nij,njk->nik", K, K)
+
+
+def _orthonormalise(R):
+    u, _s, vt = np.linalg.svd(R)
+    out = np.einsum("nij,njk->nik", u, vt)
+    flip = np.linalg.det(out) < 0  # cannot happen for frames that are rotations; kept right-handed anyway
+    if np.any(flip):
+        out[flip, 2] *= -1.0
+    return out
+
+
+class _Grow:
+    """The state of the growth relaxation for the inclusions ``ids`` of a packer ``pk``."""
+
+    F_T = (1.0 + 2e-4) ** 2       # a pair counts as resolved at F >= F_T (margin above the exact F >= 1)
+    F_PUSH = (1.0 + 4e-4) ** 2    # pushes aim past F_T so that the under-relaxed sweep lands above it
+    RELAX = 0.8                   # under-relaxation of a sweep's moves
+    BETA = 0.5                    # at most this share of a pair's push is done by turning
+    MAX_TURN = 0.05               # rad, largest turn of one inclusion in one sweep
+
+    def __init__(self, pk, ids, sig):
+        self.pk = pk
+        self.ids = np.asarray(ids, np.int64)
+        self.n = len(self.ids)
+        self.L0 = pk.L0[self.ids]
+        self.C = pk.C[self.ids].copy()
+        self.R = pk.R[self.ids].copy()
+        self.sig = np.asarray(sig, float).copy()    # current target scales
+        self.alive = np.ones(self.n, bool)
+        self.t = 0.5 * pk.gap
+        self.origin, self.size, self.periodic = pk.origin, pk.size, pk.periodic
+        self.rad = self.L0[:, 0] * (1.0 + self.t / self.L0[:, 2])   # bounding radius of the working shape at 1
+        self.skin = 0.4 * float(np.median(self.rad))
+        self.m = self.L0[:, 0]                        # moves shared in inverse proportion to size
+        self.sweeps = 0
+        self.rebuilds = 0
+        self.evaluations = 0
+        self.Qw = self._qw(np.arange(self.n))
+        self._rebuild()
+
+    # ---------------------------------------------------------------- shapes, walls, pairs
+    def _lw(self, k):
+        l = self.sig[k, None] * self.L0[k]
+        if self.t > 0:
+            l = l + self.t * self.L0[k] / self.L0[k, 2:3]
+        return l
+
+    def _qw(self, k):
+        return shape_matrices(self.R[k], self._lw(k))
+
+    def _bounds(self, k):
+        """Centre bounds (lo, hi) of inclusions k at their target scale (exact extents of the true shapes)."""
+        l = self.sig[k, None] * self.L0[k]
+        ext = np.sqrt(np.einsum("njk,nj->nk", self.R[k] ** 2, l * l)) + self.pk.eps_len
+        return self.origin + self.pk.wall + ext, self.origin + self.size - self.pk.wall - ext
+
+    def _clamp(self, k):
+        if self.periodic or len(k) == 0:
+            return
+        lo, hi = self._bounds(k)
+        self.C[k] = np.minimum(np.maximum(self.C[k], lo), hi)
+
+    def _r(self, a, b):
+        r = self.C[b] - self.C[a]
+        if self.periodic:
+            r = r - self.size * np.round(r / self.size)
+        return r
+
+    def _eval(self, idx):
+        a, b = self.pa[idx], self.pb[idx]
+        r = self._r(a, b)
+        F, lam = contact_function(r, self.Qw[a], self.Qw[b])
+        F[~(self.alive[a] & self.alive[b])] = np.inf
+        self.F[idx], self.lam[idx] = F, lam
+        self.evaluations += len(idx)
+
+    def _rebuild(self):
+        live = np.flatnonzero(self.alive)
+        a, b = neighbour_pairs(self.C[live], self.rad[live], self.skin, self.origin, self.size, self.periodic)
+        self.pa, self.pb = live[a], live[b]
+        self.F = np.empty(len(self.pa))
+        self.lam = np.empty(len(self.pa))
+        self.c0 = self.C.copy()
+        self.rebuilds += 1
+        self._eval(np.arange(len(self.pa)))
+
+    def _maybe_rebuild(self):
+        d = self.C - self.c0
+        if self.periodic:
+            d = d - self.size * np.round(d / self.size)
+        if np.max(np.einsum("ij,ij->i", d, d), initial=0.0) > (0.5 * self.skin) ** 2:
+            self._rebuild()
+            return True
+        return False
+
+    # ---------------------------------------------------------------- growth
+    def grow_to(self, new_sig):
+        """Set the target scales; F follows exactly (by g^-2 where both grew alike, else evaluated)."""
+        new_sig = np.minimum(new_sig, 1.0)
+        g = new_sig / self.sig
+        self.sig = new_sig
+        changed = np.flatnonzero(g != 1.0)
+        if len(changed) == 0:
+            return
+        self.Qw[changed] = self._qw(changed)
+        ga, gb = g[self.pa], g[self.pb]
+        if self.t == 0:
+            same = (ga == gb) & (ga != 1.0)
+            self.F[same] /= ga[same] ** 2
+            redo = np.flatnonzero(ga != gb)
+        else:
+            redo = np.flatnonzero((ga != 1.0) | (gb != 1.0))
+        before = self.C[changed].copy()
+        self._clamp(changed)
+        moved = np.zeros(self.n, bool)
+        moved[changed[np.any(self.C[changed] != before, axis=1)]] = True
+        if moved.any():
+            redo = np.union1d(redo, np.flatnonzero(moved[self.pa] | moved[self.pb]))
+        if not self._maybe_rebuild() and len(redo):
+            self._eval(redo)
+
+    # ---------------------------------------------------------------- relaxation
+    def overlapping(self):
+        return np.flatnonzero(self.F < self.F_T)
+
+    def sweep(self, rng):
+        """One relaxation sweep. Returns the number of overlapping pairs before it (0: resolved, nothing done)."""
+        over = self.overlapping()
+        if len(over) == 0:
+            return 0
+        self.sweeps += 1
+        a, b = self.pa[over], self.pb[over]
+        F, lam = self.F[over], self.lam[over]
+        r = self._r(a, b)
+        dz = np.maximum(np.sqrt(np.einsum("ij,ij->i", r, r)), 1e-12)
+        push = dz * (np.sqrt(self.F_PUSH / np.maximum(F, 1e-12)) - 1.0) + 1e-9
+        u = r / dz[:, None]
+        wa = self.m[b] / (self.m[a] + self.m[b])
+        # contact point and normal at the PW optimum: x = G^-1 r, p = c_a + (1 - lam) Q_a x = c_b - lam Q_b x
+        Qa, Qb = self.Qw[a], self.Qw[b]
+        G = (1.0 - lam)[:, None, None] * Qa + lam[:, None, None] * Qb
+        x = np.linalg.solve(G, r[:, :, None])[:, :, 0]
+        nrm = x / np.maximum(np.linalg.norm(x, axis=1), 1e-300)[:, None]
+        rho_a = (1.0 - lam)[:, None] * np.einsum("nij,nj->ni", Qa, x)
+        rho_b = -lam[:, None] * np.einsum("nij,nj->ni", Qb, x)
+        ta = np.cross(rho_a, -nrm)      # turning a about ta moves its contact point along -n
+        tb = np.cross(rho_b, nrm)
+        sa = np.einsum("ij,ij->i", ta, ta)
+        sb = np.einsum("ij,ij->i", tb, tb)
+        ra2 = np.einsum("ij,ij->i", rho_a, rho_a)
+        rb2 = np.einsum("ij,ij->i", rho_b, rho_b)
+        # share of the push done by turning: beta sin^2(lever, normal), i.e. 0 for spheres
+        fa = self.BETA * sa / np.maximum(ra2, 1e-300)
+        fb = self.BETA * sb / np.maximum(rb2, 1e-300)
+        da = push * wa
+        db = push * (1.0 - wa)
+        disp = np.zeros_like(self.C)
+        np.add.at(disp, a, -((1.0 - fa) * da)[:, None] * u)
+        np.add.at(disp, b, ((1.0 - fb) * db)[:, None] * u)
+        turn = np.zeros_like(self.C)
+        np.add.at(turn, a, ((fa * da) / np.maximum(sa, 1e-300))[:, None] * ta)
+        np.add.at(turn, b, ((fb * db) / np.maximum(sb, 1e-300))[:, None] * tb)
+        moved = np.flatnonzero(np.any(disp != 0, axis=1))
+        c_old = self.C[moved].copy()
+        self.C[moved] += self.RELAX * disp[moved]
+        self.C[moved] += 1e-4 * self.skin * rng.standard_normal((len(moved), 3))
+        w = self.RELAX * turn[moved]
+        th = np.sqrt(np.einsum("ij,ij->i", w, w))
+        w *= (np.minimum(th, self.MAX_TURN) / np.where(th > 0, th, 1.0))[:, None]
+        rot = th > 0
+        if np.any(rot):
+            k = moved[rot]
+            M = _rodrigues(w[rot])
+            self.R[k] = np.einsum("nij,nkj->nik", self.R[k], M)   # R' = R M^T: rows (axes) turned by M
+            self.Qw[k] = self._qw(k)
+        if self.periodic:
+            self.C[moved] = self.origin + np.mod(self.C[moved] - self.origin, self.size)
+        else:
+            self._clamp(moved)
+        mv = np.zeros(self.n, bool)
+        mv[moved[np.any(self.C[moved] != c_old, axis=1) | rot]] = True
+        if not self._maybe_rebuild():
+            self._eval(np.flatnonzero(mv[self.pa] | mv[self.pb]))
+        return len(over)
+
+    def evict(self, limit):
+        """Take out the smaller member of overlapping pairs (those in most overlaps first), at most ``limit``."""
+        over = self.overlapping()
+        a, b = self.pa[over], self.pb[over]
+        vol = np.prod(self.L0, axis=1)
+        small = np.where(vol[a] < vol[b], a, np.where(vol[b] < vol[a], b, np.minimum(a, b)))
+        hits = np.bincount(np.r_[a, b], minlength=self.n)
+        cand = np.unique(small)
+        order = np.lexsort((cand, vol[cand], -hits[cand]))
+        out = cand[order[:limit]]
+        self.alive[out] = False
+        gone = ~(self.alive[self.pa] & self.alive[self.pb])
+        self.F[gone] = np.inf
+        return out
+
+    def finish(self):
+        """Write the state back into the packer (frames re-orthonormalised)."""
+        pk = self.pk
+        R = _orthonormalise(self.R)
+        pk.C[self.ids] = self.C
+        pk.R[self.ids] = R
+        pk.placed[self.ids[~self.alive]] = False
+
+
+def grow_compaction(pk, waiting):
+    """Stage 4 of the packer: shrink, put the waiting inclusions in, grow back with relaxation. Returns the ids
+    still waiting (taken out when jammed and not put back by the final free-space insertion)."""
+    t_budget = pk.max_time if pk.max_time > 0 else math.inf
+    waiting = np.asarray(waiting, np.int64)
+    box = float(np.prod(pk.size))
+    phi_now = pk._placed_volume() / box
+    phi_t = pk.vtarget / box
+    # one common scale at which the placed and the waiting together are about as dense as take-and-place got
+    s_all = float(np.clip(0.98 * (phi_now / phi_t) ** (1.0 / 3.0), 0.5, 0.98))
+    pk._set_scale(s_all)
+    sig = np.full(pk.N, s_all)
+    pk.attempts[waiting] = 0
+    waiting = pk._place_by_class(waiting, max(50, pk.n_max), f"compaction (scale {s_all:.3f})")
+    # the rest at smaller scales of their own
+    for f in (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1):
+        if len(waiting) == 0:
+            break
+        s = f * s_all
+        pk.L[waiting] = s * pk.L0[waiting]
+        sig[waiting] = s
+        pk._fm = None
+        waiting = pk._place_by_class(waiting, max(50, pk.n_max), f"compaction (scale {s:.3f})")
+    pk._say(f"compaction: placed at scale {s_all:.3f}, {int((sig[pk.placed] < s_all).sum())} of them smaller"
+            + (f"; {len(waiting)} did not fit at all" if len(waiting) else ""))
+    ids = np.flatnonzero(pk.placed)
+    st = _Grow(pk, ids, sig[ids])
+    rng = pk.rng
+    delta0, delta_min, delta_max, K = PARAMS["delta0"], PARAMS["delta_min"], PARAMS["delta_max"], PARAMS["K"]
+    delta = delta0
+    valid = None                  # (C, R, sig) of the last resolved state
+    evicted = []
+    steps = n_fail = 0
+    vol = pk.vol[ids]
+    v_t = pk.vtarget
+    ok = False
+    while True:
+        if time.perf_counter() - pk.t0 > t_budget:
+            pk._say(f"compaction: time budget of {t_budget:g} s reached")
+            break
+        n_over = 1
+        for _ in range(K):
+            n_over = st.sweep(rng)
+            if n_over == 0:
+                break
+        n_over = len(st.overlapping())
+        steps += 1
+        if n_over == 0:
+            valid = (st.C.copy(), st.R.copy(), st.sig.copy(), st.alive.copy())
+            if np.all(st.sig[st.alive] >= 1.0):
+                ok = True
+                break
+            delta = min(delta * 1.5, delta_max)
+            st.grow_to(st.sig * (1.0 + delta))
+        else:
+            n_fail += 1
+            delta *= 0.5
+            if delta < delta_min:
+                out = st.evict(max(1, st.n // 100))
+                evicted.append(st.ids[out])
+                pk._say(f"compaction: jammed at fraction {float((vol * st.sig ** 3)[st.alive].sum()) / box:.4f} "
+                        f"with {n_over} overlapping pairs; {len(out)} inclusions taken out")
+                delta = delta0
+            elif valid is not None:
+                # back to the last valid scales grown by the smaller step (positions kept: relaxed further)
+                st.grow_to(np.minimum(1.0, valid[2] * (1.0 + delta)))
+            else:
+                st.grow_to(st.sig / (1.0 + delta))
+        done = float((vol * st.sig ** 3)[st.alive].sum()) / v_t
+        pk._poll(0.5 + 0.45 * min(done, 1.0),
+                 f"compaction: scale {float(st.sig[st.alive].min()):.3f}..{float(st.sig[st.alive].max()):.3f}, "
+                 f"{n_over} overlapping pairs ({int(st.alive.sum())} inclusions)")
+    pk.counters["compaction_steps"] += steps
+    pk.counters["relax_iterations"] += st.sweeps
+    pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
+    pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations
+    pk._say(f"compaction: {'reached full size' if ok else 'NOT at full size'} after {steps} growth steps, "
+            f"{st.sweeps} relaxation sweeps, {st.rebuilds} neighbour-list builds")
+    st.finish()
+    waiting = np.concatenate([waiting] + evicted) if evicted else waiting
+    pk._set_scale(1.0)
+    if not ok:
+        # keep what fits at full size: take out the smaller offenders
+        waiting = np.r_[waiting, pk._evict_overlaps(np.flatnonzero(pk.placed))]
+    if len(waiting):
+        pk._set_scale(1.0)
+        waiting = pk._place_by_class(np.unique(waiting), pk.n_max, "final insertion", free_space=True)
+    return waiting
