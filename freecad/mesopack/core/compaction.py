@@ -46,7 +46,13 @@ from .rotations import shape_matrices
 
 __all__ = ["grow_compaction", "neighbour_pairs"]
 
-PARAMS = {"delta0": 1.0, "delta_min": 2e-4, "delta_max": 1.0, "K": 3000}
+#: trials per waiting inclusion at each insertion scale (those that fail go on at a smaller scale of their own)
+N_INSERT = 20
+
+#: relaxation sweeps without a 5 % drop of the overlapping pairs' count before the packing counts as jammed
+PATIENCE = 200
+#: at most this many sweeps in all; then every inclusion still overlapping is taken out
+MAX_SWEEPS = 20000
 
 
 def neighbour_pairs(c, rad, skin, origin, size, periodic):
@@ -87,6 +93,13 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
     return key // n, key % n
 
 
+def _scatter(n, a, va, b, vb):
+    """(n, 3): sums of the rows va at indices a and vb at indices b (np.add.at, by bincount)."""
+    idx = np.r_[a, b]
+    v = np.r_[va, vb]
+    return np.stack([np.bincount(idx, weights=v[:, k], minlength=n) for k in range(3)], 1)
+
+
 def _rodrigues(w):
     """(n, 3, 3) rotation matrices for rotation vectors ``w`` (angle |w| about w / |w|)."""
     th = np.sqrt(np.einsum("ij,ij->i", w, w))
@@ -112,9 +125,9 @@ class _Grow:
     """The state of the growth relaxation for the inclusions ``ids`` of a packer ``pk``."""
 
     F_T = (1.0 + 2e-4) ** 2       # a pair counts as resolved at F >= F_T (margin above the exact F >= 1)
-    F_PUSH = (1.0 + 4e-4) ** 2    # pushes aim past F_T so that the under-relaxed sweep lands above it
-    RELAX = 0.8                   # under-relaxation of a sweep's moves
-    BETA = 0.5                    # at most this share of a pair's push is done by turning
+    F_PUSH = 1.006                # pushes aim past F_T (so that pairs land clear of it, not just at it)
+    RELAX = 1.0                   # relaxation of a sweep's moves
+    BETA = 0.8                    # at most this share of a pair's push is done by turning
     MAX_TURN = 0.05               # rad, largest turn of one inclusion in one sweep
 
     def __init__(self, pk, ids, sig):
@@ -166,12 +179,22 @@ class _Grow:
         return r
 
     def _eval(self, idx):
+        """F of pairs ``idx`` (working shapes), or a lower bound of it where that already shows F >= F_T: the
+        bounding spheres' (d / (rho_a + rho_b))^2, which follows growth the same way (F / g^2)."""
         a, b = self.pa[idx], self.pb[idx]
         r = self._r(a, b)
-        F, lam = contact_function(r, self.Qw[a], self.Qw[b])
-        F[~(self.alive[a] & self.alive[b])] = np.inf
+        d2 = np.einsum("ij,ij->i", r, r)
+        fb = d2 / (self.sig[a] * self.L0[a, 0] + self.sig[b] * self.L0[b, 0]
+                   + self.t * (self.L0[a, 0] / self.L0[a, 2] + self.L0[b, 0] / self.L0[b, 2])) ** 2
+        near = np.flatnonzero(fb < self.F_T)
+        F = fb
+        lam = np.full(len(idx), 0.5)
+        if len(near):
+            a, b = a[near], b[near]
+            F[near], lam[near] = contact_function(r[near], self.Qw[a], self.Qw[b])
+        F[~(self.alive[self.pa[idx]] & self.alive[self.pb[idx]])] = np.inf
         self.F[idx], self.lam[idx] = F, lam
-        self.evaluations += len(idx)
+        self.evaluations += len(near)
 
     def _rebuild(self):
         live = np.flatnonzero(self.alive)
@@ -253,12 +276,9 @@ class _Grow:
         fb = self.BETA * sb / np.maximum(rb2, 1e-300)
         da = push * wa
         db = push * (1.0 - wa)
-        disp = np.zeros_like(self.C)
-        np.add.at(disp, a, -((1.0 - fa) * da)[:, None] * u)
-        np.add.at(disp, b, ((1.0 - fb) * db)[:, None] * u)
-        turn = np.zeros_like(self.C)
-        np.add.at(turn, a, ((fa * da) / np.maximum(sa, 1e-300))[:, None] * ta)
-        np.add.at(turn, b, ((fb * db) / np.maximum(sb, 1e-300))[:, None] * tb)
+        disp = _scatter(self.n, a, -((1.0 - fa) * da)[:, None] * u, b, ((1.0 - fb) * db)[:, None] * u)
+        turn = _scatter(self.n, a, ((fa * da) / np.maximum(sa, 1e-300))[:, None] * ta,
+                        b, ((fb * db) / np.maximum(sb, 1e-300))[:, None] * tb)
         moved = np.flatnonzero(np.any(disp != 0, axis=1))
         c_old = self.C[moved].copy()
         self.C[moved] += self.RELAX * disp[moved]
@@ -319,7 +339,7 @@ def grow_compaction(pk, waiting):
     pk._set_scale(s_all)
     sig = np.full(pk.N, s_all)
     pk.attempts[waiting] = 0
-    waiting = pk._place_by_class(waiting, max(50, pk.n_max), f"compaction (scale {s_all:.3f})")
+    waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s_all:.3f})")
     # the rest at smaller scales of their own
     for f in (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1):
         if len(waiting) == 0:
@@ -328,62 +348,48 @@ def grow_compaction(pk, waiting):
         pk.L[waiting] = s * pk.L0[waiting]
         sig[waiting] = s
         pk._fm = None
-        waiting = pk._place_by_class(waiting, max(50, pk.n_max), f"compaction (scale {s:.3f})")
+        waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s:.3f})")
     pk._say(f"compaction: placed at scale {s_all:.3f}, {int((sig[pk.placed] < s_all).sum())} of them smaller"
             + (f"; {len(waiting)} did not fit at all" if len(waiting) else ""))
     ids = np.flatnonzero(pk.placed)
     st = _Grow(pk, ids, sig[ids])
     rng = pk.rng
-    delta0, delta_min, delta_max, K = PARAMS["delta0"], PARAMS["delta_min"], PARAMS["delta_max"], PARAMS["K"]
-    delta = delta0
-    valid = None                  # (C, R, sig) of the last resolved state
     evicted = []
-    steps = n_fail = 0
-    vol = pk.vol[ids]
-    v_t = pk.vtarget
     ok = False
+    # the inclusions were put in exactly at their scales: relax what the working-shape margins still count as
+    # overlapping, then everything goes to full size at once
+    st.grow_to(np.ones(st.n))
+    n0 = best = max(1, len(st.overlapping()))
+    since = 0
     while True:
         if time.perf_counter() - pk.t0 > t_budget:
             pk._say(f"compaction: time budget of {t_budget:g} s reached")
             break
-        n_over = 1
-        for _ in range(K):
-            n_over = st.sweep(rng)
-            if n_over == 0:
-                break
-        n_over = len(st.overlapping())
-        steps += 1
+        n_over = st.sweep(rng)
         if n_over == 0:
-            valid = (st.C.copy(), st.R.copy(), st.sig.copy(), st.alive.copy())
-            if np.all(st.sig[st.alive] >= 1.0):
-                ok = True
-                break
-            delta = min(delta * 1.5, delta_max)
-            st.grow_to(st.sig * (1.0 + delta))
+            ok = True
+            break
+        if n_over < 0.95 * best:
+            best, since = n_over, 0
         else:
-            n_fail += 1
-            delta *= 0.5
-            if delta < delta_min:
-                out = st.evict(max(1, st.n // 100))
-                evicted.append(st.ids[out])
-                pk._say(f"compaction: jammed at fraction {float((vol * st.sig ** 3)[st.alive].sum()) / box:.4f} "
-                        f"with {n_over} overlapping pairs; {len(out)} inclusions taken out")
-                delta = delta0
-            elif valid is not None:
-                # back to the last valid scales grown by the smaller step (positions kept: relaxed further)
-                st.grow_to(np.minimum(1.0, valid[2] * (1.0 + delta)))
-            else:
-                st.grow_to(st.sig / (1.0 + delta))
-        done = float((vol * st.sig ** 3)[st.alive].sum()) / v_t
-        pk._poll(0.5 + 0.45 * min(done, 1.0),
-                 f"compaction: scale {float(st.sig[st.alive].min()):.3f}..{float(st.sig[st.alive].max()):.3f}, "
-                 f"{n_over} overlapping pairs ({int(st.alive.sum())} inclusions)")
+            since += 1
+        if since >= PATIENCE or st.sweeps >= MAX_SWEEPS:
+            # jammed: take out the smaller member of overlapping pairs (1 % at most), go on with the rest
+            out = st.evict(st.n if st.sweeps >= MAX_SWEEPS else max(1, st.n // 100))
+            evicted.append(st.ids[out])
+            pk._say(f"compaction: jammed after {st.sweeps} sweeps with {n_over} overlapping pairs; "
+                    f"{len(out)} inclusions taken out")
+            best, since = max(1, len(st.overlapping())), 0
+        if st.sweeps % 5 == 0:
+            pk._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
+                     f"compaction: {n_over} overlapping pairs ({int(st.alive.sum())} inclusions)")
+    steps = 1
     pk.counters["compaction_steps"] += steps
     pk.counters["relax_iterations"] += st.sweeps
     pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
     pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations
-    pk._say(f"compaction: {'reached full size' if ok else 'NOT at full size'} after {steps} growth steps, "
-            f"{st.sweeps} relaxation sweeps, {st.rebuilds} neighbour-list builds")
+    pk._say(f"compaction: {'resolved' if ok else 'NOT resolved'} at full size after {st.sweeps} relaxation sweeps, "
+            f"{st.rebuilds} neighbour-list builds")
     st.finish()
     waiting = np.concatenate([waiting] + evicted) if evicted else waiting
     pk._set_scale(1.0)

@@ -849,14 +849,21 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
     timings = {}
 
     waiting = []
+    dislocation_off = False
     t = time.perf_counter()
     for c in mix.classes:
         ids = np.flatnonzero(sieve == c)
         left = pk.take_and_place(ids, mix.n_max)
-        if mix.dislocation:
+        if mix.dislocation and not dislocation_off:
             for i in left:
                 pk.dislocate(int(i))
                 pk._poll(pk._placed_volume() / pk.vtarget, f"dislocation: class {c:g} mm")
+                tries, good = pk.counters["dislocation_tries"], pk.counters["dislocation_ok"]
+                if mix.densify and tries >= 50 and good < 0.05 * tries:
+                    # the paper's step hardly ever succeeds here (a dense packing); compaction does the rest
+                    dislocation_off = True
+                    pk._say(f"dislocation: {good} of {tries} tries succeeded; left to compaction from here")
+                    break
             left = left[~pk.placed[left]]
         waiting.extend(left.tolist())
     timings["take_and_place"] = time.perf_counter() - t
