@@ -147,6 +147,7 @@ class _Grow:
         self.sweeps = 0
         self.rebuilds = 0
         self.evaluations = 0
+        self.turns = 0
         self.Qw = self._qw(np.arange(self.n))
         self._rebuild()
 
@@ -289,6 +290,7 @@ class _Grow:
         rot = th > 0
         if np.any(rot):
             k = moved[rot]
+            self.turns += len(k)
             M = _rodrigues(w[rot])
             self.R[k] = np.einsum("nij,nkj->nik", self.R[k], M)   # R' = R M^T: rows (axes) turned by M
             self.Qw[k] = self._qw(k)
@@ -388,6 +390,7 @@ def grow_compaction(pk, waiting):
     pk.counters["relax_iterations"] += st.sweeps
     pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
     pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations
+    pk.counters["turns"] = pk.counters.get("turns", 0) + st.turns
     pk._say(f"compaction: {'resolved' if ok else 'NOT resolved'} at full size after {st.sweeps} relaxation sweeps, "
             f"{st.rebuilds} neighbour-list builds")
     st.finish()
