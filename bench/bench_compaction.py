@@ -91,6 +91,8 @@ def main():
     ap.add_argument("--legacy-cap", type=float, default=600.0, help="max_time for the legacy packer (s)")
     ap.add_argument("--skip-legacy", action="store_true")
     ap.add_argument("--highest", action="store_true", help="also the highest fraction search (Fuller 2:1.5:1)")
+    ap.add_argument("--scaling", type=float, nargs="*", default=None,
+                    help="cube edges (mm) for the time-per-inclusion run, e.g. 20 40 80 160 (spheres; x1.25 ellipsoids)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")  # L/E above 3 warns (needles, plates): expected here
     legacy = None if args.skip_legacy else legacy_module()
@@ -104,13 +106,39 @@ def main():
          args.skip_legacy)
     case(f"Bolomey A=10 4-31.5 mm mixed shapes, {e2:g} mm cube, 0.45", bolomey(e2, 0.45), legacy, args.legacy_cap,
          args.skip_legacy)
+    if not q:
+        case(f"needles 4:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45, needle=4.0),
+             legacy, args.legacy_cap, args.skip_legacy)
     if args.highest:
         for phi in (0.62, 0.64, 0.65, 0.66):
             s, _ = case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, {phi}", fuller(e1, phi), legacy, args.legacy_cap,
                         True)
             if not s["ok"]:
                 break
+    if args.scaling:
+        scaling(args.scaling)
     print(f"load average at the end {os.getloadavg()[0]:.2f}", flush=True)
+
+
+def scaling(edges):
+    """Time per inclusion and peak memory, each size in a fresh process: Fuller 1-16 mm spheres at 0.40 and
+    Fuller 5-20 mm ellipsoids 2:1.5:1 at 0.60 (the compaction's share)."""
+    code = ("import sys, time, resource, warnings; warnings.simplefilter('ignore'); sys.path[:0] = [{root!r}, {b!r}]\n"
+            "from compaction_mixes import spheres, fuller\nfrom freecad.mesopack.core import pack\n"
+            "from freecad.mesopack.core.verify import check_mesostructure\n"
+            "mix = {fn}({edge}, {phi}); t = time.perf_counter(); res = pack(mix); t = time.perf_counter() - t\n"
+            "chk = check_mesostructure(res.meso); st = res.stats\n"
+            "print(f\"  {label} {edge:>5} mm n={{st['n_placed']:>8}}/{{st['n_target']:<8}} phi={{st['achieved_fraction']:.4f}} \"\n"
+            "      f\"{{t:8.1f}} s  {{1e6 * t / st['n_placed']:7.1f}} us/inclusion  compaction {{st['timings']['compaction']:.1f}} s \"\n"
+            "      f\"peak RSS {{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}} MB  \"\n"
+            "      f\"check: {{len(chk['pairs'])}} overlaps/gap, {{len(chk['walls'])}} walls\", flush=True)\n")
+    bdir = os.path.dirname(os.path.abspath(__file__))
+    print("== scaling (each size in its own process)", flush=True)
+    for fn, phi, label, mult in (("spheres", 0.40, "spheres 1-16 mm 0.40    ", 1.0),
+                                 ("fuller", 0.60, "ellipsoids 5-20 mm 0.60 ", 1.25)):
+        for edge in edges:
+            src = code.format(root=ROOT, b=bdir, fn=fn, edge=edge * mult, phi=phi, label=label)
+            subprocess.run([sys.executable, "-c", src], check=False)
 
 
 if __name__ == "__main__":

@@ -33,3 +33,14 @@ def bolomey(edge=150.0, phi=0.45, seed=1):
                                    {"ratios": [3.0, 1.0, 1.0], "share": 0.25},
                                    {"ratios": [3.0, 3.0, 1.0], "share": 0.25}]}],
     })
+
+
+def spheres(edge=80.0, phi=0.40, seed=1):
+    """Fuller 1-16 mm spheres (the issue's scaling case): about 4,500 inclusions at 40 mm, 1,000,000 at 240 mm."""
+    return mix_from_dict({
+        "specimen": {"size": [edge] * 3, "boundary": "inside"},
+        "packing": {"volume_fraction": phi, "min_gap": 0.0, "wall_gap": 0.0, "n_max": 100, "seed": seed},
+        "grading": {"type": "fuller", "dmax": 16.0, "size_range": [1.0, 16.0],
+                    "classes": [12.5, 10.0, 8.0, 6.3, 5.0, 4.0, 3.15, 2.5, 2.0, 1.6, 1.25, 1.0]},
+        "shapes": [{"prototypes": [{"ratios": [1.0, 1.0, 1.0], "share": 1.0}]}],
+    })
