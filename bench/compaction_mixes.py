@@ -4,10 +4,12 @@ from freecad.mesopack.core import mix_from_dict
 
 
 def needle_plate(edge=100.0, phi=0.45, seed=1, needle=3.0):
+    """Needles and plates, Fuller 5-20 mm in 2.5 mm classes: 13,183 inclusions at 0.45 in the 100 mm cube (the
+    issue's count)."""
     return mix_from_dict({
         "specimen": {"size": [edge] * 3, "boundary": "inside"},
         "packing": {"volume_fraction": phi, "min_gap": 0.0, "wall_gap": 0.0, "n_max": 100, "seed": seed},
-        "grading": {"type": "fuller", "dmax": 20.0, "size_range": [5.0, 20.0], "class_step": 1.0},
+        "grading": {"type": "fuller", "dmax": 20.0, "size_range": [5.0, 20.0], "class_step": 2.5},
         "shapes": [{"prototypes": [{"ratios": [needle, 1.0, 1.0], "share": 0.5},
                                    {"ratios": [3.0, 3.0, 1.0], "share": 0.5}]}],
     })

@@ -1,36 +1,35 @@
-"""Compaction by growth and force-biased relaxation with rotations (issue 11).
+"""Compaction by growth and force-biased relaxation with rotations (the packer's stage 4, issue 11).
 
-The packer's stage 4. What is waiting after take-and-place is put in at a reduced size, then every inclusion grows
-back to its full size in small steps, each followed by a collective relaxation that moves *and rotates* the
-inclusions until no pair overlaps at the new size:
+What is waiting after take-and-place is put in at a reduced size; then every inclusion goes back to its full size
+at once and a collective relaxation that moves *and turns* the inclusions removes the overlaps:
 
-* **Sizes.** Inclusion i has its own scale ``sig[i]`` (semi-axes ``sig[i] * L0[i]``). The placed ones are shrunk
-  by one common factor (which keeps them disjoint); the waiting ones are put in at that scale by take-and-place,
-  and those that still do not fit at ever smaller scales of their own. A growth step multiplies every scale by
-  ``1 + delta`` (capped at 1).
+* **Sizes.** Inclusion i has its own scale ``sig[i]`` (semi-axes ``sig[i] * L0[i]``). The placed ones are shrunk by
+  one common factor ``s = 0.98 (phi_placed / phi_target)^(1/3)`` (which keeps them disjoint); the waiting ones are
+  put in at ``s`` by take-and-place (20 trials each), and those that still do not fit at ever smaller scales of
+  their own (0.9 s, 0.8 s, ..., 0.1 s). Then all scales are set to 1.
 * **Overlap measure.** The Perram-Wertheim contact function F of every neighbour pair, on *working shapes*: the
   shapes themselves when the minimum gap is 0, else their outer bounds ``sig l + (gap / 2) l / c`` (which contain
-  the gap/2 parallel bodies, so F >= 1 of the working shapes implies a distance >= gap). F(k r) = k^2 F(r) and, for
-  a pair grown by the same factor g, F -> F / g^2 exactly: with no gap a growth step costs no contact evaluation
-  (only the pairs of inclusions that grew by different factors are recomputed).
-* **Relaxation sweep (vectorised over all overlapping pairs).** Each pair with F < F_t is pushed apart along its
-  centre line by the exact amount that separates it, ``|r| (sqrt(F_t / F) - 1)``, shared in inverse proportion to
-  the sizes; and each member is turned about its centre so that its contact point (the PW touching point, from
-  lambda: ``p = c1 + (1 - lam) Q1 x``, ``x = G^-1 r``) moves away along the contact normal. The share of the push
-  done by turning is ``beta sin^2`` of the angle between the lever arm and the normal (0 for spheres). Walls are
-  hard constraints (centres clamped with the exact extents after turning). Only pairs with a member that moved are
-  evaluated again.
-* **Neighbour list (Verlet).** Pairs whose bounding spheres at full size are within a skin, from one k-d tree
-  query (per-point radii); rebuilt only when some inclusion has moved more than skin / 2 since. Turning and growing
-  never invalidate it (bounding spheres at full size).
-* **Step control.** A step resolved within ``K`` sweeps is kept (the configuration is then valid at the new scales
-  and saved) and delta grows; otherwise delta is halved and the target goes back to the last valid scales grown by
-  the smaller delta. When delta falls below ``delta_min`` the packing is jammed at these sizes: the smaller member
-  of each overlapping pair (at most 1 % at a time) is taken out and waits for the final free-space insertion at
-  full size.
+  the gap/2 parallel bodies, so F >= 1 of the working shapes implies a distance >= gap). F(k r) = k^2 F(r), and for
+  a pair grown by the same factor g, F -> F / g^2 exactly. Pairs whose bounding spheres are apart keep the sphere
+  bound ``(d / (rho_a + rho_b))^2 <= F`` instead of F (no PW iteration; the bound scales the same way).
+* **Relaxation sweep (vectorised over all overlapping pairs).** Each pair with F < F_T is pushed apart along its
+  centre line by the amount that separates it, ``|r| (sqrt(F_push / F) - 1)``, shared in inverse proportion to the
+  sizes; part of that push is done by turning each member about its centre so that its contact point (the PW
+  touching point ``p = c_a + (1 - lam) Q_a x = c_b - lam Q_b x``, ``x = G(lam)^-1 r``) moves away along the contact
+  normal ``x / |x|``. The share done by turning is ``beta sin^2`` of the angle between lever arm and normal (0 for
+  spheres, where turning does nothing). Turns are Rodrigues rotations (at most 0.05 rad a sweep), frames stay
+  orthonormal (and are re-orthonormalised at the end). Walls are hard constraints: centres are clamped with the
+  exact extents after turning. Only pairs with a member that moved are evaluated again.
+* **Neighbour list (Verlet).** Pairs whose bounding spheres at full size are within a skin (0.4 x the median
+  bounding radius), from k-d tree queries per pair of radius groups; rebuilt only when some inclusion has moved
+  more than skin / 2 since the last build. Turning and growing never invalidate it.
+* **Jams.** 200 sweeps without a 5 % drop of the number of overlapping pairs: the smaller member of overlapping
+  pairs (those in most overlaps first, at most 1 % of the inclusions) is taken out and the relaxation goes on;
+  what was taken out gets free-space take-and-place trials at full size at the end (else it is the shortfall).
 
-Every state the relaxation calls resolved has all working-shape pairs at F >= F_t > 1 and all inclusions inside
-the walls; the packer's exact final check (and fix-up) still runs on the result.
+Every state the relaxation calls resolved has all working-shape pairs at F >= F_T > 1 and all inclusions inside
+the walls; the packer's exact final check (and fix-up) still runs on the result. The time budget (``max_time``)
+and ``cancel`` are honoured between sweeps; on either, the packer keeps what fits at full size.
 """
 
 from __future__ import annotations
@@ -190,11 +189,13 @@ class _Grow:
         near = np.flatnonzero(fb < self.F_T)
         F = fb
         lam = np.full(len(idx), 0.5)
+        exact = np.zeros(len(idx), bool)
         if len(near):
             a, b = a[near], b[near]
             F[near], lam[near] = contact_function(r[near], self.Qw[a], self.Qw[b])
+            exact[near] = True
         F[~(self.alive[self.pa[idx]] & self.alive[self.pb[idx]])] = np.inf
-        self.F[idx], self.lam[idx] = F, lam
+        self.F[idx], self.lam[idx], self.exact[idx] = F, lam, exact
         self.evaluations += len(near)
 
     def _rebuild(self):
@@ -203,6 +204,7 @@ class _Grow:
         self.pa, self.pb = live[a], live[b]
         self.F = np.empty(len(self.pa))
         self.lam = np.empty(len(self.pa))
+        self.exact = np.zeros(len(self.pa), bool)   # F is the PW value (else the sphere bound, >= F_T)
         self.c0 = self.C.copy()
         self.rebuilds += 1
         self._eval(np.arange(len(self.pa)))
@@ -239,6 +241,8 @@ class _Grow:
         moved[changed[np.any(self.C[changed] != before, axis=1)]] = True
         if moved.any():
             redo = np.union1d(redo, np.flatnonzero(moved[self.pa] | moved[self.pb]))
+        # sphere bounds scaled below F_T say nothing any more: evaluate those pairs
+        redo = np.union1d(redo, np.flatnonzero(~self.exact & (self.F < self.F_T)))
         if not self._maybe_rebuild() and len(redo):
             self._eval(redo)
 
@@ -358,8 +362,7 @@ def grow_compaction(pk, waiting):
     rng = pk.rng
     evicted = []
     ok = False
-    # the inclusions were put in exactly at their scales: relax what the working-shape margins still count as
-    # overlapping, then everything goes to full size at once
+    # everything to full size at once; the relaxation removes the overlaps that this makes
     st.grow_to(np.ones(st.n))
     n0 = best = max(1, len(st.overlapping()))
     since = 0
@@ -385,8 +388,7 @@ def grow_compaction(pk, waiting):
         if st.sweeps % 5 == 0:
             pk._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
                      f"compaction: {n_over} overlapping pairs ({int(st.alive.sum())} inclusions)")
-    steps = 1
-    pk.counters["compaction_steps"] += steps
+    pk.counters["compaction_steps"] += 1
     pk.counters["relax_iterations"] += st.sweeps
     pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
     pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations

@@ -15,13 +15,17 @@ Stages (see the README, "How MesoPack packs"):
 3. **Dislocation (the paper's step).** An inclusion still not placed after N_max trials keeps its last trial;
    the neighbours it overlaps are shifted away from it along the centre line until the circumscribed spheres
    touch (plus the gap); the move is kept only when no shifted neighbour overlaps anything or leaves the box.
-4. **Compaction (beyond the paper), when inclusions are still waiting.** All inclusions are shrunk about their
-   centres by a common factor s < 1 (which keeps them disjoint), the waiting ones are placed at that scale by
-   take-and-place, and then the factor is raised step by step back to 1 while a collective rearrangement removes
-   the overlaps after each step: each overlapping pair is pushed apart along its centre line by the exact amount
-   given by the Perram-Wertheim contact function (F(k r) = k^2 F(r): moving to k = sqrt(F_t / F) |r| makes the
-   pair just separate), shared in inverse proportion to the volumes, with the walls as hard constraints.
-   The growth step adapts; a step that cannot be relaxed is halved.
+4. **Compaction (beyond the paper), when inclusions are still waiting** (:mod:`.compaction`). All inclusions are
+   shrunk about their centres by a common factor s < 1 (which keeps them disjoint), the waiting ones are placed at
+   that scale by take-and-place (those that still do not fit at smaller scales of their own), then all go back to
+   full size at once and a collective, vectorised relaxation removes the overlaps: each overlapping pair is pushed
+   apart by the exact amount given by the Perram-Wertheim contact function (F(k r) = k^2 F(r)), partly by moving
+   the centres along the centre line and partly by *turning* both inclusions so that their PW contact points move
+   apart along the contact normal; walls are hard constraints; the neighbour list (Verlet skin) is reused over
+   many sweeps. A jam takes out the smaller inclusions of the overlapping pairs (1 % at a time), which get
+   free-space trials at the end. When compaction follows, the paper's dislocation step is given up after 50 tries
+   below 5 % success. The previous stage 4 (rearrangement at full size, fixed orientations) is kept as
+   ``COMPACTION = "legacy"``.
 5. **Check.** Every output is checked exactly (all pairs within reach, minimum gap, walls); anything left that
    could not be placed is reported as a shortfall.
 
