@@ -61,6 +61,38 @@ def summary(res, t, cpu):
             "tp": st["take_and_place_fraction"]}
 
 
+def uniformity(meso, dmax, k=2, pts_per_cell=20000, seed=0):
+    """Interior (beyond one Dmax from the walls): KS p-values of |e1 . x|, |e1 . y|, |e1 . z| of the long axes
+    (uniform on [0, 1] for uniform directions), and the volume fraction of k^3 sub-cubes by point sampling."""
+    import numpy as np
+    from scipy import stats
+    from scipy.spatial import cKDTree
+
+    c, o, L = meso.centers, meso.origin, meso.size
+    inner = np.all((c - o > dmax) & (o + L - c > dmax), axis=1)
+    e1 = meso.axes[inner, 0, :]
+    ks = [float(stats.kstest(np.abs(e1[:, j]), "uniform").pvalue) for j in range(3)] if inner.sum() > 20 else []
+    lo, hi = o + dmax, o + L - dmax
+    if np.any(hi <= lo):
+        return ks, []
+    rng = np.random.default_rng(seed)
+    qinv = np.einsum("nki,nk,nkj->nij", meso.axes, 1.0 / meso.semi_axes ** 2, meso.axes)
+    tree = cKDTree(c)
+    amax = float(meso.semi_axes[:, 0].max())
+    fr = []
+    for idx in np.ndindex(k, k, k):
+        a = lo + (hi - lo) * np.array(idx) / k
+        p = a + rng.random((pts_per_cell, 3)) * (hi - lo) / k
+        lists = tree.query_ball_point(p, amax)
+        cnt = np.fromiter((len(x) for x in lists), np.int64, len(p))
+        pi = np.repeat(np.arange(len(p)), cnt)
+        ci = np.fromiter((j for x in lists for j in x), np.int64, int(cnt.sum()))
+        d = p[pi] - c[ci]
+        inside = np.einsum("ni,nij,nj->n", d, qinv[ci], d) <= 1.0
+        fr.append(float(np.isin(np.arange(len(p)), pi[inside]).mean()))
+    return ks, fr
+
+
 def fmt(tag, s):
     return (f"  {tag:<7} n={s['n']:>6}/{s['N']:<6} phi={s['phi']:.4f} (take-and-place {s['tp']:.4f}) "
             f"{'reached' if s['ok'] else 'NOT reached'} | {s['t']:7.1f} s wall, {s['cpu']:7.1f} s cpu"
@@ -73,6 +105,11 @@ def case(name, mix, legacy, cap, skip_legacy):
     new, t, c = run(packer.pack, mix)
     s_new = summary(new, t, c)
     print(fmt("new", s_new), flush=True)
+    ks, fr = uniformity(new.meso, mix.dmax)
+    if ks:
+        print(f"          interior (> Dmax from walls): long-axis KS p = {', '.join(f'{p:.3f}' for p in ks)}; "
+              + (f"local fraction of 8 sub-cubes {min(fr):.3f}..{max(fr):.3f} (mean {sum(fr) / len(fr):.3f})"
+                 if fr else ""), flush=True)
     if legacy is None or skip_legacy:
         return s_new, None
     lmix = mix.replace(max_time=cap) if cap > 0 else mix

@@ -40,13 +40,18 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .overlap import contact_function
+from .overlap import _CHUNK, _pw, _sym6, _vec3, contact_function
 from .rotations import shape_matrices
 
 __all__ = ["grow_compaction", "neighbour_pairs"]
 
 #: trials per waiting inclusion at each insertion scale (those that fail go on at a smaller scale of their own)
 N_INSERT = 20
+
+#: the scales (relative to the common one) at which the waiting inclusions that did not fit get their trials
+TAIL_SCALES = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
+#: Verlet skin, relative to the median bounding radius
+SKIN = 0.4
 
 #: relaxation sweeps without a 5 % drop of the overlapping pairs' count before the packing counts as jammed
 PATIENCE = 200
@@ -90,6 +95,24 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
     a, b = a[keep], b[keep]
     key = np.unique(a * n + b)      # one of each (a pair of one group is found twice), sorted
     return key // n, key % n
+
+
+def _contact(r, Q1, Q2, lam0):
+    """:func:`overlap.contact_function`, warm-started at ``lam0`` where it is finite (the pair's last optimum,
+    which moves little between sweeps; Newton then needs a step or two instead of several)."""
+    n = len(r)
+    F = np.empty(n)
+    lam = np.empty(n)
+    cold = ~np.isfinite(lam0)
+    if np.any(cold):
+        F[cold], lam[cold] = contact_function(r[cold], Q1[cold], Q2[cold])
+    w = np.flatnonzero(~cold)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for s in range(0, len(w), _CHUNK):
+            j = w[s:s + _CHUNK]
+            F[j], lam[j] = _pw(_vec3(r[j]), _sym6(Q1[j]), _sym6(Q2[j]),
+                               lam0=np.clip(lam0[j], 1e-6, 1.0 - 1e-6))
+    return F, lam
 
 
 def _scatter(n, a, va, b, vb):
@@ -141,7 +164,7 @@ class _Grow:
         self.t = 0.5 * pk.gap
         self.origin, self.size, self.periodic = pk.origin, pk.size, pk.periodic
         self.rad = self.L0[:, 0] * (1.0 + self.t / self.L0[:, 2])   # bounding radius of the working shape at 1
-        self.skin = 0.4 * float(np.median(self.rad))
+        self.skin = SKIN * float(np.median(self.rad))
         self.m = self.L0[:, 0]                        # moves shared in inverse proportion to size
         self.sweeps = 0
         self.rebuilds = 0
@@ -192,29 +215,42 @@ class _Grow:
         exact = np.zeros(len(idx), bool)
         if len(near):
             a, b = a[near], b[near]
-            F[near], lam[near] = contact_function(r[near], self.Qw[a], self.Qw[b])
+            warm = self.exact[idx[near]]
+            lam0 = np.where(warm, self.lam[idx[near]], np.nan)
+            F[near], lam[near] = _contact(r[near], self.Qw[a], self.Qw[b], lam0)
             exact[near] = True
         F[~(self.alive[self.pa[idx]] & self.alive[self.pb[idx]])] = np.inf
         self.F[idx], self.lam[idx], self.exact[idx] = F, lam, exact
         self.evaluations += len(near)
 
-    def _rebuild(self):
+    def _rebuild(self, moved=None):
+        """New neighbour list. ``moved`` (n,) bool: inclusions changed since their pairs were last evaluated; the
+        values of pairs already listed with neither member moved are kept, all others are evaluated."""
         live = np.flatnonzero(self.alive)
         a, b = neighbour_pairs(self.C[live], self.rad[live], self.skin, self.origin, self.size, self.periodic)
-        self.pa, self.pb = live[a], live[b]
-        self.F = np.empty(len(self.pa))
-        self.lam = np.empty(len(self.pa))
-        self.exact = np.zeros(len(self.pa), bool)   # F is the PW value (else the sphere bound, >= F_T)
+        pa, pb = live[a], live[b]
+        F = np.empty(len(pa))
+        lam = np.empty(len(pa))
+        exact = np.zeros(len(pa), bool)   # F is the PW value (else the sphere bound, >= F_T)
+        todo = np.arange(len(pa))
+        if moved is not None and len(self.pa) and len(pa):
+            old = self.pa * self.n + self.pb                # sorted (lists come sorted by a, then b)
+            new = pa * self.n + pb
+            pos = np.minimum(np.searchsorted(old, new), len(old) - 1)
+            keep = (old[pos] == new) & ~moved[pa] & ~moved[pb]
+            F[keep], lam[keep], exact[keep] = self.F[pos[keep]], self.lam[pos[keep]], self.exact[pos[keep]]
+            todo = np.flatnonzero(~keep)
+        self.pa, self.pb, self.F, self.lam, self.exact = pa, pb, F, lam, exact
         self.c0 = self.C.copy()
         self.rebuilds += 1
-        self._eval(np.arange(len(self.pa)))
+        self._eval(todo)
 
-    def _maybe_rebuild(self):
+    def _maybe_rebuild(self, moved):
         d = self.C - self.c0
         if self.periodic:
             d = d - self.size * np.round(d / self.size)
         if np.max(np.einsum("ij,ij->i", d, d), initial=0.0) > (0.5 * self.skin) ** 2:
-            self._rebuild()
+            self._rebuild(moved)
             return True
         return False
 
@@ -243,7 +279,7 @@ class _Grow:
             redo = np.union1d(redo, np.flatnonzero(moved[self.pa] | moved[self.pb]))
         # sphere bounds scaled below F_T say nothing any more: evaluate those pairs
         redo = np.union1d(redo, np.flatnonzero(~self.exact & (self.F < self.F_T)))
-        if not self._maybe_rebuild() and len(redo):
+        if not self._maybe_rebuild(None) and len(redo):
             self._eval(redo)
 
     # ---------------------------------------------------------------- relaxation
@@ -304,7 +340,7 @@ class _Grow:
             self._clamp(moved)
         mv = np.zeros(self.n, bool)
         mv[moved[np.any(self.C[moved] != c_old, axis=1) | rot]] = True
-        if not self._maybe_rebuild():
+        if not self._maybe_rebuild(mv):
             self._eval(np.flatnonzero(mv[self.pa] | mv[self.pb]))
         return len(over)
 
@@ -347,7 +383,7 @@ def grow_compaction(pk, waiting):
     pk.attempts[waiting] = 0
     waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s_all:.3f})")
     # the rest at smaller scales of their own
-    for f in (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1):
+    for f in TAIL_SCALES:
         if len(waiting) == 0:
             break
         s = f * s_all
