@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .compaction import grow_compaction
+from .compaction import grow_compaction, neighbour_pairs
 from .mesostructure import Mesostructure
 from .mix import MAX_FRACTION, Mix, MixError
 from .overlap import contact_function, overlap_kernel, separation
@@ -511,19 +511,10 @@ class _Packer:
         self.grid.insert(ids, self.C[ids], self.L[ids, 0] + self.gap / 2.0)
 
     def _neighbour_pairs(self, ids, semi, skin):
-        """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin."""
-        c = self.C[ids]
-        rad = semi[:, 0] + self.gap / 2.0 + skin / 2.0
-        h = max(2.0 * float(np.median(rad)), float(self.size.max()) / 100.0)
-        g = _Grid(self.origin, self.size, h, self.periodic)
-        g.insert(np.arange(len(ids)), c, rad)
-        a, b = g.candidates(c, rad)
-        keep = a < b
-        a, b = a[keep], b[keep]
-        r = self._min_image(c[b] - c[a])
-        d = np.sqrt(np.einsum("ij,ij->i", r, r))
-        keep = d < rad[a] + rad[b]
-        return a[keep], b[keep]
+        """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin,
+        sorted (k-d trees per radius group, :func:`.compaction.neighbour_pairs`)."""
+        rad = semi[:, 0] + self.gap / 2.0
+        return neighbour_pairs(self.C[ids], rad, skin, self.origin, self.size, self.periodic)
 
     def _relax(self, ids, scale, iters, ftarget, cache):
         """Collective rearrangement at a fixed scale: (True, 0) when no working-shape overlap is left, else
