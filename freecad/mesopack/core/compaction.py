@@ -164,7 +164,7 @@ class _Grow:
         self.t = 0.5 * pk.gap
         self.origin, self.size, self.periodic = pk.origin, pk.size, pk.periodic
         self.rad = self.L0[:, 0] * (1.0 + self.t / self.L0[:, 2])   # bounding radius of the working shape at 1
-        self.skin = SKIN * float(np.median(self.rad))
+        self.skin = SKIN * float(np.median(self.rad)) if self.n else 0.0
         self.m = self.L0[:, 0]                        # moves shared in inverse proportion to size
         self.sweeps = 0
         self.rebuilds = 0
@@ -362,6 +362,8 @@ class _Grow:
     def finish(self):
         """Write the state back into the packer (frames re-orthonormalised)."""
         pk = self.pk
+        if self.n == 0:
+            return
         R = _orthonormalise(self.R)
         pk.C[self.ids] = self.C
         pk.R[self.ids] = R
