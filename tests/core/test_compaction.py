@@ -125,3 +125,41 @@ def test_legacy_compaction_still_reachable(monkeypatch):
     res = pack(mix_from_dict(d))
     assert res.ok and exact_clean(res.meso)
     assert not any("resolved at full size" in line for line in res.stats["log"])
+
+
+def test_exactly_touching_spheres_are_fixed_before_output():
+    """Two spheres 1.575 and 0.5 mm whose centres are exactly 2.075 mm apart to the last bit (found in a 980,631
+    sphere packing, from the dislocation step): F = 1 - 2 ulp, an overlap for the independent check. The final
+    check must flag them and the fix-up part them."""
+    from freecad.mesopack.core.mesostructure import Mesostructure
+    from freecad.mesopack.core.rotations import shape_matrices
+
+    mix = mix_from_dict({
+        "specimen": {"size": [240.0, 240.0, 240.0]},
+        "packing": {"volume_fraction": 0.001, "seed": 1},
+        "grading": {"type": "fuller", "dmax": 16.0, "size_range": [1.0, 16.0], "classes": [3.15, 1.0]},
+        "shapes": [{"prototypes": [{"ratios": [1.0, 1.0, 1.0], "share": 1.0}]}]})
+    c = np.array([[float.fromhex(x) for x in ("0x1.a84f2a4fcee01p+7", "0x1.c514c60c2b3c7p+4", "0x1.e7e3c5116ddb6p+6")],
+                  [float.fromhex(x) for x in ("0x1.a62e603448635p+7", "0x1.b0a0b27f4593cp+4", "0x1.e2ed500039163p+6")]])
+    R = np.array([[[0.6776629888058658, 0.5785039363698306, -0.45398906287190666],
+                   [0.6984760900403986, -0.31326019911466796, 0.6434276954658664],
+                   [0.23000875036523727, -0.7531276407457435, -0.6163560103545453]],
+                  [[-0.3480564598720943, 0.4259212553960471, -0.8351333935025951],
+                   [0.05242594638760864, 0.8982831596670597, 0.43627844916283365],
+                   [0.9360065282286596, 0.10806687401983464, -0.3349825814171723]]])
+    semi = np.array([[1.575] * 3, [0.5] * 3])
+    pk = packer._Packer(mix, np.array([3.15, 1.0]), semi, np.random.default_rng(0), None, None, 10, 0.0)
+    pk.C[:], pk.R[:], pk.placed[:] = c, R, True
+    pk.Q[:] = shape_matrices(R, semi)
+
+    def meso():
+        return Mesostructure(origin=mix.origin, size=mix.size, boundary="inside", min_gap=0.0, wall_gap=0.0,
+                             target={"volume_fraction": 0.001, "size_range": [1.0, 16.0], "grading": [[1.0, 0.0]],
+                                     "interpolation": "linear"},
+                             sieve=np.array([3.15, 1.0]), centers=pk.C.copy(), semi_axes=semi, axes=pk.R.copy())
+
+    assert len(check_mesostructure(meso())["pairs"]) == 1
+    pairs, walls = pk.violations()
+    assert len(pairs) == 1 and len(walls) == 0
+    assert len(pk.fixup()) == 0 and pk.placed.all()
+    assert len(pk.violations()[0]) == 0 and len(check_mesostructure(meso())["pairs"]) == 0

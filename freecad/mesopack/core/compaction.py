@@ -91,7 +91,7 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
     if periodic:
         r = r - size * np.round(r / size)
     d2 = np.einsum("ij,ij->i", r, r)
-    keep = d2 < (rad[a] + rad[b] + skin) ** 2
+    keep = d2 < ((rad[a] + rad[b] + skin) * (1.0 + 1e-9)) ** 2   # a margin: touching spheres stay in
     a, b = a[keep], b[keep]
     key = np.unique(a * n + b)      # one of each (a pair of one group is found twice), sorted
     return key // n, key % n

@@ -53,6 +53,10 @@ __all__ = ["pack", "PackCancelled", "PackResult", "population", "FRACTION_TOL"]
 #: The target counts as reached when the achieved fraction is within this of it.
 FRACTION_TOL = 0.005
 
+#: sphere prefilters keep pairs up to this factor beyond the sum of the bounding radii (exactly touching spheres
+#: must reach the exact test: rounding decides whether they overlap)
+_REACH = 1.0 + 1e-9
+
 #: Stage 4: "grow" (growth with relaxation and rotations, :mod:`.compaction`) or "legacy" (the rearrangement at
 #: full size with fixed orientations, kept for comparison).
 COMPACTION = "grow"
@@ -276,7 +280,7 @@ class _Packer:
             return bad
         r = self._min_image(self.C[j] - cc[k])
         d = np.sqrt(np.einsum("ij,ij->i", r, r))
-        near = d < lc[k, 0] + self.L[j, 0] + self.gap
+        near = d < (lc[k, 0] + self.L[j, 0] + self.gap) * _REACH  # touching spheres stay in (rounding)
         k, j, r, d = k[near], j[near], r[near], d[near]
         sure = d < lc[k, 2] + self.L[j, 2]  # inscribed spheres overlap
         bad[np.unique(k[sure])] = True
@@ -306,7 +310,7 @@ class _Packer:
         a, b = pairs[:, 0], pairs[:, 1]
         r = self._min_image(cc[b] - cc[a])
         d = np.sqrt(np.einsum("ij,ij->i", r, r))
-        near = d < lc[a, 0] + lc[b, 0] + self.gap
+        near = d < (lc[a, 0] + lc[b, 0] + self.gap) * _REACH
         a, b, r, d = a[near], b[near], r[near], d[near]
         sure = d < lc[a, 2] + lc[b, 2]
         hit = sure.copy()
@@ -477,7 +481,8 @@ class _Packer:
         dn = np.linalg.norm(rn, axis=1)
         if np.any(dn == 0):
             return False
-        newc = c + rn / dn[:, None] * (lc[0, 0] + self.L[nb, 0] + self.gap)[:, None]
+        # circumscribed spheres just apart (a margin: exactly touching spheres are an overlap to rounding)
+        newc = c + rn / dn[:, None] * ((lc[0, 0] + self.L[nb, 0] + self.gap) * _REACH + self.eps_len)[:, None]
         newc = self._wrap(newc)
         if not np.all(self._wall_ok(newc, self.Q[nb])):
             return False
@@ -757,11 +762,21 @@ class _Packer:
         ids = np.flatnonzero(self.placed) if ids is None else np.asarray(ids)
         if len(ids) < 2:
             return np.zeros((0, 2), np.int64), ids[~self._wall_ok(self.C[ids], self.Q[ids])]
-        a, b = self._neighbour_pairs(ids, self.L[ids], 0.0)
+        a, b = self._neighbour_pairs(ids, self.L[ids], 2e-12 * float(self.size.max()) + 2e-10 * self.gap)
         r = self._min_image(self.C[ids][b] - self.C[ids][a])
-        hit = overlap_kernel(r, self.Q[ids][a], self.Q[ids][b], self.L[ids][a], self.L[ids][b], self.gap)
+        hit = self._too_close(r, self.Q[ids][a], self.Q[ids][b], self.L[ids][a], self.L[ids][b])
         walls = ids[~self._wall_ok(self.C[ids], self.Q[ids])]
         return np.stack([ids[a[hit]], ids[b[hit]]], 1), walls
+
+    def _too_close(self, r, qa, qb, la, lb):
+        """The final check's pair test: closer than the gap, or within rounding of it (F < 1 + 1e-10 at no gap,
+        distance < gap (1 + 1e-10) + 1e-12 L at a gap), so that an independent exact check, whose shape matrices
+        differ in the last bits, cannot find an overlap that this one let through; fix-up pushes such pairs apart
+        by at least 1e-9 (1 + |r|)."""
+        if not self.gap > 0:
+            F, _ = contact_function(r, qa, qb)
+            return F < 1.0 + 1e-10
+        return overlap_kernel(r, qa, qb, la, lb, self.gap * (1.0 + 1e-10) + 1e-12 * float(self.size.max()))
 
     def fixup(self, rounds=50):
         """Push apart the (few, tiny) exact-gap violations left by compaction; evict what cannot be fixed."""
