@@ -15,13 +15,17 @@ Stages (see the README, "How MesoPack packs"):
 3. **Dislocation (the paper's step).** An inclusion still not placed after N_max trials keeps its last trial;
    the neighbours it overlaps are shifted away from it along the centre line until the circumscribed spheres
    touch (plus the gap); the move is kept only when no shifted neighbour overlaps anything or leaves the box.
-4. **Compaction (beyond the paper), when inclusions are still waiting.** All inclusions are shrunk about their
-   centres by a common factor s < 1 (which keeps them disjoint), the waiting ones are placed at that scale by
-   take-and-place, and then the factor is raised step by step back to 1 while a collective rearrangement removes
-   the overlaps after each step: each overlapping pair is pushed apart along its centre line by the exact amount
-   given by the Perram-Wertheim contact function (F(k r) = k^2 F(r): moving to k = sqrt(F_t / F) |r| makes the
-   pair just separate), shared in inverse proportion to the volumes, with the walls as hard constraints.
-   The growth step adapts; a step that cannot be relaxed is halved.
+4. **Compaction (beyond the paper), when inclusions are still waiting** (:mod:`.compaction`). All inclusions are
+   shrunk about their centres by a common factor s < 1 (which keeps them disjoint), the waiting ones are placed at
+   that scale by take-and-place (those that still do not fit at smaller scales of their own), then all go back to
+   full size at once and a collective, vectorised relaxation removes the overlaps: each overlapping pair is pushed
+   apart by the exact amount given by the Perram-Wertheim contact function (F(k r) = k^2 F(r)), partly by moving
+   the centres along the centre line and partly by *turning* both inclusions so that their PW contact points move
+   apart along the contact normal; walls are hard constraints; the neighbour list (Verlet skin) is reused over
+   many sweeps. A jam takes out the smaller inclusions of the overlapping pairs (1 % at a time), which get
+   free-space trials at the end. When compaction follows, the paper's dislocation step is given up after 50 tries
+   below 5 % success. The previous stage 4 (rearrangement at full size, fixed orientations) is kept as
+   ``COMPACTION = "legacy"``.
 5. **Check.** Every output is checked exactly (all pairs within reach, minimum gap, walls); anything left that
    could not be placed is reported as a shortfall.
 
@@ -38,6 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
+from .compaction import grow_compaction, neighbour_pairs
 from .mesostructure import Mesostructure
 from .mix import MAX_FRACTION, Mix, MixError
 from .overlap import contact_function, overlap_kernel, separation
@@ -47,6 +52,14 @@ __all__ = ["pack", "PackCancelled", "PackResult", "population", "FRACTION_TOL"]
 
 #: The target counts as reached when the achieved fraction is within this of it.
 FRACTION_TOL = 0.005
+
+#: sphere prefilters keep pairs up to this factor beyond the sum of the bounding radii (exactly touching spheres
+#: must reach the exact test: rounding decides whether they overlap)
+_REACH = 1.0 + 1e-9
+
+#: Stage 4: "grow" (growth with relaxation and rotations, :mod:`.compaction`) or "legacy" (the rearrangement at
+#: full size with fixed orientations, kept for comparison).
+COMPACTION = "grow"
 
 
 class PackCancelled(Exception):
@@ -267,7 +280,7 @@ class _Packer:
             return bad
         r = self._min_image(self.C[j] - cc[k])
         d = np.sqrt(np.einsum("ij,ij->i", r, r))
-        near = d < lc[k, 0] + self.L[j, 0] + self.gap
+        near = d < (lc[k, 0] + self.L[j, 0] + self.gap) * _REACH  # touching spheres stay in (rounding)
         k, j, r, d = k[near], j[near], r[near], d[near]
         sure = d < lc[k, 2] + self.L[j, 2]  # inscribed spheres overlap
         bad[np.unique(k[sure])] = True
@@ -297,7 +310,7 @@ class _Packer:
         a, b = pairs[:, 0], pairs[:, 1]
         r = self._min_image(cc[b] - cc[a])
         d = np.sqrt(np.einsum("ij,ij->i", r, r))
-        near = d < lc[a, 0] + lc[b, 0] + self.gap
+        near = d < (lc[a, 0] + lc[b, 0] + self.gap) * _REACH
         a, b, r, d = a[near], b[near], r[near], d[near]
         sure = d < lc[a, 2] + lc[b, 2]
         hit = sure.copy()
@@ -468,7 +481,8 @@ class _Packer:
         dn = np.linalg.norm(rn, axis=1)
         if np.any(dn == 0):
             return False
-        newc = c + rn / dn[:, None] * (lc[0, 0] + self.L[nb, 0] + self.gap)[:, None]
+        # circumscribed spheres just apart (a margin: exactly touching spheres are an overlap to rounding)
+        newc = c + rn / dn[:, None] * ((lc[0, 0] + self.L[nb, 0] + self.gap) * _REACH + self.eps_len)[:, None]
         newc = self._wrap(newc)
         if not np.all(self._wall_ok(newc, self.Q[nb])):
             return False
@@ -502,19 +516,10 @@ class _Packer:
         self.grid.insert(ids, self.C[ids], self.L[ids, 0] + self.gap / 2.0)
 
     def _neighbour_pairs(self, ids, semi, skin):
-        """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin."""
-        c = self.C[ids]
-        rad = semi[:, 0] + self.gap / 2.0 + skin / 2.0
-        h = max(2.0 * float(np.median(rad)), float(self.size.max()) / 100.0)
-        g = _Grid(self.origin, self.size, h, self.periodic)
-        g.insert(np.arange(len(ids)), c, rad)
-        a, b = g.candidates(c, rad)
-        keep = a < b
-        a, b = a[keep], b[keep]
-        r = self._min_image(c[b] - c[a])
-        d = np.sqrt(np.einsum("ij,ij->i", r, r))
-        keep = d < rad[a] + rad[b]
-        return a[keep], b[keep]
+        """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin,
+        sorted (k-d trees per radius group, :func:`.compaction.neighbour_pairs`)."""
+        rad = semi[:, 0] + self.gap / 2.0
+        return neighbour_pairs(self.C[ids], rad, skin, self.origin, self.size, self.periodic)
 
     def _relax(self, ids, scale, iters, ftarget, cache):
         """Collective rearrangement at a fixed scale: (True, 0) when no working-shape overlap is left, else
@@ -757,11 +762,21 @@ class _Packer:
         ids = np.flatnonzero(self.placed) if ids is None else np.asarray(ids)
         if len(ids) < 2:
             return np.zeros((0, 2), np.int64), ids[~self._wall_ok(self.C[ids], self.Q[ids])]
-        a, b = self._neighbour_pairs(ids, self.L[ids], 0.0)
+        a, b = self._neighbour_pairs(ids, self.L[ids], 2e-12 * float(self.size.max()) + 2e-10 * self.gap)
         r = self._min_image(self.C[ids][b] - self.C[ids][a])
-        hit = overlap_kernel(r, self.Q[ids][a], self.Q[ids][b], self.L[ids][a], self.L[ids][b], self.gap)
+        hit = self._too_close(r, self.Q[ids][a], self.Q[ids][b], self.L[ids][a], self.L[ids][b])
         walls = ids[~self._wall_ok(self.C[ids], self.Q[ids])]
         return np.stack([ids[a[hit]], ids[b[hit]]], 1), walls
+
+    def _too_close(self, r, qa, qb, la, lb):
+        """The final check's pair test: closer than the gap, or within rounding of it (F < 1 + 1e-10 at no gap,
+        distance < gap (1 + 1e-10) + 1e-12 L at a gap), so that an independent exact check, whose shape matrices
+        differ in the last bits, cannot find an overlap that this one let through; fix-up pushes such pairs apart
+        by at least 1e-9 (1 + |r|)."""
+        if not self.gap > 0:
+            F, _ = contact_function(r, qa, qb)
+            return F < 1.0 + 1e-10
+        return overlap_kernel(r, qa, qb, la, lb, self.gap * (1.0 + 1e-10) + 1e-12 * float(self.size.max()))
 
     def fixup(self, rounds=50):
         """Push apart the (few, tiny) exact-gap violations left by compaction; evict what cannot be fixed."""
@@ -844,14 +859,21 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
     timings = {}
 
     waiting = []
+    dislocation_off = False
     t = time.perf_counter()
     for c in mix.classes:
         ids = np.flatnonzero(sieve == c)
         left = pk.take_and_place(ids, mix.n_max)
-        if mix.dislocation:
+        if mix.dislocation and not dislocation_off:
             for i in left:
                 pk.dislocate(int(i))
                 pk._poll(pk._placed_volume() / pk.vtarget, f"dislocation: class {c:g} mm")
+                tries, good = pk.counters["dislocation_tries"], pk.counters["dislocation_ok"]
+                if mix.densify and tries >= 50 and good < 0.05 * tries:
+                    # the paper's step hardly ever succeeds here (a dense packing); compaction does the rest
+                    dislocation_off = True
+                    pk._say(f"dislocation: {good} of {tries} tries succeeded; left to compaction from here")
+                    break
             left = left[~pk.placed[left]]
         waiting.extend(left.tolist())
     timings["take_and_place"] = time.perf_counter() - t
@@ -866,7 +888,10 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
         # a few left: more trials, in free space only, before rearranging everything
         waiting = pk._place_by_class(waiting, 10 * mix.n_max, "take-and-place (free space)", free_space=True)
     if len(waiting) and mix.densify:
-        waiting = pk.compaction(waiting)
+        if COMPACTION == "legacy":
+            waiting = pk.compaction(waiting)
+        else:
+            waiting = grow_compaction(pk, waiting)
     timings["compaction"] = time.perf_counter() - t
 
     t = time.perf_counter()

@@ -1,0 +1,445 @@
+"""Compaction by growth and force-biased relaxation with rotations (the packer's stage 4, issue 11).
+
+What is waiting after take-and-place is put in at a reduced size; then every inclusion goes back to its full size
+at once and a collective relaxation that moves *and turns* the inclusions removes the overlaps:
+
+* **Sizes.** Inclusion i has its own scale ``sig[i]`` (semi-axes ``sig[i] * L0[i]``). The placed ones are shrunk by
+  one common factor ``s = 0.98 (phi_placed / phi_target)^(1/3)`` (which keeps them disjoint); the waiting ones are
+  put in at ``s`` by take-and-place (20 trials each), and those that still do not fit at ever smaller scales of
+  their own (0.9 s, 0.8 s, ..., 0.1 s). Then all scales are set to 1.
+* **Overlap measure.** The Perram-Wertheim contact function F of every neighbour pair, on *working shapes*: the
+  shapes themselves when the minimum gap is 0, else their outer bounds ``sig l + (gap / 2) l / c`` (which contain
+  the gap/2 parallel bodies, so F >= 1 of the working shapes implies a distance >= gap). F(k r) = k^2 F(r), and for
+  a pair grown by the same factor g, F -> F / g^2 exactly. Pairs whose bounding spheres are apart keep the sphere
+  bound ``(d / (rho_a + rho_b))^2 <= F`` instead of F (no PW iteration; the bound scales the same way).
+* **Relaxation sweep (vectorised over all overlapping pairs).** Each pair with F < F_T is pushed apart along its
+  centre line by the amount that separates it, ``|r| (sqrt(F_push / F) - 1)``, shared in inverse proportion to the
+  sizes; part of that push is done by turning each member about its centre so that its contact point (the PW
+  touching point ``p = c_a + (1 - lam) Q_a x = c_b - lam Q_b x``, ``x = G(lam)^-1 r``) moves away along the contact
+  normal ``x / |x|``. The share done by turning is ``beta sin^2`` of the angle between lever arm and normal (0 for
+  spheres, where turning does nothing). Turns are Rodrigues rotations (at most 0.05 rad a sweep), frames stay
+  orthonormal (and are re-orthonormalised at the end). Walls are hard constraints: centres are clamped with the
+  exact extents after turning. Only pairs with a member that moved are evaluated again.
+* **Neighbour list (Verlet).** Pairs whose bounding spheres at full size are within a skin (0.4 x the median
+  bounding radius), from k-d tree queries per pair of radius groups; rebuilt only when some inclusion has moved
+  more than skin / 2 since the last build. Turning and growing never invalidate it.
+* **Jams.** 200 sweeps without a 5 % drop of the number of overlapping pairs: the smaller member of overlapping
+  pairs (those in most overlaps first, at most 1 % of the inclusions) is taken out and the relaxation goes on;
+  what was taken out gets free-space take-and-place trials at full size at the end (else it is the shortfall).
+
+Every state the relaxation calls resolved has all working-shape pairs at F >= F_T > 1 and all inclusions inside
+the walls; the packer's exact final check (and fix-up) still runs on the result. The time budget (``max_time``)
+and ``cancel`` are honoured between sweeps; on either, the packer keeps what fits at full size.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .overlap import _CHUNK, _pw, _sym6, _vec3, contact_function
+from .rotations import shape_matrices
+
+__all__ = ["grow_compaction", "neighbour_pairs"]
+
+#: trials per waiting inclusion at each insertion scale (those that fail go on at a smaller scale of their own)
+N_INSERT = 20
+
+#: the scales (relative to the common one) at which the waiting inclusions that did not fit get their trials
+TAIL_SCALES = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
+#: Verlet skin, relative to the median bounding radius
+SKIN = 0.4
+
+#: relaxation sweeps without a 5 % drop of the overlapping pairs' count before the packing counts as jammed
+PATIENCE = 200
+#: at most this many sweeps in all; then every inclusion still overlapping is taken out
+MAX_SWEEPS = 20000
+
+
+def neighbour_pairs(c, rad, skin, origin, size, periodic):
+    """Index pairs (a < b) whose spheres (centres ``c``, radii ``rad``) are closer than ``skin``; sorted.
+
+    The inclusions are grouped by radius (a factor of 1.5 per group) and every pair of groups is searched with
+    one k-d tree query at the reach of the group's largest radii, so that small inclusions are not searched at
+    the reach of the largest."""
+    n = len(c)
+    if n < 2:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64)
+    pts = c - origin
+    if periodic:
+        pts = np.mod(pts, size)
+        pts = np.minimum(pts, np.nextafter(size, 0))
+    rmin = float(rad.min())
+    gid = np.floor(np.log(rad / rmin) / math.log(1.5)).astype(np.int64)
+    groups = [np.flatnonzero(gid == g) for g in np.unique(gid)]
+    trees = [cKDTree(pts[g], boxsize=size if periodic else None) for g in groups]
+    gmax = [float(rad[g].max()) for g in groups]
+    out_a, out_b = [], []
+    for x in range(len(groups)):
+        for y in range(x, len(groups)):
+            m = trees[x].sparse_distance_matrix(trees[y], gmax[x] + gmax[y] + skin, output_type="ndarray")
+            i, j = groups[x][m["i"]], groups[y][m["j"]]
+            out_a.append(np.minimum(i, j))
+            out_b.append(np.maximum(i, j))
+    a, b = np.concatenate(out_a), np.concatenate(out_b)
+    keep = a < b
+    a, b = a[keep], b[keep]
+    r = c[b] - c[a]
+    if periodic:
+        r = r - size * np.round(r / size)
+    d2 = np.einsum("ij,ij->i", r, r)
+    keep = d2 < ((rad[a] + rad[b] + skin) * (1.0 + 1e-9)) ** 2   # a margin: touching spheres stay in
+    a, b = a[keep], b[keep]
+    key = np.unique(a * n + b)      # one of each (a pair of one group is found twice), sorted
+    return key // n, key % n
+
+
+def _contact(r, Q1, Q2, lam0):
+    """:func:`overlap.contact_function`, warm-started at ``lam0`` where it is finite (the pair's last optimum,
+    which moves little between sweeps; Newton then needs a step or two instead of several)."""
+    n = len(r)
+    F = np.empty(n)
+    lam = np.empty(n)
+    cold = ~np.isfinite(lam0)
+    if np.any(cold):
+        F[cold], lam[cold] = contact_function(r[cold], Q1[cold], Q2[cold])
+    w = np.flatnonzero(~cold)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for s in range(0, len(w), _CHUNK):
+            j = w[s:s + _CHUNK]
+            F[j], lam[j] = _pw(_vec3(r[j]), _sym6(Q1[j]), _sym6(Q2[j]),
+                               lam0=np.clip(lam0[j], 1e-6, 1.0 - 1e-6))
+    return F, lam
+
+
+def _scatter(n, a, va, b, vb):
+    """(n, 3): sums of the rows va at indices a and vb at indices b (np.add.at, by bincount)."""
+    idx = np.r_[a, b]
+    v = np.r_[va, vb]
+    return np.stack([np.bincount(idx, weights=v[:, k], minlength=n) for k in range(3)], 1)
+
+
+def _rodrigues(w):
+    """(n, 3, 3) rotation matrices for rotation vectors ``w`` (angle |w| about w / |w|)."""
+    th = np.sqrt(np.einsum("ij,ij->i", w, w))
+    safe = np.where(th > 0, th, 1.0)
+    k = w / safe[:, None]
+    K = np.zeros((len(w), 3, 3))
+    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c1 = np.sin(th)[:, None, None], (1.0 - np.cos(th))[:, None, None]
+    return np.eye(3)[None] + s * K + c1 * np.einsum("nij,njk->nik", K, K)
+
+
+def _orthonormalise(R):
+    u, _s, vt = np.linalg.svd(R)
+    out = np.einsum("nij,njk->nik", u, vt)
+    flip = np.linalg.det(out) < 0  # cannot happen for frames that are rotations; kept right-handed anyway
+    if np.any(flip):
+        out[flip, 2] *= -1.0
+    return out
+
+
+class _Grow:
+    """The state of the growth relaxation for the inclusions ``ids`` of a packer ``pk``."""
+
+    F_T = (1.0 + 2e-4) ** 2       # a pair counts as resolved at F >= F_T (margin above the exact F >= 1)
+    F_PUSH = 1.006                # pushes aim past F_T (so that pairs land clear of it, not just at it)
+    RELAX = 1.0                   # relaxation of a sweep's moves
+    BETA = 0.8                    # at most this share of a pair's push is done by turning
+    MAX_TURN = 0.05               # rad, largest turn of one inclusion in one sweep
+
+    def __init__(self, pk, ids, sig):
+        self.pk = pk
+        self.ids = np.asarray(ids, np.int64)
+        self.n = len(self.ids)
+        self.L0 = pk.L0[self.ids]
+        self.C = pk.C[self.ids].copy()
+        self.R = pk.R[self.ids].copy()
+        self.sig = np.asarray(sig, float).copy()    # current target scales
+        self.alive = np.ones(self.n, bool)
+        self.t = 0.5 * pk.gap
+        self.origin, self.size, self.periodic = pk.origin, pk.size, pk.periodic
+        self.rad = self.L0[:, 0] * (1.0 + self.t / self.L0[:, 2])   # bounding radius of the working shape at 1
+        self.skin = SKIN * float(np.median(self.rad)) if self.n else 0.0
+        self.m = self.L0[:, 0]                        # moves shared in inverse proportion to size
+        self.sweeps = 0
+        self.rebuilds = 0
+        self.evaluations = 0
+        self.turns = 0
+        self.Qw = self._qw(np.arange(self.n))
+        self._rebuild()
+
+    # ---------------------------------------------------------------- shapes, walls, pairs
+    def _lw(self, k):
+        l = self.sig[k, None] * self.L0[k]
+        if self.t > 0:
+            l = l + self.t * self.L0[k] / self.L0[k, 2:3]
+        return l
+
+    def _qw(self, k):
+        return shape_matrices(self.R[k], self._lw(k))
+
+    def _bounds(self, k):
+        """Centre bounds (lo, hi) of inclusions k at their target scale (exact extents of the true shapes)."""
+        l = self.sig[k, None] * self.L0[k]
+        ext = np.sqrt(np.einsum("njk,nj->nk", self.R[k] ** 2, l * l)) + self.pk.eps_len
+        return self.origin + self.pk.wall + ext, self.origin + self.size - self.pk.wall - ext
+
+    def _clamp(self, k):
+        if self.periodic or len(k) == 0:
+            return
+        lo, hi = self._bounds(k)
+        self.C[k] = np.minimum(np.maximum(self.C[k], lo), hi)
+
+    def _r(self, a, b):
+        r = self.C[b] - self.C[a]
+        if self.periodic:
+            r = r - self.size * np.round(r / self.size)
+        return r
+
+    def _eval(self, idx):
+        """F of pairs ``idx`` (working shapes), or a lower bound of it where that already shows F >= F_T: the
+        bounding spheres' (d / (rho_a + rho_b))^2, which follows growth the same way (F / g^2)."""
+        a, b = self.pa[idx], self.pb[idx]
+        r = self._r(a, b)
+        d2 = np.einsum("ij,ij->i", r, r)
+        fb = d2 / (self.sig[a] * self.L0[a, 0] + self.sig[b] * self.L0[b, 0]
+                   + self.t * (self.L0[a, 0] / self.L0[a, 2] + self.L0[b, 0] / self.L0[b, 2])) ** 2
+        near = np.flatnonzero(fb < self.F_T)
+        F = fb
+        lam = np.full(len(idx), 0.5)
+        exact = np.zeros(len(idx), bool)
+        if len(near):
+            a, b = a[near], b[near]
+            warm = self.exact[idx[near]]
+            lam0 = np.where(warm, self.lam[idx[near]], np.nan)
+            F[near], lam[near] = _contact(r[near], self.Qw[a], self.Qw[b], lam0)
+            exact[near] = True
+        F[~(self.alive[self.pa[idx]] & self.alive[self.pb[idx]])] = np.inf
+        self.F[idx], self.lam[idx], self.exact[idx] = F, lam, exact
+        self.evaluations += len(near)
+
+    def _rebuild(self, moved=None):
+        """New neighbour list. ``moved`` (n,) bool: inclusions changed since their pairs were last evaluated; the
+        values of pairs already listed with neither member moved are kept, all others are evaluated."""
+        live = np.flatnonzero(self.alive)
+        a, b = neighbour_pairs(self.C[live], self.rad[live], self.skin, self.origin, self.size, self.periodic)
+        pa, pb = live[a], live[b]
+        F = np.empty(len(pa))
+        lam = np.empty(len(pa))
+        exact = np.zeros(len(pa), bool)   # F is the PW value (else the sphere bound, >= F_T)
+        todo = np.arange(len(pa))
+        if moved is not None and len(self.pa) and len(pa):
+            old = self.pa * self.n + self.pb                # sorted (lists come sorted by a, then b)
+            new = pa * self.n + pb
+            pos = np.minimum(np.searchsorted(old, new), len(old) - 1)
+            keep = (old[pos] == new) & ~moved[pa] & ~moved[pb]
+            F[keep], lam[keep], exact[keep] = self.F[pos[keep]], self.lam[pos[keep]], self.exact[pos[keep]]
+            todo = np.flatnonzero(~keep)
+        self.pa, self.pb, self.F, self.lam, self.exact = pa, pb, F, lam, exact
+        self.c0 = self.C.copy()
+        self.rebuilds += 1
+        self._eval(todo)
+
+    def _maybe_rebuild(self, moved):
+        d = self.C - self.c0
+        if self.periodic:
+            d = d - self.size * np.round(d / self.size)
+        if np.max(np.einsum("ij,ij->i", d, d), initial=0.0) > (0.5 * self.skin) ** 2:
+            self._rebuild(moved)
+            return True
+        return False
+
+    # ---------------------------------------------------------------- growth
+    def grow_to(self, new_sig):
+        """Set the target scales; F follows exactly (by g^-2 where both grew alike, else evaluated)."""
+        new_sig = np.minimum(new_sig, 1.0)
+        g = new_sig / self.sig
+        self.sig = new_sig
+        changed = np.flatnonzero(g != 1.0)
+        if len(changed) == 0:
+            return
+        self.Qw[changed] = self._qw(changed)
+        ga, gb = g[self.pa], g[self.pb]
+        if self.t == 0:
+            same = (ga == gb) & (ga != 1.0)
+            self.F[same] /= ga[same] ** 2
+            redo = np.flatnonzero(ga != gb)
+        else:
+            redo = np.flatnonzero((ga != 1.0) | (gb != 1.0))
+        before = self.C[changed].copy()
+        self._clamp(changed)
+        moved = np.zeros(self.n, bool)
+        moved[changed[np.any(self.C[changed] != before, axis=1)]] = True
+        if moved.any():
+            redo = np.union1d(redo, np.flatnonzero(moved[self.pa] | moved[self.pb]))
+        # sphere bounds scaled below F_T say nothing any more: evaluate those pairs
+        redo = np.union1d(redo, np.flatnonzero(~self.exact & (self.F < self.F_T)))
+        if not self._maybe_rebuild(None) and len(redo):
+            self._eval(redo)
+
+    # ---------------------------------------------------------------- relaxation
+    def overlapping(self):
+        return np.flatnonzero(self.F < self.F_T)
+
+    def sweep(self, rng):
+        """One relaxation sweep. Returns the number of overlapping pairs before it (0: resolved, nothing done)."""
+        over = self.overlapping()
+        if len(over) == 0:
+            return 0
+        self.sweeps += 1
+        a, b = self.pa[over], self.pb[over]
+        F, lam = self.F[over], self.lam[over]
+        r = self._r(a, b)
+        dz = np.maximum(np.sqrt(np.einsum("ij,ij->i", r, r)), 1e-12)
+        push = dz * (np.sqrt(self.F_PUSH / np.maximum(F, 1e-12)) - 1.0) + 1e-9
+        u = r / dz[:, None]
+        wa = self.m[b] / (self.m[a] + self.m[b])
+        # contact point and normal at the PW optimum: x = G^-1 r, p = c_a + (1 - lam) Q_a x = c_b - lam Q_b x
+        Qa, Qb = self.Qw[a], self.Qw[b]
+        G = (1.0 - lam)[:, None, None] * Qa + lam[:, None, None] * Qb
+        x = np.linalg.solve(G, r[:, :, None])[:, :, 0]
+        nrm = x / np.maximum(np.linalg.norm(x, axis=1), 1e-300)[:, None]
+        rho_a = (1.0 - lam)[:, None] * np.einsum("nij,nj->ni", Qa, x)
+        rho_b = -lam[:, None] * np.einsum("nij,nj->ni", Qb, x)
+        ta = np.cross(rho_a, -nrm)      # turning a about ta moves its contact point along -n
+        tb = np.cross(rho_b, nrm)
+        sa = np.einsum("ij,ij->i", ta, ta)
+        sb = np.einsum("ij,ij->i", tb, tb)
+        ra2 = np.einsum("ij,ij->i", rho_a, rho_a)
+        rb2 = np.einsum("ij,ij->i", rho_b, rho_b)
+        # share of the push done by turning: beta sin^2(lever, normal), i.e. 0 for spheres
+        fa = self.BETA * sa / np.maximum(ra2, 1e-300)
+        fb = self.BETA * sb / np.maximum(rb2, 1e-300)
+        da = push * wa
+        db = push * (1.0 - wa)
+        disp = _scatter(self.n, a, -((1.0 - fa) * da)[:, None] * u, b, ((1.0 - fb) * db)[:, None] * u)
+        turn = _scatter(self.n, a, ((fa * da) / np.maximum(sa, 1e-300))[:, None] * ta,
+                        b, ((fb * db) / np.maximum(sb, 1e-300))[:, None] * tb)
+        moved = np.flatnonzero(np.any(disp != 0, axis=1))
+        c_old = self.C[moved].copy()
+        self.C[moved] += self.RELAX * disp[moved]
+        self.C[moved] += 1e-4 * self.skin * rng.standard_normal((len(moved), 3))
+        w = self.RELAX * turn[moved]
+        th = np.sqrt(np.einsum("ij,ij->i", w, w))
+        w *= (np.minimum(th, self.MAX_TURN) / np.where(th > 0, th, 1.0))[:, None]
+        rot = th > 0
+        if np.any(rot):
+            k = moved[rot]
+            self.turns += len(k)
+            M = _rodrigues(w[rot])
+            self.R[k] = np.einsum("nij,nkj->nik", self.R[k], M)   # R' = R M^T: rows (axes) turned by M
+            self.Qw[k] = self._qw(k)
+        if self.periodic:
+            self.C[moved] = self.origin + np.mod(self.C[moved] - self.origin, self.size)
+        else:
+            self._clamp(moved)
+        mv = np.zeros(self.n, bool)
+        mv[moved[np.any(self.C[moved] != c_old, axis=1) | rot]] = True
+        if not self._maybe_rebuild(mv):
+            self._eval(np.flatnonzero(mv[self.pa] | mv[self.pb]))
+        return len(over)
+
+    def evict(self, limit):
+        """Take out the smaller member of overlapping pairs (those in most overlaps first), at most ``limit``."""
+        over = self.overlapping()
+        a, b = self.pa[over], self.pb[over]
+        vol = np.prod(self.L0, axis=1)
+        small = np.where(vol[a] < vol[b], a, np.where(vol[b] < vol[a], b, np.minimum(a, b)))
+        hits = np.bincount(np.r_[a, b], minlength=self.n)
+        cand = np.unique(small)
+        order = np.lexsort((cand, vol[cand], -hits[cand]))
+        out = cand[order[:limit]]
+        self.alive[out] = False
+        gone = ~(self.alive[self.pa] & self.alive[self.pb])
+        self.F[gone] = np.inf
+        return out
+
+    def finish(self):
+        """Write the state back into the packer (frames re-orthonormalised)."""
+        pk = self.pk
+        if self.n == 0:
+            return
+        R = _orthonormalise(self.R)
+        pk.C[self.ids] = self.C
+        pk.R[self.ids] = R
+        pk.placed[self.ids[~self.alive]] = False
+
+
+def grow_compaction(pk, waiting):
+    """Stage 4 of the packer: shrink, put the waiting inclusions in, grow back with relaxation. Returns the ids
+    still waiting (taken out when jammed and not put back by the final free-space insertion)."""
+    t_budget = pk.max_time if pk.max_time > 0 else math.inf
+    waiting = np.asarray(waiting, np.int64)
+    box = float(np.prod(pk.size))
+    phi_now = pk._placed_volume() / box
+    phi_t = pk.vtarget / box
+    # one common scale at which the placed and the waiting together are about as dense as take-and-place got
+    s_all = float(np.clip(0.98 * (phi_now / phi_t) ** (1.0 / 3.0), 0.5, 0.98))
+    pk._set_scale(s_all)
+    sig = np.full(pk.N, s_all)
+    pk.attempts[waiting] = 0
+    waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s_all:.3f})")
+    # the rest at smaller scales of their own
+    for f in TAIL_SCALES:
+        if len(waiting) == 0:
+            break
+        s = f * s_all
+        pk.L[waiting] = s * pk.L0[waiting]
+        sig[waiting] = s
+        pk._fm = None
+        waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s:.3f})")
+    pk._say(f"compaction: placed at scale {s_all:.3f}, {int((sig[pk.placed] < s_all).sum())} of them smaller"
+            + (f"; {len(waiting)} did not fit at all" if len(waiting) else ""))
+    ids = np.flatnonzero(pk.placed)
+    st = _Grow(pk, ids, sig[ids])
+    rng = pk.rng
+    evicted = []
+    ok = False
+    # everything to full size at once; the relaxation removes the overlaps that this makes
+    st.grow_to(np.ones(st.n))
+    n0 = best = max(1, len(st.overlapping()))
+    since = 0
+    while True:
+        if time.perf_counter() - pk.t0 > t_budget:
+            pk._say(f"compaction: time budget of {t_budget:g} s reached")
+            break
+        n_over = st.sweep(rng)
+        if n_over == 0:
+            ok = True
+            break
+        if n_over < 0.95 * best:
+            best, since = n_over, 0
+        else:
+            since += 1
+        if since >= PATIENCE or st.sweeps >= MAX_SWEEPS:
+            # jammed: take out the smaller member of overlapping pairs (1 % at most), go on with the rest
+            out = st.evict(st.n if st.sweeps >= MAX_SWEEPS else max(1, st.n // 100))
+            evicted.append(st.ids[out])
+            pk._say(f"compaction: jammed after {st.sweeps} sweeps with {n_over} overlapping pairs; "
+                    f"{len(out)} inclusions taken out")
+            best, since = max(1, len(st.overlapping())), 0
+        if st.sweeps % 5 == 0:
+            pk._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
+                     f"compaction: {n_over} overlapping pairs ({int(st.alive.sum())} inclusions)")
+    pk.counters["compaction_steps"] += 1
+    pk.counters["relax_iterations"] += st.sweeps
+    pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
+    pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations
+    pk.counters["turns"] = pk.counters.get("turns", 0) + st.turns
+    pk._say(f"compaction: {'resolved' if ok else 'NOT resolved'} at full size after {st.sweeps} relaxation sweeps, "
+            f"{st.rebuilds} neighbour-list builds")
+    st.finish()
+    waiting = np.concatenate([waiting] + evicted) if evicted else waiting
+    pk._set_scale(1.0)
+    if not ok:
+        # keep what fits at full size: take out the smaller offenders
+        waiting = np.r_[waiting, pk._evict_overlaps(np.flatnonzero(pk.placed))]
+    if len(waiting):
+        pk._set_scale(1.0)
+        waiting = pk._place_by_class(np.unique(waiting), pk.n_max, "final insertion", free_space=True)
+    return waiting

@@ -1,0 +1,165 @@
+"""The growth compaction (core/compaction.py): exact results for flat and elongated shapes, turning, uniform
+orientations, the neighbour list, determinism, cancel, the legacy switch."""
+
+import warnings
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from freecad.mesopack.core import PackCancelled, mix_from_dict, pack, packer
+from freecad.mesopack.core.compaction import _orthonormalise, _rodrigues, neighbour_pairs
+from freecad.mesopack.core.verify import check_mesostructure
+
+from test_grading_mix import base_mix
+from test_packer import brute_force_gap_violations
+
+
+def needle_plate(edge=40.0, phi=0.45, seed=1, gap=0.0, boundary="inside"):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # L/E = 3 warns as non-cubic: expected
+        return mix_from_dict({
+            "specimen": {"size": [edge] * 3, "boundary": boundary},
+            "packing": {"volume_fraction": phi, "min_gap": gap, "wall_gap": gap, "n_max": 100, "seed": seed},
+            "grading": {"type": "fuller", "dmax": 20.0, "size_range": [5.0, 20.0], "class_step": 1.0},
+            "shapes": [{"prototypes": [{"ratios": [3.0, 1.0, 1.0], "share": 0.5},
+                                       {"ratios": [3.0, 3.0, 1.0], "share": 0.5}]}],
+        })
+
+
+def exact_clean(meso):
+    chk = check_mesostructure(meso)
+    return len(chk["pairs"]) == 0 and len(chk["walls"]) == 0 and chk["pairs_tested"] > 0
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_neighbour_pairs_are_all_pairs_within_reach(periodic):
+    rng = np.random.default_rng(4)
+    n, edge, skin = 3000, 60.0, 0.7
+    c = rng.random((n, 3)) * edge
+    rad = 0.5 + 4.5 * rng.random(n) ** 3
+    a, b = neighbour_pairs(c, rad, skin, np.zeros(3), np.full(3, edge), periodic)
+    i, j = np.triu_indices(n, 1)
+    r = c[j] - c[i]
+    if periodic:
+        r -= edge * np.round(r / edge)
+    near = np.linalg.norm(r, axis=1) < rad[i] + rad[j] + skin
+    assert np.array_equal(np.stack([a, b], 1), np.stack([i[near], j[near]], 1))
+
+
+def test_rotations_stay_rotations():
+    rng = np.random.default_rng(1)
+    w = rng.standard_normal((500, 3)) * 0.3
+    M = _rodrigues(w)
+    np.testing.assert_allclose(np.einsum("nij,nkj->nik", M, M), np.broadcast_to(np.eye(3), M.shape), atol=1e-14)
+    np.testing.assert_allclose(np.linalg.det(M), 1.0, atol=1e-14)
+    # M turns by |w| about w: w itself is fixed
+    np.testing.assert_allclose(np.einsum("nij,nj->ni", M, w), w, atol=1e-14)
+    np.testing.assert_allclose(np.arccos((np.trace(M, axis1=1, axis2=2) - 1) / 2), np.linalg.norm(w, axis=1),
+                               atol=1e-7)
+    R = M + 1e-9 * rng.standard_normal(M.shape)
+    Ro = _orthonormalise(R)
+    np.testing.assert_allclose(np.einsum("nij,nkj->nik", Ro, Ro), np.broadcast_to(np.eye(3), M.shape), atol=1e-14)
+    assert np.abs(Ro - M).max() < 1e-8
+
+
+def test_needles_and_plates_exact_and_turned():
+    res = pack(needle_plate())
+    st = res.stats
+    assert res.ok and st["take_and_place_fraction"] < 0.42
+    assert st["n_placed"] == st["n_target"]  # the grading is then the population's (whole counts in a small box)
+    assert st["counters"]["turns"] > 0
+    assert any("resolved at full size" in line for line in st["log"])
+    assert exact_clean(res.meso)
+    assert brute_force_gap_violations(res.meso) == 0
+
+
+def test_needles_and_plates_with_gap_and_periodic_images():
+    res = pack(needle_plate(gap=0.1, phi=0.42))
+    assert res.ok and exact_clean(res.meso) and brute_force_gap_violations(res.meso) == 0
+    res = pack(needle_plate(boundary="periodic", phi=0.45))
+    assert res.ok and exact_clean(res.meso) and brute_force_gap_violations(res.meso) == 0
+
+
+def test_orientations_stay_uniform_away_from_the_walls():
+    # a dense packing: 0.60 of ellipsoids 2:1.5:1 from take-and-place at about 0.5, most inclusions turned
+    d = base_mix(packing__volume_fraction=0.6, packing__min_gap=0.0, packing__wall_gap=0.0,
+                 specimen__size=[80.0, 80.0, 80.0])
+    d["shapes"] = [{"prototypes": [{"ratios": [2.0, 1.5, 1.0], "share": 1.0}]}]
+    d["grading"] = {"type": "fuller", "dmax": 20.0, "size_range": [5.0, 20.0], "class_step": 1.0}
+    res = pack(mix_from_dict(d))
+    m = res.meso
+    assert res.ok and exact_clean(m)
+    inner = np.all((m.centers - m.origin > 20.0) & (m.origin + m.size - m.centers > 20.0), axis=1)
+    assert inner.sum() > 300
+    for k in (0, 2):  # long and short axes: each component of a uniform direction has |x| uniform on [0, 1]
+        e = m.axes[inner, k, :]
+        for j in range(3):
+            assert stats.kstest(np.abs(e[:, j]), "uniform").pvalue > 1e-3
+
+
+def test_compaction_is_deterministic_and_seeded():
+    a = pack(needle_plate(edge=35.0), seed=3).meso.to_json()
+    b = pack(needle_plate(edge=35.0), seed=3).meso.to_json()
+    c = pack(needle_plate(edge=35.0), seed=4).meso.to_json()
+    assert a == b and a != c
+
+
+def test_cancel_during_compaction():
+    seen = []
+
+    def progress(f, msg):
+        seen.append(msg)
+
+    def cancel():
+        return any(m.startswith("compaction:") and "overlapping" in m for m in seen)
+
+    with pytest.raises(PackCancelled):
+        pack(needle_plate(edge=35.0), progress=progress, cancel=cancel)
+    assert any("overlapping pairs" in m for m in seen)
+
+
+def test_legacy_compaction_still_reachable(monkeypatch):
+    monkeypatch.setattr(packer, "COMPACTION", "legacy")
+    d = base_mix(packing__volume_fraction=0.45, packing__n_max=30)
+    res = pack(mix_from_dict(d))
+    assert res.ok and exact_clean(res.meso)
+    assert not any("resolved at full size" in line for line in res.stats["log"])
+
+
+def test_exactly_touching_spheres_are_fixed_before_output():
+    """Two spheres 1.575 and 0.5 mm whose centres are exactly 2.075 mm apart to the last bit (found in a 980,631
+    sphere packing, from the dislocation step): F = 1 - 2 ulp, an overlap for the independent check. The final
+    check must flag them and the fix-up part them."""
+    from freecad.mesopack.core.mesostructure import Mesostructure
+    from freecad.mesopack.core.rotations import shape_matrices
+
+    mix = mix_from_dict({
+        "specimen": {"size": [240.0, 240.0, 240.0]},
+        "packing": {"volume_fraction": 0.001, "seed": 1},
+        "grading": {"type": "fuller", "dmax": 16.0, "size_range": [1.0, 16.0], "classes": [3.15, 1.0]},
+        "shapes": [{"prototypes": [{"ratios": [1.0, 1.0, 1.0], "share": 1.0}]}]})
+    c = np.array([[float.fromhex(x) for x in ("0x1.a84f2a4fcee01p+7", "0x1.c514c60c2b3c7p+4", "0x1.e7e3c5116ddb6p+6")],
+                  [float.fromhex(x) for x in ("0x1.a62e603448635p+7", "0x1.b0a0b27f4593cp+4", "0x1.e2ed500039163p+6")]])
+    R = np.array([[[0.6776629888058658, 0.5785039363698306, -0.45398906287190666],
+                   [0.6984760900403986, -0.31326019911466796, 0.6434276954658664],
+                   [0.23000875036523727, -0.7531276407457435, -0.6163560103545453]],
+                  [[-0.3480564598720943, 0.4259212553960471, -0.8351333935025951],
+                   [0.05242594638760864, 0.8982831596670597, 0.43627844916283365],
+                   [0.9360065282286596, 0.10806687401983464, -0.3349825814171723]]])
+    semi = np.array([[1.575] * 3, [0.5] * 3])
+    pk = packer._Packer(mix, np.array([3.15, 1.0]), semi, np.random.default_rng(0), None, None, 10, 0.0)
+    pk.C[:], pk.R[:], pk.placed[:] = c, R, True
+    pk.Q[:] = shape_matrices(R, semi)
+
+    def meso():
+        return Mesostructure(origin=mix.origin, size=mix.size, boundary="inside", min_gap=0.0, wall_gap=0.0,
+                             target={"volume_fraction": 0.001, "size_range": [1.0, 16.0], "grading": [[1.0, 0.0]],
+                                     "interpolation": "linear"},
+                             sieve=np.array([3.15, 1.0]), centers=pk.C.copy(), semi_axes=semi, axes=pk.R.copy())
+
+    assert len(check_mesostructure(meso())["pairs"]) == 1
+    pairs, walls = pk.violations()
+    assert len(pairs) == 1 and len(walls) == 0
+    assert len(pk.fixup()) == 0 and pk.placed.all()
+    assert len(pk.violations()[0]) == 0 and len(check_mesostructure(meso())["pairs"]) == 0
