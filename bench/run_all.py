@@ -17,6 +17,9 @@ def main():
     quick = [a for a in sys.argv[1:] if a == "--quick"]
     rc = run([sys.executable, os.path.join(HERE, "bench_overlap.py")])
     rc |= run([sys.executable, os.path.join(HERE, "bench_packing.py"), *quick])
+    # compaction (issue 11): the new packer beside main's, on the needle/plate, Fuller 0.60 and Bolomey mixes
+    rc |= run([sys.executable, os.path.join(HERE, "bench_compaction.py"), *quick,
+               *([] if quick else ["--highest"])])
     geo = os.path.join(HERE, "bench_geometry.py")
     if os.path.exists(geo):
         rc |= run([sys.executable, geo, *quick])
