@@ -60,17 +60,59 @@ def _run_new(doc, obj, **kw):
     return obj
 
 
-def build(doc, path, name="Mesostructure", progress=None, cancel=None):
+def build(doc, path, name="Mesostructure", progress=None, cancel=None, check=True):
     """Add a Mesostructure from a saved packing (mesostructure JSON file) and build its solids (no packing).
 
     The mix is the one stored in the file (``"mix"`` key); without it, a mix is derived from the file's domain
-    and target. Raises ``MesostructureError`` for a corrupt or contract-violating file."""
+    and target. Raises ``MesostructureError`` for a corrupt or contract-violating file. ``check`` (default):
+    the inclusions are checked exactly first, as ``python3 -m freecad.mesopack check`` does; overlapping
+    inclusions (which no Boolean operation can turn into a valid matrix) raise ``MesostructureError`` naming the
+    first pair, before anything is added to the document; gap and wall violations are reported as a warning
+    (Report view) and the structure is built. ``check=False`` skips the check."""
     from .core import load_mesostructure
     from .objects.mesostructure import make_mesostructure
     meso = load_mesostructure(os.fspath(path))
+    if check:
+        _check_before_build(meso, os.fspath(path))
     mix = meso.extra.get("mix") or _mix_from_meso(meso)
     obj = make_mesostructure(doc, mix, name=name)
     return _run_new(doc, obj, progress=progress, cancel=cancel, meso=meso)
+
+
+def _check_before_build(meso, path):
+    """Refuse overlapping inclusions, warn about gap and wall violations (the exact check of ``check``)."""
+    import FreeCAD
+
+    from .core import MesostructureError
+    from .core.verify import check_mesostructure
+    if len(meso) == 0:
+        return
+    over = check_mesostructure(meso, gap=0.0)["pairs"]
+    if len(over):
+        i, j = (int(v) for v in over[0])
+        raise MesostructureError(
+            f"{path}: inclusions {i} and {j} overlap ({len(over)} overlapping pair{'s' if len(over) > 1 else ''}"
+            f"{' through a periodic face' if _through_face(meso, i, j) else ''}): a matrix cannot be built from "
+            "overlapping aggregates; check the file with `python3 -m freecad.mesopack check`")
+    chk = check_mesostructure(meso) if meso.min_gap > 0 or meso.wall_gap > 0 else {"pairs": [], "walls": []}
+    msgs = []
+    if len(chk["pairs"]):
+        i, j = (int(v) for v in chk["pairs"][0])
+        msgs.append(f"{len(chk['pairs'])} pair(s) closer than the minimum gap {meso.min_gap:g} mm (first: "
+                    f"inclusions {i} and {j})")
+    if len(chk["walls"]):
+        msgs.append(f"{len(chk['walls'])} inclusion(s) closer than the wall gap {meso.wall_gap:g} mm to a box face "
+                    f"or outside it (first: inclusion {int(chk['walls'][0])})")
+    for m in msgs:
+        FreeCAD.Console.PrintWarning(f"MesoPack: {path}: {m}; built anyway\n")
+
+
+def _through_face(meso, i, j):
+    import numpy as np
+    if meso.boundary != "periodic":
+        return False
+    r = meso.centers[j] - meso.centers[i]
+    return bool(np.any(np.abs(r) > 0.5 * meso.size))
 
 
 def _mix_from_meso(meso):
