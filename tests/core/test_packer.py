@@ -190,3 +190,32 @@ def test_unreachable_target_keeps_the_best_valid_packing():
     assert st["achieved_fraction"] >= st["take_and_place_fraction"] - 1e-12
     assert brute_force_gap_violations(res.meso) == 0
     assert len(check_mesostructure(res.meso)["walls"]) == 0
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_grid_cells_of_covers_the_bounding_box(periodic):
+    """Every grid cell that a query sphere's bounding box touches is returned, also when the sphere reaches
+    beyond the box by more than the grid has cells (the span used to be clipped from the outside end: a sphere
+    hanging over the low face got none of the cells it covers inside)."""
+    from freecad.mesopack.core.packer import _Grid
+    g = _Grid([0.0, 0.0, 0.0], [10.0, 10.0, 10.0], 1.0, periodic)
+    rng = np.random.default_rng(4)
+    centers = rng.uniform(-8, 18, (300, 3))
+    radius = rng.uniform(0.2, 12, 300)
+    got = g.cells_of(centers, radius)
+    n = g.n
+    for c, r, row in zip(centers, radius, got):
+        lo = np.floor((c - r) / g.h).astype(int)
+        hi = np.floor((c + r) / g.h).astype(int)
+        want = set()
+        for i in range(lo[0], hi[0] + 1):
+            for j in range(lo[1], hi[1] + 1):
+                for k in range(lo[2], hi[2] + 1):
+                    ijk = np.array([i, j, k])
+                    if periodic:
+                        ijk %= n
+                    elif np.any(ijk < 0) or np.any(ijk >= n):
+                        continue
+                    want.add(int((ijk[0] * n[1] + ijk[1]) * n[2] + ijk[2]))
+        have = {int(v) for v in row if v >= 0}
+        assert want <= have, (c, r, sorted(want - have)[:5])

@@ -107,6 +107,9 @@ class _Grid:
         rel = centers - self.origin
         lo = np.floor((rel - radius[:, None]) / self.h).astype(np.int64)
         hi = np.floor((rel + radius[:, None]) / self.h).astype(np.int64)
+        if not self.periodic:  # only the cells inside the grid (a span clipped to n must start at a real cell)
+            lo = np.clip(lo, 0, self.n - 1)
+            hi = np.clip(hi, 0, self.n - 1)
         span = np.minimum((hi - lo).max(axis=0) + 1, self.n) if len(centers) else np.ones(3, np.int64)
         off = np.stack(np.meshgrid(*[np.arange(s) for s in span], indexing="ij"), -1).reshape(-1, 3)
         idx = lo[:, None, :] + off[None, :, :]  # (m, S, 3)
