@@ -158,7 +158,8 @@ def _read_polled(tools, mesh_obj, progress, cancel, poll=0.1):
             if not box.get("rep", {}).get("inverted"):
                 t = time.perf_counter()
                 # FreeCAD's reader holds the interpreter lock throughout (C++): the GUI stops for its duration
-                # (about 20 us per element; 1.0-1.5 s for 56,773 linear tetrahedra here), measured in the report
+                # (56,773 linear tetrahedra: 0.2 s on a quiet machine here, 1.25 s with a load average of 4),
+                # measured in the report
                 box["mesh"] = Fem.read(tools.temp_file_mesh)
                 if ours:
                     box["rep"]["femmesh_read"] = time.perf_counter() - t
