@@ -44,14 +44,12 @@ from scipy.spatial import cKDTree
 
 from .compaction import grow_compaction, neighbour_pairs
 from .mesostructure import Mesostructure
-from .mix import MAX_FRACTION, Mix, MixError
+from .mix import FRACTION_TOL, MAX_FRACTION, Mix, MixError
 from .overlap import contact_function, overlap_kernel, separation
 from .rotations import box_extents, random_axes, shape_matrices
 
 __all__ = ["pack", "PackCancelled", "PackResult", "population", "FRACTION_TOL"]
 
-#: The target counts as reached when the achieved fraction is within this of it.
-FRACTION_TOL = 0.005
 
 #: sphere prefilters keep pairs up to this factor beyond the sum of the bounding radii (exactly touching spheres
 #: must reach the exact test: rounding decides whether they overlap)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .mix import FRACTION_TOL
+
 __all__ = ["grading_errors", "target_curve", "summary", "plot_grading"]
 
 
@@ -60,7 +62,7 @@ def summary(meso, stats=None):
     lines.append(f"inclusions: {len(meso)}   box: {' x '.join(f'{x:g}' for x in meso.size)} mm "
                  f"({meso.boundary})   min gap {meso.min_gap:g} mm, wall gap {meso.wall_gap:g} mm")
     short = phi_t - phi
-    status = "reached" if short <= 0.005 else f"NOT reached: short by {short:.4f}"
+    status = "reached" if short <= FRACTION_TOL else f"NOT reached: short by {short:.4f}"
     lines.append(f"volume fraction: {phi:.4f} of target {phi_t:.4f} ({status})")
     vol = meso.volumes()
     lines.append("class [mm]   count  target   volume [mm3]  target [mm3]")

@@ -114,7 +114,7 @@ def run_with_progress(obj, title=None):
     try:
         runner.run_recorded(obj, progress, cancel)
     except BaseException as e:  # noqa: BLE001
-        cancelled = type(e).__name__ == "PackCancelled" or state["cancel"]  # (closing emits canceled())
+        cancelled = runner.is_cancel(e) or state["cancel"]  # (closing emits canceled())
         dlg.close()
         if cancelled:
             FreeCAD.Console.PrintMessage("MesoPack: " + tr("cancelled; the document is unchanged.") + "\n")
@@ -289,7 +289,8 @@ def mesh_target():
 
 
 def _is_cancel(e):
-    return any(c.__name__ in ("MeshCancelled", "PackCancelled") for c in type(e).__mro__)
+    from .runner import is_cancel
+    return is_cancel(e)
 
 
 def _mesh_summary(label, res):

@@ -24,8 +24,18 @@ one undo step), a larger one waits for the Re-pack command (its ``Status`` says 
 import FreeCAD
 import FreeCADGui as Gui
 
-__all__ = ["run_recorded", "record", "record_done", "one_line", "obj_ref", "on_recompute", "auto_repack_limit",
+__all__ = ["run_recorded", "record", "record_done", "one_line", "is_cancel", "obj_ref", "on_recompute", "auto_repack_limit",
            "BUSY"]
+
+
+def is_cancel(e):
+    """True for a cancelled packing, build or mesh (by class, not by name)."""
+    from ..core import PackCancelled
+    if isinstance(e, PackCancelled):
+        return True
+    import sys
+    gmsh = sys.modules.get("freecad.mesopack.fem.gmsh")  # loaded whenever a mesh can have been cancelled
+    return gmsh is not None and isinstance(e, gmsh.MeshCancelled)
 
 
 def one_line(e):

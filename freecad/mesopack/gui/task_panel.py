@@ -1211,7 +1211,7 @@ class MesostructureTaskPanel:
                 self._remove_created(before_names)
             self.running = False
             self._set_editable(True)
-            cancelled = type(e).__name__ == "PackCancelled" or self._cancel_requested
+            cancelled = runner.is_cancel(e) or self._cancel_requested
             self.last_error = tr("Cancelled: the document is unchanged.") if cancelled else \
                 tr("The run failed, the document is unchanged:") + f" {runner.one_line(e)}"
             self.progress.setValue(0)

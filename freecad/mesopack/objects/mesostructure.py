@@ -103,8 +103,9 @@ class MesostructureProxy:
         _add(obj, "App::PropertyFloatConstraint", "VolumeFraction", "Packing",
              "Target aggregate volume fraction of the simulated size range")
         # the constraint is not saved with the document: set it again, keeping the value
+        from ..core.mix import MAX_FRACTION
         value = float(obj.VolumeFraction) if had_vf else 0.5
-        obj.VolumeFraction = (min(max(value, 0.001), 0.77), 0.001, 0.77, 0.01)
+        obj.VolumeFraction = (min(max(value, 0.001), MAX_FRACTION), 0.001, MAX_FRACTION, 0.01)
         _add(obj, "App::PropertyLength", "MinGap", "Packing", "Minimum gap between inclusion surfaces")
         _add(obj, "App::PropertyLength", "WallGap", "Packing", "Minimum gap between inclusions and the box faces")
         _add(obj, "App::PropertyInteger", "NMax", "Packing", "Placement attempts per inclusion (N_max)")
