@@ -274,6 +274,14 @@ def test_fuller_run():
     STATE["fuller"] = (doc.Name, obj.Name, obj.Proxy.get_mix(obj))
 
 
+def fuller_object():
+    """(document, Mesostructure, mix) of the structure test_fuller_run made (STATE["fuller"]), its document active."""
+    doc_name, obj_name, mix = STATE["fuller"]
+    doc = FreeCAD.getDocument(doc_name)
+    FreeCAD.setActiveDocument(doc_name)
+    return doc, doc.getObject(obj_name), mix
+
+
 def test_grading_report_dialog():
     from freecad.mesopack.gui import commands
     doc_name, obj_name, _mix = STATE["fuller"]
@@ -343,10 +351,7 @@ def _open_by_double_click(obj):
 
 
 def test_double_click_reopens_with_values():
-    doc_name, obj_name, mix = STATE["fuller"]
-    doc = FreeCAD.getDocument(doc_name)
-    FreeCAD.setActiveDocument(doc_name)
-    obj = doc.getObject(obj_name)
+    doc, obj, mix = fuller_object()
     check(_vp_class(obj) == VP_MODULE + ".ViewProviderMesostructure", f"view provider {_vp_class(obj)}")
     how = _open_by_double_click(obj)
     log(f"reopened via {how}")
@@ -418,10 +423,7 @@ def test_cancel_leaves_document_unchanged():
 
 
 def test_edit_command_and_rerun():
-    doc_name, obj_name, mix = STATE["fuller"]
-    doc = FreeCAD.getDocument(doc_name)
-    FreeCAD.setActiveDocument(doc_name)
-    obj = doc.getObject(obj_name)
+    doc, obj, mix = fuller_object()
     close_dialog()
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(obj)
@@ -439,7 +441,7 @@ def test_edit_command_and_rerun():
     d = obj.Proxy.get_mix(obj)
     check(abs(d["packing"]["volume_fraction"] - 0.22) < 1e-12 and d["packing"]["n_max"] == 80, f"{d['packing']}")
     check(json_inclusions(obj) > 0, "no packing after the edit")
-    STATE["fuller"] = (doc_name, obj_name, d)
+    STATE["fuller"] = (doc.Name, obj.Name, d)
     Gui.Selection.clearSelection()
 
 
@@ -586,10 +588,7 @@ def test_bad_values_clear_message():
 
 def test_rebuild_command_and_cancel():
     from freecad.mesopack.gui import commands
-    doc_name, obj_name, _mix = STATE["fuller"]
-    doc = FreeCAD.getDocument(doc_name)
-    FreeCAD.setActiveDocument(doc_name)
-    obj = doc.getObject(obj_name)
+    doc, obj, _mix = fuller_object()
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(obj)
     before = doc_state(doc)
@@ -608,10 +607,7 @@ def test_rebuild_command_and_cancel():
 
 def test_fem_and_export_commands():
     from freecad.mesopack.gui import commands
-    doc_name, obj_name, _mix = STATE["fuller"]
-    doc = FreeCAD.getDocument(doc_name)
-    FreeCAD.setActiveDocument(doc_name)
-    obj = doc.getObject(obj_name)
+    doc, obj, _mix = fuller_object()
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(obj)
     check(Gui.isCommandActive("MesoPack_FemAnalysis"), "Create FEM analysis not active")
@@ -724,10 +720,7 @@ def frozen_3d_views():
 
 
 def test_property_recompute_keeps_events_flowing():
-    doc_name, obj_name, _mix = STATE["fuller"]
-    doc = FreeCAD.getDocument(doc_name)
-    FreeCAD.setActiveDocument(doc_name)
-    obj = doc.getObject(obj_name)
+    doc, obj, _mix = fuller_object()
     close_dialog()
     proxy = obj.Proxy
     packing = obj.Packing
@@ -792,7 +785,7 @@ def test_property_recompute_keeps_events_flowing():
     repack_gap = gaps.largest(end=t_end)
     log(f"Re-pack: largest event gap up to the end of the run {repack_gap:.3f} s, after it (the first frame, "
         f"colours) {gaps.largest(start=t_end):.3f} s")
-    STATE["fuller"] = (doc_name, obj_name, proxy.get_mix(obj))
+    STATE["fuller"] = (doc.Name, obj.Name, proxy.get_mix(obj))
     check(seen, "Re-pack reported no progress")
     check(any(str(m).startswith("writing the document objects: ") for _d, m in seen),
           f"no progress while the objects are written: {seen[-6:]}")
@@ -828,7 +821,7 @@ def test_property_recompute_keeps_events_flowing():
     check(obj.Status == "Up to date", f"Status {obj.Status!r}")
     check(list(doc.UndoNames)[:2] == ["MesoPack: pack and build", "Edit VolumeFraction"],
           f"undo steps {list(doc.UndoNames)[:3]}")
-    STATE["fuller"] = (doc_name, obj_name, proxy.get_mix(obj))
+    STATE["fuller"] = (doc.Name, obj.Name, proxy.get_mix(obj))
     # 4. the automatic re-pack cancelled: the document as it was, the object still marked
     packing, n_undo = obj.Packing, len(doc.UndoNames)
     params.SetInt("AutoRepackMaxInclusions", 1000)
@@ -848,7 +841,7 @@ def test_property_recompute_keeps_events_flowing():
     Gui.doCommand(f"FreeCAD.getDocument({doc.Name!r}).recompute()")
     pump(5)
     check(obj.Packing == packing and obj.Status == "Up to date", f"back to the packed mix: {obj.Status!r}")
-    STATE["fuller"] = (doc_name, obj_name, proxy.get_mix(obj))
+    STATE["fuller"] = (doc.Name, obj.Name, proxy.get_mix(obj))
     Gui.Selection.clearSelection()
     # (timing-sensitive on a loaded machine: the largest gap of the whole Re-pack was 0.31-0.53 s, 0.93-0.99 s
     # before the objects were written with progress and frozen views)
@@ -868,10 +861,7 @@ def test_broken_json_keeps_mix():
 
 
 def _broken_json_keeps_mix():
-    doc_name, obj_name, _mix = STATE["fuller"]
-    doc = FreeCAD.getDocument(doc_name)
-    FreeCAD.setActiveDocument(doc_name)
-    obj = doc.getObject(obj_name)
+    doc, obj, _mix = fuller_object()
     close_dialog()
     proxy = obj.Proxy
     mix, err = proxy.check_mix(obj)
@@ -934,10 +924,7 @@ def _broken_json_keeps_mix():
 
 
 def test_undo_after_run_restores_mix_and_packing():
-    doc_name, obj_name, _mix = STATE["fuller"]
-    doc = FreeCAD.getDocument(doc_name)
-    FreeCAD.setActiveDocument(doc_name)
-    obj = doc.getObject(obj_name)
+    doc, obj, _mix = fuller_object()
     proxy = obj.Proxy
     close_dialog()
     mix0 = proxy.get_mix(obj)
@@ -978,7 +965,7 @@ def test_undo_after_run_restores_mix_and_packing():
     Gui.doCommandGui("FreeCADGui.runCommand('Std_Redo', 0)")
     pump(10)
     check(proxy.get_mix(obj) == mix1 and obj.Packing == p1, "Redo did not bring back the run")
-    STATE["fuller"] = (doc_name, obj_name, mix1)
+    STATE["fuller"] = (doc.Name, obj.Name, mix1)
 
 
 VP_MODULE = "freecad.mesopack.gui.view_providers"
