@@ -2,13 +2,18 @@
 PYTHON ?= /usr/bin/python3
 FREECADCMD ?= freecadcmd
 OUT ?= out
-DEBS = freecad python3-numpy python3-scipy python3-matplotlib python3-pytest python3-distributed gmsh calculix-ccx xvfb xauth
+DEBS = freecad python3-numpy python3-scipy python3-matplotlib python3-pytest python3-distributed python3-pip gmsh calculix-ccx \
+       xvfb xauth
 MODDIR ?= $(HOME)/.local/share/FreeCAD/Mod
 export PYTHONDONTWRITEBYTECODE = 1
 
 FC1ROOT ?= /var/cache/mesopack/trixie
+# the linter: ruff, pinned, installed once from PyPI into a cache folder (not a runtime dependency)
+RUFF_VERSION ?= 0.17.7
+RUFF_DIR ?= $(HOME)/.cache/mesopack/ruff-$(RUFF_VERSION)
+RUFF = $(RUFF_DIR)/bin/ruff
 
-.PHONY: deps install demo test test-core test-app test-gui test-fc1 bench clean
+.PHONY: deps install demo lint test test-core test-app test-gui test-fc1 bench clean
 
 # Install the Debian packages that are missing (needs root or sudo; skipped when all are present).
 deps:
@@ -38,7 +43,12 @@ demo: deps install
 	MESOPACK_OUT=$(CURDIR)/$(OUT) $(PYTHON) tests/fc_run.py examples/macro_paper_5_1.FCMacro
 	@echo "results in $(CURDIR)/$(OUT)/"
 
-test: deps install test-core test-app test-gui test-fc1
+test: deps install lint test-core test-app test-gui test-fc1
+
+# Style and static checks (ruff.toml): pyflakes, pycodestyle, bugbear, naming, no stale noqa.
+lint:
+	@[ -x $(RUFF) ] || $(PYTHON) -m pip install -q --disable-pip-version-check --target $(RUFF_DIR) ruff==$(RUFF_VERSION)
+	$(RUFF) check .
 
 test-core:
 	$(PYTHON) -m pytest -q tests/core

@@ -29,12 +29,12 @@ import json
 import os
 import time
 
-from fcpath import ROOT  # noqa: E402  (sys.path: this checkout and FreeCAD)
+from fcpath import ROOT
 
-import FreeCAD  # noqa: E402
+import FreeCAD
 
-from freecad.mesopack import api  # noqa: E402
-from freecad.mesopack.core.micromech import bulk_shear, hashin_shtrikman, mori_tanaka  # noqa: E402
+from freecad.mesopack import api
+from freecad.mesopack.core.micromech import bulk_shear, hashin_shtrikman, mori_tanaka
 
 MORTAR = {"E": 25000.0, "nu": 0.2}
 AGG = {"E": 70000.0, "nu": 0.2}
@@ -223,7 +223,7 @@ def main():
             continue
         best = r["pbc"]["E"] if "pbc" in r else r["kubc"]["E"]
         inside = all(r["HS_lower"] <= r[bc]["E"] <= r["HS_upper"] for bc in ("kubc", "pbc") if bc in r)
-        get = lambda bc: f"{r[bc]['E']:.0f}" if bc in r else "-"  # noqa: E731
+        get = lambda bc, r=r: f"{r[bc]['E']:.0f}" if bc in r else "-"  # noqa: E731
         ccx = ", ".join(f"{bc} {r['times'][bc]:.0f}" for bc in ("uniaxial", "kubc", "pbc") if bc in r["times"])
         line(f"| {r['case']} (seed {r['seed']}) | {r['fraction']:.4f} | {r['elements']:,} | {get('uniaxial')} | "
              f"{get('kubc')} | "

@@ -18,13 +18,13 @@ import os
 import sys
 import time
 
-from fcpath import ROOT  # noqa: E402  (sys.path: this checkout and FreeCAD)
+from fcpath import ROOT
 
-import FreeCAD  # noqa: E402
-import Part  # noqa: E402
+import FreeCAD
+import Part
 
-from freecad.mesopack.core import load_mesostructure, load_mix, pack  # noqa: E402
-from freecad.mesopack.geometry import build_geometry, make_box  # noqa: E402
+from freecad.mesopack.core import load_mesostructure, load_mix, pack
+from freecad.mesopack.geometry import build_geometry, make_box
 
 
 def packing(name, out):

@@ -28,15 +28,15 @@ import time
 
 import numpy as np
 
-from fcpath import ROOT  # noqa: E402  (sys.path: this checkout and FreeCAD)
+from fcpath import ROOT
 
-import FreeCAD  # noqa: E402
+import FreeCAD
 
-from freecad.mesopack import api  # noqa: E402
-from bench_geometry import packing  # noqa: E402
-from freecad.mesopack.fem import gmshpatch  # noqa: E402
-from freecad.mesopack.fem.analysis import gmsh_mesh_of  # noqa: E402
-from freecad.mesopack.fem.sizing import apply_size  # noqa: E402
+from freecad.mesopack import api
+from bench_geometry import packing
+from freecad.mesopack.fem import gmshpatch
+from freecad.mesopack.fem.analysis import gmsh_mesh_of
+from freecad.mesopack.fem.sizing import apply_size
 
 STAGES = [("1D", r"Done meshing 1D \(Wall ([\d.e+-]+)s"), ("2D", r"Done meshing 2D \(Wall ([\d.e+-]+)s"),
           ("3D", r"Done meshing 3D \(Wall ([\d.e+-]+)s"), ("optimise", r"Done optimizing mesh \(Wall ([\d.e+-]+)s"),

@@ -20,15 +20,15 @@ import json
 import os
 import time
 
-from fcpath import ROOT  # noqa: E402  (sys.path: this checkout and FreeCAD)
+from fcpath import ROOT
 
-import FreeCAD  # noqa: E402
+import FreeCAD
 
-from freecad.mesopack import api  # noqa: E402
-from bench_geometry import packing  # noqa: E402  (the same packings: out/bench/paper_5_x.json, seed 1)
-from freecad.mesopack.fem import fastrefs  # noqa: E402
-from freecad.mesopack.fem.analysis import gmsh_mesh_of  # noqa: E402
-from freecad.mesopack.fem.gmshpatch import report  # noqa: E402
+from freecad.mesopack import api
+from bench_geometry import packing
+from freecad.mesopack.fem import fastrefs
+from freecad.mesopack.fem.analysis import gmsh_mesh_of
+from freecad.mesopack.fem.gmshpatch import report
 
 
 def line(text=""):
@@ -152,7 +152,8 @@ def main():
             line(f"| {ex} | {m['setting']} | {m['estimate']:,} | {m['elements']:,} | {m['time_s']:.0f} s | "
                  f"{m.get('gmsh_s') or float('nan'):.0f} s | "
                  f"{m['gamma_min']:.4f} / {m['gamma_mean']:.3f} | {m['inverted']} | "
-                 f"{100 * errs.get('Aggregates', float('nan')):+.2f} % | {100 * errs.get('Matrix', float('nan')):+.2f} % | "
+                 f"{100 * errs.get('Aggregates', float('nan')):+.2f} % | "
+                 f"{100 * errs.get('Matrix', float('nan')):+.2f} % | "
                  f"{m.get('ccx', {}).get('write_inp_s', float('nan')):.1f} s |")
 
 

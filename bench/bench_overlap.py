@@ -78,7 +78,7 @@ def main(argv=None):
     t, (dist, _) = best_time(lambda: separation(r, Q1, Q2), args.repeat)
     print(f"  separation                 {n / t:12,.0f} pairs/s  ({t * 1e3:7.1f} ms)")
     for gap in (0.0, 0.1, 0.5, 1.0):
-        t, out = best_time(lambda: overlap_kernel(r, Q1, Q2, l1, l2, gap), args.repeat)
+        t, out = best_time(lambda gap=gap: overlap_kernel(r, Q1, Q2, l1, l2, gap), args.repeat)
         print(f"  overlap_kernel gap={gap:<4g} mm {n / t:12,.0f} pairs/s  ({t * 1e3:7.1f} ms)  "
               f"overlapping {out.mean():6.1%}")
         if gap > 0 and not np.array_equal(out, dist < gap):

@@ -21,7 +21,8 @@ from __future__ import annotations
 import math
 import os
 
-__all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "estimate_mesh", "solve_elastic", "export", "load_mix"]
+__all__ = ["generate", "build", "shapes", "make_fem_analysis", "mesh", "estimate_mesh", "solve_elastic", "export",
+           "load_mix"]
 
 
 def load_mix(mix):
@@ -225,7 +226,8 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     analysis' material cards; ``aggregate`` may also give materials per size class, ``{16: {"E": .., "nu": ..},
     8: {...}}`` keyed by the class's nominal diameter in mm (the classes not given keep the aggregate
     material): each aggregate element is then assigned to the inclusion it lies in
-    (:func:`freecad.mesopack.core.locate.locate`), and the phase averages are given per class. ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
+    (:func:`freecad.mesopack.core.locate.locate`), and the phase averages are given per class.
+    ``characteristic_length`` (mm) or ``size`` (a mesh-size setting) remesh
     with that setting. ``solver``: "auto" (the direct solver up to 200,000 unknowns, CalculiX's iterative
     Cholesky-preconditioned CG above: it stops at its own tolerance, E to about 1e-3, nu to about 1e-2),
     "SPOOLES" or "ITERATIVE CHOLESKY"; with "auto" a direct solve that runs out of memory is done again with

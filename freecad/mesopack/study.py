@@ -314,7 +314,7 @@ def run_task(task, out_dir, freecadcmd="freecadcmd", timeout=3600.0, root=None, 
                 res["returncode"] = proc.wait(timeout=timeout)
             except subprocess.TimeoutExpired:
                 _kill_group(proc)
-                raise StudyError(f"timed out after {timeout:g} s (freecadcmd and its children killed)")
+                raise StudyError(f"timed out after {timeout:g} s (freecadcmd and its children killed)") from None
             except BaseException:
                 _kill_group(proc)
                 raise

@@ -25,7 +25,7 @@ for p in (ROOT, HERE):
     if p not in sys.path:
         sys.path.insert(0, p)
 
-import FreeCAD  # noqa: E402,F401  (fails loudly when FreeCAD is missing)
+import FreeCAD  # noqa: E402  (fails loudly when FreeCAD is missing)
 
 
 @pytest.fixture

@@ -73,7 +73,8 @@ def test_missing_material_is_a_clear_error(meshed, tmp_path):
 def test_iterative_solver_agrees_with_the_direct_one(meshed, tmp_path):
     agg = {"E": 70000.0, "nu": 0.2}
     mor = {"E": 25000.0, "nu": 0.2}
-    d = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=agg, solver="SPOOLES", work_dir=str(tmp_path / "d"))
+    d = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=agg, solver="SPOOLES",
+                          work_dir=str(tmp_path / "d"))
     i = api.solve_elastic(meshed, bc="uniaxial", mortar=mor, aggregate=agg, solver="ITERATIVE CHOLESKY",
                           work_dir=str(tmp_path / "i"))
     assert d["solver"] == "SPOOLES" and i["solver"] == "ITERATIVE CHOLESKY"
@@ -205,7 +206,8 @@ def test_materials_per_size_class(meshed, tmp_path):
     with pytest.raises(ElasticError, match="no size class of 999 mm"):
         api.solve_elastic(meshed, bc="uniaxial", aggregate={999: agg}, work_dir=str(tmp_path / "x"))
     with pytest.raises(ElasticError, match="nu must lie in"):
-        api.solve_elastic(meshed, bc="uniaxial", aggregate={classes[0]: {"E": 1.0, "nu": 0.5}}, work_dir=str(tmp_path / "y"))
+        api.solve_elastic(meshed, bc="uniaxial", aggregate={classes[0]: {"E": 1.0, "nu": 0.5}},
+                          work_dir=str(tmp_path / "y"))
     with pytest.raises(ElasticError, match="E must be a positive"):
         api.solve_elastic(meshed, bc="uniaxial", mortar={"E": -1, "nu": 0.2}, work_dir=str(tmp_path / "z"))
 
@@ -220,7 +222,8 @@ def test_direct_solver_out_of_memory_falls_back_to_the_iterative_one(meshed, tmp
     real = elastic.ccx_binary()
     wrapper = tmp_path / "ccx_small_memory"
     wrapper.write_text("#!/bin/sh\nulimit -v >> limits.txt\n"
-                       "if grep -q 'SOLVER=SPOOLES' \"$2.inp\"; then echo ' *ERROR in u_calloc: error allocating memory';"
+                       "if grep -q 'SOLVER=SPOOLES' \"$2.inp\"; then "
+                       "echo ' *ERROR in u_calloc: error allocating memory';"
                        f" exit 16; fi\nexec {real} \"$@\"\n")
     wrapper.chmod(wrapper.stat().st_mode | stat.S_IXUSR)
     monkeypatch.setattr(elastic, "ccx_binary", lambda: str(wrapper))

@@ -7,7 +7,6 @@ import os
 import numpy as np
 import pytest
 
-import FreeCAD
 
 
 from freecad.mesopack import api

@@ -220,10 +220,10 @@ def test_moved_view_provider_names_resolve_to_the_registered_classes():
     try:
         ms.register_view_provider(ms.TYPE, VPMeso)
         ms.register_view_provider(ms.OUTPUT_TYPE, VPOut)
-        assert getattr(ms, "ViewProviderMesostructure") is VPMeso
-        assert getattr(ms, "ViewProviderOutput") is VPOut
+        assert ms.ViewProviderMesostructure is VPMeso
+        assert ms.ViewProviderOutput is VPOut
         with pytest.raises(AttributeError):
-            getattr(ms, "ViewProviderSomethingElse")
+            _ = ms.ViewProviderSomethingElse
     finally:
         ms.VIEW_PROVIDERS.clear()
         ms.VIEW_PROVIDERS.update(saved)

@@ -143,7 +143,7 @@ def mt_benveniste(Em, num, Ei, nui, f, A_avg):
     return C / np.outer(W, W)
 
 
-def dilute_A(Em, num, Ei, nui, axes):
+def dilute_A(Em, num, Ei, nui, axes):  # noqa: N802 - the symbols of the texts
     """Dilute strain concentration [I + S Cm^-1 (Ci - Cm)]^-1 in Mandel form, in the inclusion frame."""
     Cm = iso_stiffness(Em, num) * np.outer(W, W)
     Ci = iso_stiffness(Ei, nui) * np.outer(W, W)

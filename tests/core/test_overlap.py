@@ -105,7 +105,7 @@ def reference_contact(r, Q1, Q2):
     mu, V = np.linalg.eigh(Li @ Q2 @ Li.T)
     w = (V.T @ Li @ r) ** 2
 
-    def dF(t):
+    def dF(t):  # noqa: N802 - the symbols of the texts
         return np.sum(w * ((1 - t) ** 2 - t * t * mu) / (1 - t + t * mu) ** 2)
 
     t = brentq(dF, 0.0, 1.0, xtol=1e-15, rtol=1e-15)

@@ -31,7 +31,8 @@ def _freecad_owns_the_freecad_package():
     return spec is not None and spec.origin is not None and not os.path.abspath(spec.origin).startswith(ROOT)
 
 
-@pytest.mark.skipif(_freecad_owns_the_freecad_package(), reason="FreeCAD's own regular 'freecad' package imports FreeCAD")
+@pytest.mark.skipif(_freecad_owns_the_freecad_package(),
+                    reason="FreeCAD's own regular 'freecad' package imports FreeCAD")
 def test_import_needs_neither_freecad_nor_dask():
     code = ("import sys; sys.modules['FreeCAD'] = None; sys.modules['distributed'] = None; sys.modules['dask'] = None\n"
             "import freecad.mesopack.study as s, freecad.mesopack.cli\n"

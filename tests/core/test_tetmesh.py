@@ -172,7 +172,8 @@ def test_surface_triangles_closed_forms():
     # a flatter ellipsoid of the same volume needs more triangles (its rim is sharper)
     assert surface_triangles([[2.0, 2.0, 0.5]], 12)[0] > surface_triangles([[1.26, 1.26, 1.26]], 12)[0]
     e = estimate_elements([[5.0, 5.0, 5.0]] * 10, 1e5, 12, 0, 5)
-    assert e["elements"] > e["bulk"] > 0 and e["surface_triangles"] == pytest.approx(10 * 4 * 144 / (np.sqrt(3) * np.pi), rel=1e-3)
+    assert e["elements"] > e["bulk"] > 0
+    assert e["surface_triangles"] == pytest.approx(10 * 4 * 144 / (np.sqrt(3) * np.pi), rel=1e-3)
 
 
 def test_read_msh2_without_nodes(tmp_path):

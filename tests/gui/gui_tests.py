@@ -24,7 +24,7 @@ os.makedirs(SHOTS, exist_ok=True)
 os.environ["MESOPACK_NO_MESSAGEBOX"] = "1"
 
 try:
-    import freecad.mesopack  # noqa: F401
+    import freecad.mesopack
 except ImportError:  # not installed in a Mod folder: use this checkout
     import freecad
     freecad.__path__.insert(0, os.path.join(ROOT, "freecad"))

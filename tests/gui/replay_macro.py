@@ -17,7 +17,7 @@ if os.path.exists(marker):
 try:
     import FreeCAD
     try:
-        import freecad.mesopack  # noqa: F401
+        import freecad.mesopack
     except ImportError:
         import freecad
         freecad.__path__.insert(0, os.path.join(ROOT, "freecad"))

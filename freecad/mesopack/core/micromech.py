@@ -134,11 +134,11 @@ def _iso_mandel(K, G):
     return 3.0 * K * _J + 2.0 * G * _K
 
 
-def _E_nu(K, G):
+def _E_nu(K, G):  # noqa: N802 - the symbols of the texts
     return 9.0 * K * G / (3.0 * K + G), (3.0 * K - 2.0 * G) / (2.0 * (3.0 * K + G))
 
 
-def _K_G(E, nu):
+def _K_G(E, nu):  # noqa: N802 - the symbols of the texts
     return E / (3.0 * (1.0 - 2.0 * nu)), E / (2.0 * (1.0 + nu))
 
 
@@ -312,7 +312,7 @@ def _two_phase(K1, G1, K2, G2, f2):
         raise ValueError("K1, G1, K2, G2 and f2 do not broadcast together") from None
 
 
-def _with_E(d, lo, hi):
+def _with_E(d, lo, hi):  # noqa: N802 - the symbols of the texts
     """Add E bounds: E = 9 K G / (3 K + G) increases with K and with G."""
     d[f"E_{lo}"] = _E_nu(d[f"K_{lo}"], d[f"G_{lo}"])[0]
     d[f"E_{hi}"] = _E_nu(d[f"K_{hi}"], d[f"G_{hi}"])[0]

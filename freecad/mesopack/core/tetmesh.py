@@ -105,7 +105,7 @@ def _subdivide(simplices):
     out = []
     for v in simplices:
         m = {(i, j): 0.5 * (v[i] + v[j]) for i in range(4) for j in range(i + 1, 4)}
-        e = lambda i, j: m[(min(i, j), max(i, j))]  # noqa: E731
+        e = lambda i, j, m=m: m[(min(i, j), max(i, j))]  # noqa: E731
         out += [np.array(t) for t in (
             (v[0], e(0, 1), e(0, 2), e(0, 3)), (e(0, 1), v[1], e(1, 2), e(1, 3)),
             (e(0, 2), e(1, 2), v[2], e(2, 3)), (e(0, 3), e(1, 3), e(2, 3), v[3]),

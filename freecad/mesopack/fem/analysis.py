@@ -46,7 +46,8 @@ def default_characteristic_length(meso_obj):
 
 
 def _meshes_of(analysis):
-    return [m for m in analysis.Group if m.isDerivedFrom("Fem::FemMeshObject") and hasattr(m, "CharacteristicLengthMax")]
+    return [m for m in analysis.Group
+            if m.isDerivedFrom("Fem::FemMeshObject") and hasattr(m, "CharacteristicLengthMax")]
 
 
 def find_analysis(meso_obj):

@@ -149,7 +149,7 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", 
                   "*NODE PRINT, NSET=NBOUND", "U"] + el_print + ["*END STEP"]
     elif bc == "kubc":
         x = nodes[boundary] - o - 0.5 * L
-        for col, (i, j) in enumerate(VOIGT):
+        for i, j in VOIGT:
             eps = np.zeros((3, 3))
             eps[i, j] = eps[j, i] = strain if i == j else 0.5 * strain  # engineering shear = strain
             u = x @ eps.T
@@ -172,7 +172,7 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", 
                 lines.append(str(len(terms)))
                 cells = [f"{t}, {d}, {cf:.15g}" for t, cf in terms]
                 lines += [", ".join(cells[k:k + 4]) for k in range(0, len(cells), 4)]
-        for col, (i, j) in enumerate(VOIGT):
+        for i, j in VOIGT:
             eps = np.zeros((3, 3))
             eps[i, j] = eps[j, i] = strain if i == j else 0.5 * strain
             lines += ["*STEP", static, "*BOUNDARY, OP=NEW", f"{tags[c['c0']]}, 1, 3, 0.0"]
@@ -251,7 +251,7 @@ def _read_phase_averages(path, set_names):
         t = _table(rows, 2 if kind == "volume" else 8)
         acc.setdefault((name, step), {})[kind] = t
     out = {}
-    for (name, step), d in sorted(acc.items(), key=lambda kv: kv[0][1]):
+    for (name, _step), d in sorted(acc.items(), key=lambda kv: kv[0][1]):
         vt = d["volume"]
         ids = vt[:, 0].astype(np.int64)
         order = np.argsort(ids)

@@ -91,7 +91,7 @@ def get_element(part, element):
     return subs[number - 1]
 
 
-def find_element_in_shape(aShape, anElement):  # noqa: N803 - FreeCAD's signature
+def find_element_in_shape(aShape, anElement):
     """``geomtools.find_element_in_shape``: the same sub-shape by identity first, then FreeCAD's search."""
     try:
         kind = anElement.ShapeType

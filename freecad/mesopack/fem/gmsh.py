@@ -20,7 +20,6 @@ import subprocess
 import threading
 import time
 
-import FreeCAD
 
 from .gmshpatch import MeshError, is_mesopack_mesh, report
 
@@ -203,7 +202,8 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
 
     Returns
     -------
-    dict: ``analysis`` and ``mesh_object`` (names), ``time`` and ``times`` (s, per stage), ``nodes``, ``elements``, ``volumes``, ``tetras``, ``groups``
+    dict: ``analysis`` and ``mesh_object`` (names), ``time`` and ``times`` (s, per stage), ``nodes``, ``elements``,
+    ``volumes``, ``tetras``, ``groups``
     ({name: elements}), ``log`` (Gmsh's stderr), ``gmsh`` (:func:`parse_gmsh_log`), ``geo`` (path), and for
     a MesoPack mesh object its report (``phases`` with mesh and CAD volumes, ``inverted``, ``gamma_min``,
     ``gamma_mean``, ``repair``). Raises :class:`MeshError` (no mesh, invalid elements, stale references) and

@@ -283,7 +283,7 @@ def build_geometry(meso, progress=None, cancel=None):
             core, trimmed = _trim(box, crossing)
         except GeometryError:
             raise
-        except Exception as e:  # OCC failures come as generic exceptions
+        except Exception as e:  # noqa: BLE001 - OCC failures come as generic exceptions
             raise GeometryError(f"trimming the inclusions that cross the box failed: {e}") from None
         outer = core.Shells
     else:

@@ -113,7 +113,7 @@ def run_with_progress(obj, title=None):
     from . import runner
     try:
         runner.run_recorded(obj, progress, cancel)
-    except BaseException as e:  # noqa: BLE001
+    except BaseException as e:
         cancelled = runner.is_cancel(e) or state["cancel"]  # (closing emits canceled())
         dlg.close()
         if cancelled:
@@ -394,7 +394,7 @@ def _dialog_call(doc, dlg, state, call, cancelled_text, failed_text):
     undo_before = list(doc.UndoNames)
     try:
         res = call()
-    except BaseException as e:  # noqa: BLE001
+    except BaseException as e:
         cancelled = _is_cancel(e) or state["cancel"]  # before close(): QProgressDialog emits canceled() then
         dlg.close()
         dlg.deleteLater()

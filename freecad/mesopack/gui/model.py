@@ -271,12 +271,12 @@ class PanelModel:
             if s is not None and p is not None and s > 0 and 0.0 <= p <= 100.0:
                 parsed.append((s, p, i))
         seen = {}
-        for s, p, i in parsed:
+        for s, _p, i in parsed:
             if s in seen:
                 errs.append(CellError("sieves", i, 0, _tr("this sieve size appears twice")))
             seen[s] = i
         ordered = sorted(parsed)
-        for (s0, p0, i0), (s1, p1, i1) in zip(ordered, ordered[1:]):
+        for (s0, p0, _i0), (s1, p1, i1) in zip(ordered, ordered[1:]):
             if p1 < p0 and s1 != s0:
                 errs.append(CellError("sieves", i1, 1, _tr("passing must not fall as the sieve grows") +
                                       f" ({p0:g} % at {s0:g} mm, {p1:g} % at {s1:g} mm)"))

@@ -29,7 +29,7 @@ def _pen(s):
     return pen
 
 
-def draw_series(p, series, X, Y, radius=3.0):  # noqa: N803 - the plots' coordinate maps
+def draw_series(p, series, X, Y, radius=3.0):
     """Draw each :class:`Series` with painter ``p``: lines (``line``, ``dash``) and/or filled dots
     (``markers``) of ``radius``; ``X``/``Y`` map data to widget coordinates."""
     for s in series:

@@ -1,10 +1,10 @@
 """Qt names for FreeCAD 0.20 and 1.x: the ``PySide`` shim of 0.20 has no ``QtWidgets`` (widgets live in
 ``PySide.QtGui`` there); 1.x has both."""
 
-from PySide import QtCore, QtGui  # noqa: F401  (FreeCAD's shim over PySide2 / PySide6)
+from PySide import QtCore, QtGui
 
 try:
-    from PySide import QtWidgets  # noqa: F401
+    from PySide import QtWidgets
 except ImportError:  # FreeCAD 0.20
     QtWidgets = QtGui
 

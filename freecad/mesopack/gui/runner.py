@@ -24,8 +24,8 @@ one undo step), a larger one waits for the Re-pack command (its ``Status`` says 
 import FreeCAD
 import FreeCADGui as Gui
 
-__all__ = ["run_recorded", "record", "record_done", "one_line", "is_cancel", "obj_ref", "on_recompute", "auto_repack_limit",
-           "BUSY"]
+__all__ = ["run_recorded", "record", "record_done", "one_line", "is_cancel", "obj_ref", "on_recompute",
+           "auto_repack_limit", "BUSY"]
 
 
 def is_cancel(e):
