@@ -2,8 +2,8 @@
 <package format="1" xmlns="https://wiki.freecad.org/Package_Metadata">
   <name>MesoPack</name>
   <description>Mesoscale models of concrete for FreeCAD: non-overlapping ellipsoidal aggregates packed in a box after a grading curve, turned into CAD solids (matrix, aggregates, a conforming FEM-ready compound) and FEM analyses meshed with Gmsh.</description>
-  <version>0.1.0</version>
-  <date>2026-12-12</date>
+  <version>0.2.0</version>
+  <date>2026-12-17</date>
   <maintainer email="mesopack@users.noreply.github.com">MesoPack developers</maintainer>
   <license file="LICENSE">LGPL-2.1-or-later</license>
   <url type="repository" branch="main">https://github.com/mesopack/MesoPack</url>

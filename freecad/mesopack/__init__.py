@@ -3,4 +3,4 @@
 Kept trivial on purpose: FreeCAD imports this package at every start-up.
 """
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"

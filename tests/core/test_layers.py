@@ -32,7 +32,7 @@ PKG_DIR = "freecad/mesopack"
 PKG = "freecad.mesopack"
 
 #: modules that may be missing from the table for now (their row is being written): skipped, not failed
-PENDING = {"freecad/mesopack/study.py"}
+PENDING = set()
 
 #: FreeCAD's modules the table speaks of; an imported top-level module name -> the name the table uses
 FREECAD_MODULES = {"FreeCAD": "FreeCAD", "App": "FreeCAD", "Part": "Part", "Fem": "Fem", "ObjectsFem": "ObjectsFem",
