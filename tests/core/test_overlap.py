@@ -146,6 +146,24 @@ def test_shape_matrices():
     assert_allclose(shape_matrices(np.eye(3), [1, 2, 3])[0], np.diag([1, 4, 9]))
 
 
+def test_extents_against_sampled_surfaces():
+    """box_extents(Q) and half_extents(axes, l) against the largest coordinate of 200,000 surface points
+    x = R^T diag(l) u (|u| = 1) of each ellipsoid: never exceeded, and reached to 1e-3."""
+    from freecad.mesopack.core import rotations
+    from freecad.mesopack.core.overlap import box_extents, half_extents
+    rng = np.random.default_rng(7)
+    R = random_rotations(rng, 20)
+    l = random_semi_axes(rng, 20, 5, 3.0)
+    u = rng.normal(size=(200_000, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    sampled = np.array([np.abs(u @ (R[i].T * l[i]).T).max(axis=0) for i in range(20)])  # (20, 3)
+    for ext in (box_extents(shape_matrices(R, l)), half_extents(R, l), rotations.box_extents(shape_matrices(R, l))):
+        assert ext.shape == (20, 3)
+        assert np.all(sampled <= ext * (1 + 1e-12))
+        assert_allclose(sampled, ext, rtol=1e-3)
+    assert_allclose(half_extents(R[0], l[0]), box_extents(shape_matrices(R[0], l[0]))[0], rtol=1e-14)
+
+
 # --------------------------------------------------------------------------- spheres
 def test_spheres_analytic_contact_function_and_decisions():
     rng = np.random.default_rng(2)

@@ -14,6 +14,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .overlap import half_extents, shape_matrices
+
 __all__ = ["Mesostructure", "MesostructureError", "load_mesostructure", "FORMAT", "VERSION"]
 
 FORMAT = "mesopack.mesostructure"
@@ -92,8 +94,12 @@ class Mesostructure:
         return sorted({float(s) for s in self.sieve}, reverse=True)
 
     def shape_matrices(self):
-        """Q_i = R_i^T diag(l_i^2) R_i, (n, 3, 3)."""
-        return np.einsum("nki,nk,nkj->nij", self.axes, self.semi_axes ** 2, self.axes)
+        """Q_i = R_i^T diag(l_i^2) R_i, (n, 3, 3) (:func:`.overlap.shape_matrices`)."""
+        return shape_matrices(self.axes, self.semi_axes)
+
+    def half_extents(self):
+        """Exact half-extents of every inclusion along x, y, z, (n, 3) (:func:`.overlap.half_extents`)."""
+        return half_extents(self.axes, self.semi_axes).reshape(-1, 3)
 
     # ---------------------------------------------------------------- validation
     def validate(self):
@@ -133,9 +139,7 @@ class Mesostructure:
             if np.any(det < 0):
                 raise MesostructureError(f"inclusion {int(np.argmax(det < 0))}: axes are not right-handed")
         if self.boundary == "inside" and n:
-            # exact extent of an ellipsoid along x_k: sqrt(Q_kk)
-            q = self.shape_matrices()
-            ext = np.sqrt(np.einsum("nkk->nk", q))
+            ext = self.half_extents()
             lo = self.centers - ext - self.origin
             hi = self.origin + self.size - (self.centers + ext)
             tol = 1e-9 * float(self.size.max())

@@ -24,6 +24,8 @@ import numpy as np
 __all__ = [
     "ellipsoids_overlap",
     "shape_matrices",
+    "box_extents",
+    "half_extents",
     "contact_function",
     "contact_normal",
     "separation",
@@ -361,6 +363,45 @@ def shape_matrices(axes, l):
     Q = np.einsum("...ki,...k,...kj->...ij", axes, l * l, axes)
     Q = 0.5 * (Q + np.swapaxes(Q, -1, -2))              # exactly symmetric
     return Q.reshape(-1, 3, 3)
+
+
+def box_extents(Q):
+    """Exact half-extents of ellipsoids along x, y, z from their shape matrices.
+
+    The support function at the unit vector ``e_k`` is ``sqrt(Q_kk)``: the ellipsoid's centre lies that far from
+    each of its two bounding planes normal to ``x_k``.
+
+    Parameters
+    ----------
+    Q : (..., 3, 3) float
+        Shape matrices (see :func:`shape_matrices`).
+
+    Returns
+    -------
+    ext : (..., 3) float
+    """
+    return np.sqrt(np.einsum("...kk->...k", np.asarray(Q, dtype=float)))
+
+
+def half_extents(axes, l):
+    """Exact half-extents along x, y, z straight from directions and semi-axes (no shape matrix formed).
+
+    ``ext_j = sqrt(sum_k R_kj^2 l_k^2)``, the same as ``box_extents(shape_matrices(axes, l))`` up to rounding.
+
+    Parameters
+    ----------
+    axes : (..., 3, 3) float
+        Row k is the unit direction of semi-axis k.
+    l : (..., 3) float
+        Semi-axes.
+
+    Returns
+    -------
+    ext : (..., 3) float
+    """
+    axes = np.asarray(axes, dtype=float)
+    l = np.asarray(l, dtype=float)
+    return np.sqrt(np.einsum("...kj,...k->...j", axes * axes, l * l))
 
 
 def contact_function(r, Q1, Q2):

@@ -1,8 +1,11 @@
-"""Random rotations, uniform over SO(3) (Haar measure), and ellipsoid helpers."""
+"""Random rotations, uniform over SO(3) (Haar measure). ``shape_matrices`` and ``box_extents`` are
+:mod:`.overlap`'s, re-exported here for the modules that import them from this one."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from .overlap import box_extents, shape_matrices
 
 __all__ = ["random_axes", "shape_matrices", "box_extents"]
 
@@ -29,15 +32,3 @@ def random_axes(rng, n):
     m[:, 2, 2] = 1 - 2 * (x * x + y * y)
     # columns of m are the rotated basis vectors; rows of the frame are those columns
     return np.ascontiguousarray(m.transpose(0, 2, 1))
-
-
-def shape_matrices(axes, l):
-    """Q = R^T diag(l^2) R for frames R (rows = directions) and semi-axes l: (n, 3, 3)."""
-    axes = np.asarray(axes, dtype=float)
-    l = np.asarray(l, dtype=float)
-    return np.einsum("nki,nk,nkj->nij", axes, l * l, axes)
-
-
-def box_extents(q):
-    """Exact half-extents of ellipsoids along x, y, z: sqrt(Q_kk) (the support function at e_k), (n, 3)."""
-    return np.sqrt(np.einsum("nkk->nk", q))

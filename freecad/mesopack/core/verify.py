@@ -52,8 +52,7 @@ def check_mesostructure(meso, gap=None):
         bad = ellipsoids_overlap(c[i], meso.axes[i], meso.semi_axes[i], cj, meso.axes[j], meso.semi_axes[j], gap=gap)
     walls = np.zeros(0, np.int64)
     if not periodic and n:
-        q = meso.shape_matrices()
-        ext = np.sqrt(np.einsum("nkk->nk", q))
+        ext = meso.half_extents()
         lo = c - ext - meso.origin
         hi = meso.origin + meso.size - c - ext
         tol = 1e-9 * float(meso.size.max())

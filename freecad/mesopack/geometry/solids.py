@@ -134,12 +134,6 @@ def make_box(origin, size):
 
 
 # ------------------------------------------------------------------------------------------------ periodic images
-def _extents(semi_axes, axes):
-    """Exact half-extents along x, y, z of each ellipsoid: sqrt(Q_kk), (n, 3)."""
-    q = np.einsum("nki,nk,nkj->nij", axes, semi_axes ** 2, axes)
-    return np.sqrt(np.einsum("nkk->nk", q))
-
-
 def periodic_copies(meso):
     """(index, shift (3,)) of every copy of an inclusion whose bounding box meets the box.
 
@@ -150,7 +144,7 @@ def periodic_copies(meso):
         return []
     if meso.boundary != "periodic":
         return [(i, np.zeros(3)) for i in range(n)]
-    ext = _extents(meso.semi_axes, meso.axes)
+    ext = meso.half_extents()
     lo_box, hi_box = meso.origin, meso.origin + meso.size
     out = []
     shifts = [np.array([i, j, k], dtype=float) for i in (0, -1, 1) for j in (0, -1, 1) for k in (0, -1, 1)]
@@ -253,7 +247,7 @@ def build_geometry(meso, progress=None, cancel=None):
     box = make_box(meso.origin, meso.size)
     copies = periodic_copies(meso)
     lo_box, hi_box = meso.origin, meso.origin + meso.size
-    ext = _extents(meso.semi_axes, meso.axes) if len(meso) else np.zeros((0, 3))
+    ext = meso.half_extents()
     factory = _InclusionFactory()
     order = sorted(range(len(copies)), key=lambda k: (-float(meso.sieve[copies[k][0]]), k))
     inner, inner_src, crossing, crossing_src = [], [], [], []
