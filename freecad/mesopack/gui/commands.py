@@ -11,6 +11,7 @@ import time
 import FreeCAD
 import FreeCADGui as Gui
 
+from ..core.errors import one_line as _one_line
 from .paths import icon
 from .qt import QT_TRANSLATE_NOOP, QtCore, QtWidgets, translate
 
@@ -55,11 +56,6 @@ def _only_mesostructure():
 
 def _no_dialog():
     return Gui.Control.activeDialog() is False or not Gui.Control.activeDialog()
-
-
-def _one_line(e):
-    s = str(e).strip().splitlines()
-    return s[0] if s else type(e).__name__
 
 
 def _message(title, text, error=True):

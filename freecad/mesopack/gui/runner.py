@@ -24,6 +24,8 @@ one undo step), a larger one waits for the Re-pack command (its ``Status`` says 
 import FreeCAD
 import FreeCADGui as Gui
 
+from ..core.errors import one_line
+
 __all__ = ["run_recorded", "record", "record_done", "one_line", "is_cancel", "obj_ref", "on_recompute",
            "auto_repack_limit", "BUSY"]
 
@@ -36,11 +38,6 @@ def is_cancel(e):
     import sys
     gmsh = sys.modules.get("freecad.mesopack.fem.gmsh")  # loaded whenever a mesh can have been cancelled
     return gmsh is not None and isinstance(e, gmsh.MeshCancelled)
-
-
-def one_line(e):
-    s = str(e).strip().splitlines()
-    return s[0] if s else type(e).__name__
 
 
 def obj_ref(obj):

@@ -29,6 +29,7 @@ import weakref
 import FreeCAD
 import FreeCADGui as Gui
 
+from ..core.errors import one_line as _one_line
 from . import model as panel_model
 from .model import ALL_CLASSES, PanelModel, achieved_grading, parse_table_text
 from .plot import GradingPlot, Series
@@ -1276,6 +1277,3 @@ class MesostructureTaskPanel:
             FreeCAD.Console.PrintWarning(f"MesoPack: cannot show the packing result: {_one_line(e)}\n")
 
 
-def _one_line(e):
-    s = str(e).strip().splitlines()
-    return s[0] if s else type(e).__name__

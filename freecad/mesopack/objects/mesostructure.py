@@ -36,6 +36,8 @@ import time
 
 import FreeCAD
 
+from ..core.errors import one_line as _one_line
+
 __all__ = ["make_mesostructure", "MesostructureProxy", "OutputProxy", "is_mesostructure", "outputs", "source_of",
            "register_view_provider", "register_gui_handler", "MIX_PROPERTIES", "TYPE", "OUTPUT_TYPE",
            "PROXY_VERSION"]
@@ -501,11 +503,6 @@ def _set_status(obj, text):
 
 def _stale_status(obj, d=None):
     return "Re-pack needed: the mix changed since the packing" if obj.Packing else "Not packed yet"
-
-
-def _one_line(e):
-    s = str(e).strip().splitlines()
-    return s[0] if s else type(e).__name__
 
 
 def remove_new_objects(doc, before):
