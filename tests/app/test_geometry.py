@@ -23,9 +23,19 @@ def test_unit_sphere_is_closed_valid_and_exact():
     assert s.isValid() and s.ShapeType == "Solid"
     assert len(s.Faces) == 8
     assert s.Volume == pytest.approx(4.0 / 3.0 * math.pi, rel=1e-12)
-    # no closed face with a seam: every edge bounds two different faces or is a degenerate pole edge
-    for f in s.Faces:
-        assert not f.isClosed() if hasattr(f, "isClosed") else True
+    # no seam: every edge that is not a degenerate pole bounds two different faces. A seam edge bounds one face
+    # twice; Part.makeSphere (one face, one seam) fails this, which the test checks too
+    assert _seam_edges(s) == 0
+    assert _seam_edges(Part.makeSphere(1.0)) == 1
+
+
+def _seam_edges(shape):
+    """Edges of ``shape`` (not degenerated) that do not bound exactly two distinct faces."""
+    bad = 0
+    for e in shape.Edges:
+        if not e.Degenerated and len({f.hashCode() for f in shape.ancestorsOfType(e, Part.Face)}) != 2:
+            bad += 1
+    return bad
 
 
 @pytest.mark.parametrize("semi", [(3.0, 2.0, 1.0), (11.0, 11.0, 8.0), (9.5, 8.5, 3.8), (2.5, 2.5, 2.5)])

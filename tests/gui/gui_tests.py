@@ -212,7 +212,9 @@ def test_commands_and_icons():
     for cls in commands.COMMANDS:
         res = cls().GetResources()
         check(os.path.isfile(res["Pixmap"]), f"icon missing: {res['Pixmap']}")
-        check(QtGui.QIcon(res["Pixmap"]).pixmap(32, 32).toImage().pixelColor(16, 16).alpha() >= 0, "icon")
+        img = QtGui.QIcon(res["Pixmap"]).pixmap(32, 32).toImage()
+        drawn = sum(img.pixelColor(x, y).alpha() > 0 for x in range(0, 32, 2) for y in range(0, 32, 2))
+        check(not img.isNull() and drawn >= 20, f"icon {res['Pixmap']} draws {drawn} of 256 sampled pixels")
         check(res["MenuText"] and res["ToolTip"], f"{cls.name} text")
 
 

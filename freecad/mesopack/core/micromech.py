@@ -600,7 +600,7 @@ def eshelby_tensor(nu, axes=(1.0, 1.0, 1.0), method="auto"):
     --------
     >>> from freecad.mesopack.core.micromech import eshelby_tensor
     >>> S = eshelby_tensor(0.2)
-    >>> round(S[0, 0], 12), round((7 - 5 * 0.2) / (15 * 0.8), 12)
+    >>> round(float(S[0, 0]), 12), round((7 - 5 * 0.2) / (15 * 0.8), 12)
     (0.5, 0.5)
     """
     nu = float(_check_poisson("nu", np.asarray(_scalar("nu", nu))))
