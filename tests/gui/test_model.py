@@ -3,6 +3,7 @@
 import os
 import sys
 
+import numpy as np
 import pytest
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -164,3 +165,9 @@ def test_achieved_grading_of_a_pack():
     assert g["target"][0] == 0.0 and abs(g["target"][-1] - 100.0) < 1e-9
     assert sum(c["count"] for c in g["classes"]) == len(res.meso)
     assert 0.0 < g["fraction"] <= 0.26
+    # one source of the errors: the panel shows the numbers of the CLI's report and the packer's stats
+    from freecad.mesopack.core.report import grading_errors
+    assert g["max_error"] == grading_errors(res.meso)["max_error"] == res.stats["grading"]["max_error"]
+    assert g["mean_error"] == grading_errors(res.meso)["mean_error"]
+    # the target read from the stored curve is the mix's exact curve at the sieves
+    assert np.allclose(g["target"], np.atleast_1d(mix.target_passing(g["sieves"])), atol=1e-9)

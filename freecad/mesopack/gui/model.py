@@ -473,14 +473,24 @@ def achieved_grading(mix, meso):
                         "target_count": int(sum(p["count"] for p in t["prototypes"])),
                         "count": int(sel.sum()), "target_volume": tv, "volume": v,
                         "volume_error_pct": (100.0 * (v - tv) / tv) if tv > 0 else 0.0})
-    sieves = sorted({float(c) for c in mix.classes} | {float(mix.dmax)})
-    target = [float(x) for x in np.atleast_1d(mix.target_passing(sieves))]
-    achieved = []
-    for s in sieves:
-        below = float(vols[sieve_of < s - 1e-9].sum()) if total > 0 else 0.0
-        achieved.append(100.0 * below / total if total > 0 else 0.0)
-    inner = [abs(a - b) for s, a, b in zip(sieves, achieved, target) if mix.dmin + 1e-9 < s < mix.dmax - 1e-9]
+    # the per-sieve errors are core.report's (the CLI's and the packer's numbers); the smallest class sieve
+    # (0 % passing) and dmax (100 %) are added for the curve
+    lo, hi = float(min(mix.classes)), float(mix.dmax)
+    if len(meso):
+        from freecad.mesopack.core.report import grading_errors
+        ge = grading_errors(meso)
+        inner = [r for r in ge["sieves"] if lo < r["sieve"] < hi]
+        max_error, mean_error = (ge["max_error"], ge["mean_error"]) if inner else (0.0, 0.0)
+    else:
+        inner_s = sorted(float(c) for c in mix.classes if lo < c < hi)
+        inner = [{"sieve": x, "target": float(t), "achieved": 0.0}
+                 for x, t in zip(inner_s, np.atleast_1d(mix.target_passing(inner_s)))]
+        max_error = max((r["target"] for r in inner), default=0.0)
+        mean_error = (sum(r["target"] for r in inner) / len(inner)) if inner else 0.0
+    sieves = [lo] + [r["sieve"] for r in inner] + [hi]
+    target = [0.0] + [r["target"] for r in inner] + [100.0]
+    achieved = [0.0] + [r["achieved"] for r in inner] + [100.0 if total > 0 else 0.0]
     return {"sieves": sieves, "target": target, "achieved": achieved,
-            "max_error": max(inner) if inner else 0.0, "mean_error": (sum(inner) / len(inner)) if inner else 0.0,
+            "max_error": max_error, "mean_error": mean_error,
             "fraction": float(meso.volume_fraction()) if len(meso) else 0.0,
             "target_fraction": float(mix.volume_fraction), "count": int(len(meso)), "classes": classes}
