@@ -14,8 +14,11 @@ which is then scaled to meet the table at its smallest sieve: ``P(d) = P(d0) * M
 from __future__ import annotations
 
 import math
+from typing import Optional, Sequence, Tuple, Union
 
 import numpy as np
+
+ArrayLike = Union[float, Sequence[float], np.ndarray]
 
 __all__ = ["GradingError", "Grading", "Fuller", "Bolomey", "SieveTable"]
 
@@ -30,23 +33,55 @@ class Grading:
     kind = "base"
     interpolation = "linear"
 
-    def passing(self, d):
-        """Percentage passing at sieve sizes ``d`` (mm): float or array."""
+    def passing(self, d: ArrayLike) -> Union[float, np.ndarray]:
+        """Cumulative percentage passing.
+
+        Parameters
+        ----------
+        d : float or (n,) array_like
+            Sieve sizes in mm.
+
+        Returns
+        -------
+        float or (n,) ndarray
+            Passing in %, in [0, 100]; NaN where the curve is undefined (see :meth:`domain`). A scalar ``d`` gives
+            a float (Fuller and Bolomey: a 0-d array).
+        """
         raise NotImplementedError
 
-    def domain(self):
-        """(dlow, dhigh): the sieve sizes between which the curve is defined."""
+    def domain(self) -> Tuple[float, float]:
+        """The sieve sizes between which the curve is defined.
+
+        Returns
+        -------
+        (dlow, dhigh) : tuple of float
+            mm; ``dhigh`` is ``inf`` for a table that reaches 100 %.
+        """
         raise NotImplementedError
 
-    def sample_points(self, dmin, dmax, extra=()):
-        """Sorted [[sieve, passing], ...] at dmin, dmax, ``extra`` and the curve's own nodes in between."""
+    def sample_points(self, dmin: float, dmax: float, extra: Sequence[float] = ()) -> list:
+        """The curve at dmin, dmax, ``extra`` and its own nodes in between (what a mesostructure file stores).
+
+        Parameters
+        ----------
+        dmin, dmax : float
+            The simulated size range, mm.
+        extra : sequence of float
+            More sieves to include (e.g. the class sieves), mm.
+
+        Returns
+        -------
+        list of [sieve mm, passing %]
+            Sorted by sieve, sieves distinct.
+        """
         pts = {float(dmin), float(dmax)}
         pts.update(float(x) for x in extra)
         pts.update(x for x in self.nodes() if dmin <= x <= dmax)
         s = np.array(sorted(pts))
         return [[float(a), float(b)] for a, b in zip(s, np.atleast_1d(self.passing(s)))]
 
-    def nodes(self):
+    def nodes(self) -> list:
+        """The curve's own breakpoints in mm (a table's sieves; none for Fuller and Bolomey)."""
         return []
 
 
@@ -58,49 +93,104 @@ def _check_positive(name, value):
 
 
 class Fuller(Grading):
-    """Fuller's curve, Eq. (1): P = 100 sqrt(d / Dmax)."""
+    """Fuller's curve, Eq. (1): P = 100 sqrt(d / Dmax).
+
+    Parameters
+    ----------
+    dmax : float
+        Dmax in mm, positive and finite.
+
+    Raises
+    ------
+    GradingError
+        For a Dmax that is not a positive finite number.
+
+    Examples
+    --------
+    >>> float(Fuller(16.0).passing(4.0))
+    50.0
+    """
 
     kind = "fuller"
 
-    def __init__(self, dmax):
+    def __init__(self, dmax: float):
         self.dmax = _check_positive("grading.dmax", dmax)
 
-    def passing(self, d):
+    def passing(self, d: ArrayLike) -> np.ndarray:
         d = np.asarray(d, dtype=float)
         return 100.0 * np.sqrt(np.clip(d, 0.0, self.dmax) / self.dmax)
 
-    def domain(self):
+    def domain(self) -> Tuple[float, float]:
         return 0.0, self.dmax
 
 
 class Bolomey(Grading):
-    """Bolomey's curve, Eq. (2): P = A + (100 - A) sqrt(d / Dmax)."""
+    """Bolomey's curve, Eq. (2): P = A + (100 - A) sqrt(d / Dmax).
+
+    Parameters
+    ----------
+    dmax : float
+        Dmax in mm, positive and finite.
+    a : float
+        Bolomey's A in %, in [0, 100).
+
+    Raises
+    ------
+    GradingError
+        For a Dmax or an A out of range.
+
+    Examples
+    --------
+    >>> float(Bolomey(16.0, 10.0).passing(4.0))
+    55.0
+    """
 
     kind = "bolomey"
 
-    def __init__(self, dmax, a):
+    def __init__(self, dmax: float, a: float):
         self.dmax = _check_positive("grading.dmax", dmax)
         if not (isinstance(a, (int, float)) and not isinstance(a, bool) and 0.0 <= a < 100.0):
             raise GradingError(f"grading.a (Bolomey's A) must be in [0, 100), got {a!r}")
         self.a = float(a)
 
-    def passing(self, d):
+    def passing(self, d: ArrayLike) -> np.ndarray:
         d = np.asarray(d, dtype=float)
         return self.a + (100.0 - self.a) * np.sqrt(np.clip(d, 0.0, self.dmax) / self.dmax)
 
-    def domain(self):
+    def domain(self) -> Tuple[float, float]:
         return 0.0, self.dmax
 
 
 class SieveTable(Grading):
     """A measured sieve table: rows [sieve mm, passing %] in any order.
 
-    Rows are sorted by sieve; the passing must then be non-decreasing, within [0, 100], and the sieves distinct.
+    Parameters
+    ----------
+    rows : sequence of (2,) [sieve mm, passing %]
+        At least two rows. Sorted by sieve, the passing must be non-decreasing, within [0, 100], and the sieves
+        distinct and positive.
+    interpolation : {"linear", "log"}
+        Passing linear in d or in log d between rows.
+    tail : Grading, optional
+        The model below the smallest sieve, scaled to meet the table there; without it the curve is undefined
+        (NaN) below the table.
+
+    Raises
+    ------
+    GradingError
+        Naming the first bad row or value.
+
+    Examples
+    --------
+    >>> t = SieveTable([[16, 100], [4, 40], [8, 70]])
+    >>> float(t.passing(6.0)), t.domain()
+    (55.0, (4.0, inf))
     """
 
     kind = "sieve"
 
-    def __init__(self, rows, interpolation="linear", tail=None):
+    def __init__(self, rows: Sequence[Sequence[float]], interpolation: str = "linear",
+                 tail: Optional[Grading] = None):
         if interpolation not in ("linear", "log"):
             raise GradingError(f"grading.interpolation must be 'linear' or 'log', got {interpolation!r}")
         self.interpolation = interpolation
@@ -142,15 +232,15 @@ class SieveTable(Grading):
         self.values = arr[:, 1].copy()
         self.tail = tail
 
-    def nodes(self):
+    def nodes(self) -> list:
         return [float(x) for x in self.sieves]
 
-    def domain(self):
+    def domain(self) -> Tuple[float, float]:
         low = 0.0 if self.tail is not None else float(self.sieves[0])
         high = math.inf if self.values[-1] >= 100.0 else float(self.sieves[-1])
         return low, high
 
-    def passing(self, d):
+    def passing(self, d: ArrayLike) -> Union[float, np.ndarray]:
         d = np.asarray(d, dtype=float)
         scalar = d.ndim == 0
         d = np.atleast_1d(d)

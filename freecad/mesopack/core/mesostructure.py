@@ -11,6 +11,7 @@ import math
 import os
 import tempfile
 from dataclasses import dataclass, field
+from typing import Optional, Union
 
 import numpy as np
 
@@ -51,8 +52,38 @@ def _short(x):
 
 @dataclass
 class Mesostructure:
-    """Inclusions in a box. Arrays: ``sieve (n,)``, ``centers (n, 3)``, ``semi_axes (n, 3)`` (a >= b >= c),
-    ``axes (n, 3, 3)`` (row k: unit direction of semi-axis k; orthonormal, right-handed)."""
+    """Ellipsoidal inclusions in a box: what the packer makes, the files hold and the FreeCAD layer builds.
+
+    Attributes
+    ----------
+    origin, size : (3,) float
+        The box corner and edges, mm.
+    boundary : {"inside", "periodic"}
+        Inclusions wholly inside the box, or crossing faces and re-entering on the opposite side.
+    min_gap, wall_gap : float
+        Minimum surface distance between inclusions and to the box faces (``inside``), mm.
+    target : dict
+        What the packing was made for: ``volume_fraction``, ``size_range`` [dmin, dmax], ``grading``
+        ([[sieve, passing %], ...] renormalised to the range) and ``interpolation``.
+    sieve : (n,) float
+        Each inclusion's class (nominal diameter D_i), mm.
+    centers : (n, 3) float
+        mm.
+    semi_axes : (n, 3) float
+        a >= b >= c, mm.
+    axes : (n, 3, 3) float
+        Row k is the unit direction of semi-axis k; orthonormal and right-handed.
+    extra : dict
+        Further top-level keys of the file (``mix``, ``stats``), written back unchanged.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> m = Mesostructure([0, 0, 0], [10, 10, 10], "inside", 0.0, 0.0, {}, [4.0], [[5, 5, 5]], [[2, 1, 1]],
+    ...                   [np.eye(3)])
+    >>> len(m), round(m.volume_fraction(), 6), m.half_extents().tolist()
+    (1, 0.008378, [[2.0, 1.0, 1.0]])
+    """
 
     origin: np.ndarray
     size: np.ndarray
@@ -78,31 +109,35 @@ class Mesostructure:
         self.wall_gap = float(self.wall_gap)
 
     # ---------------------------------------------------------------- derived
-    def __len__(self):
+    def __len__(self) -> int:
         return len(self.sieve)
 
-    def volumes(self):
+    def volumes(self) -> np.ndarray:
+        """Each inclusion's volume (4/3) pi a b c, (n,) mm^3."""
         return 4.0 / 3.0 * math.pi * np.prod(self.semi_axes, axis=1)
 
-    def box_volume(self):
+    def box_volume(self) -> float:
+        """mm^3."""
         return float(np.prod(self.size))
 
-    def volume_fraction(self):
+    def volume_fraction(self) -> float:
+        """Inclusion volume over box volume (periodic images are not counted twice)."""
         return float(self.volumes().sum() / self.box_volume())
 
-    def classes(self):
+    def classes(self) -> list:
+        """The class sieves present, largest first, mm."""
         return sorted({float(s) for s in self.sieve}, reverse=True)
 
-    def shape_matrices(self):
+    def shape_matrices(self) -> np.ndarray:
         """Q_i = R_i^T diag(l_i^2) R_i, (n, 3, 3) (:func:`.overlap.shape_matrices`)."""
         return shape_matrices(self.axes, self.semi_axes)
 
-    def half_extents(self):
+    def half_extents(self) -> np.ndarray:
         """Exact half-extents of every inclusion along x, y, z, (n, 3) (:func:`.overlap.half_extents`)."""
         return half_extents(self.axes, self.semi_axes).reshape(-1, 3)
 
     # ---------------------------------------------------------------- validation
-    def validate(self):
+    def validate(self) -> "Mesostructure":
         """Check the contract; raise MesostructureError naming the first problem."""
         if self.boundary not in ("inside", "periodic"):
             raise MesostructureError(f"domain.boundary must be 'inside' or 'periodic', got {self.boundary!r}")
@@ -150,7 +185,7 @@ class Mesostructure:
         return self
 
     # ---------------------------------------------------------------- serialisation
-    def to_dict(self):
+    def to_dict(self) -> dict:
         d = {
             "format": FORMAT,
             "version": VERSION,
@@ -169,10 +204,10 @@ class Mesostructure:
                 d[k] = v
         return d
 
-    def to_json(self, indent=None):
+    def to_json(self, indent: Optional[int] = None) -> str:
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
-    def save(self, path):
+    def save(self, path: str) -> None:
         """Write atomically (a temporary file renamed into place): a failed write leaves no partial file."""
         text = self.to_json()
         folder = os.path.dirname(os.path.abspath(path))
@@ -189,7 +224,7 @@ class Mesostructure:
             raise
 
     @classmethod
-    def from_dict(cls, d):
+    def from_dict(cls, d: dict) -> "Mesostructure":
         """Build and validate from a dict; raise MesostructureError naming the problem."""
         if not isinstance(d, dict):
             raise MesostructureError("a mesostructure must be a JSON object")
@@ -240,7 +275,7 @@ class Mesostructure:
         return m.validate()
 
     @classmethod
-    def from_json(cls, text):
+    def from_json(cls, text: Union[str, bytes]) -> "Mesostructure":
         try:
             d = json.loads(text)
         except RecursionError:
@@ -292,8 +327,24 @@ def _umask():
     return m
 
 
-def load_mesostructure(path):
-    """Read and validate a mesostructure file (raises MesostructureError, also for unreadable files)."""
+def load_mesostructure(path: str) -> Mesostructure:
+    """Read and validate a mesostructure file (format in docs/DESIGN.md).
+
+    Parameters
+    ----------
+    path : str
+        A ``.json`` file written by :meth:`Mesostructure.save` (``python3 -m freecad.mesopack pack``).
+
+    Returns
+    -------
+    Mesostructure
+        Validated: orthonormal right-handed axes, inclusions inside the box for ``inside``, finite numbers.
+
+    Raises
+    ------
+    MesostructureError
+        One line naming the problem, also for a missing or unreadable file.
+    """
     try:
         with open(path, "rb") as f:
             text = f.read().decode("utf-8")

@@ -19,7 +19,12 @@ with closed-form adjugates; no ``numpy.linalg`` call is made per iteration.
 
 from __future__ import annotations
 
+from typing import Optional, Sequence, Tuple, Union
+
 import numpy as np
+
+#: anything numpy.asarray turns into a float array of the documented shape
+ArrayLike = Union[float, Sequence, np.ndarray]
 
 __all__ = [
     "ellipsoids_overlap",
@@ -342,7 +347,7 @@ def _as_pairs(r, Q1, Q2):
 
 
 # --------------------------------------------------------------------------- public kernels
-def shape_matrices(axes, l):
+def shape_matrices(axes: ArrayLike, l: ArrayLike) -> np.ndarray:
     """Shape matrices ``Q = R^T diag(l^2) R`` of ellipsoids.
 
     Parameters
@@ -365,7 +370,7 @@ def shape_matrices(axes, l):
     return Q.reshape(-1, 3, 3)
 
 
-def box_extents(Q):
+def box_extents(Q: ArrayLike) -> np.ndarray:
     """Exact half-extents of ellipsoids along x, y, z from their shape matrices.
 
     The support function at the unit vector ``e_k`` is ``sqrt(Q_kk)``: the ellipsoid's centre lies that far from
@@ -383,7 +388,7 @@ def box_extents(Q):
     return np.sqrt(np.einsum("...kk->...k", np.asarray(Q, dtype=float)))
 
 
-def half_extents(axes, l):
+def half_extents(axes: ArrayLike, l: ArrayLike) -> np.ndarray:
     """Exact half-extents along x, y, z straight from directions and semi-axes (no shape matrix formed).
 
     ``ext_j = sqrt(sum_k R_kj^2 l_k^2)``, the same as ``box_extents(shape_matrices(axes, l))`` up to rounding.
@@ -404,7 +409,7 @@ def half_extents(axes, l):
     return np.sqrt(np.einsum("...kj,...k->...j", axes * axes, l * l))
 
 
-def contact_function(r, Q1, Q2):
+def contact_function(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike) -> Tuple[np.ndarray, np.ndarray]:
     """Perram-Wertheim contact function of ellipsoid pairs.
 
     ``F = max_{0 <= lam <= 1} lam (1 - lam) r^T G(lam)^{-1} r`` with ``G = (1 - lam) Q1 + lam Q2``.
@@ -447,7 +452,7 @@ def contact_function(r, Q1, Q2):
     return F, lam
 
 
-def contact_normal(r, Q1, Q2, lam):
+def contact_normal(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike, lam: ArrayLike) -> np.ndarray:
     """Unit common normal ``n = x / |x|``, ``x = G(lam)^{-1} r``, at the PW optimum ``lam``.
 
     At the maximiser of the contact function, the two ellipsoids scaled by ``sqrt(F)`` about their centres
@@ -508,7 +513,8 @@ def _separation_chunk(rt, S1, S2, u0):
     return dist, ustart
 
 
-def separation(r, Q1, Q2, u0=None):
+def separation(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike,
+               u0: Optional[ArrayLike] = None) -> Tuple[np.ndarray, np.ndarray]:
     """Exact Euclidean distance between the surfaces of separated ellipsoids.
 
     ``dist = max_{|u| = 1} s(u)``, ``s(u) = u.r - sqrt(u^T Q1 u) - sqrt(u^T Q2 u)`` (the support-function
@@ -554,7 +560,8 @@ def separation(r, Q1, Q2, u0=None):
     return dist, u
 
 
-def overlap_kernel(r, Q1, Q2, l1, l2, gap):
+def overlap_kernel(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike, l1: ArrayLike, l2: ArrayLike,
+                   gap: float) -> np.ndarray:
     """Unvalidated overlap test used by the packer: are the closed solids closer than ``gap``?
 
     Parameters
@@ -670,7 +677,8 @@ def _check_side(c, axes, l, side):
     return c, axes, l
 
 
-def ellipsoids_overlap(c1, axes1, l1, c2, axes2, l2, gap=0.0):
+def ellipsoids_overlap(c1: ArrayLike, axes1: ArrayLike, l1: ArrayLike, c2: ArrayLike, axes2: ArrayLike,
+                       l2: ArrayLike, gap: float = 0.0) -> np.ndarray:
     """Exact test whether pairs of ellipsoids overlap (are closer than ``gap``).
 
     Parameters
