@@ -56,7 +56,7 @@ def bench_build(meso, label, cut=True):
     line(f"[{label}] {len(meso)} inclusions -> {len(geo.aggregates)} aggregate solids "
          f"({int(geo.trimmed.sum())} trimmed), {tm['distinct_shapes']} distinct shapes")
     line(f"[{label}] FEM-ready compound: {total:.2f} s  (inclusion solids {tm['inclusions']:.2f} s, trim "
-         f"{tm['trim']:.2f} s, matrix {tm['matrix']:.2f} s, compound {tm['fem_compound']:.3f} s)")
+         f"{tm['trim']:.2f} s, matrix and FEM compound {tm['matrix']:.2f} s)")
     line(f"[{label}] volume balance (matrix + aggregates) / box - 1 = {(vm + va) / geo.box.Volume - 1:.2e}")
     result = {"build_s": total, "timings": tm, "n": len(geo.aggregates)}
     if cut:

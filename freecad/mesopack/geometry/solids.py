@@ -165,7 +165,8 @@ class MesoGeometry:
     ``aggregates`` (list of Part solids, the FEM compound's solids 2..n+1 in the same order), ``source`` (index
     of the inclusion each comes from), ``sieve`` (its class), ``trimmed`` (bool, cut by the box), ``matrix``
     (one solid: box minus the aggregates), ``box``, ``fem`` (compound: matrix first, then the aggregates),
-    ``timings`` (s per stage)."""
+    ``timings`` (s per stage: ``inclusions``, ``trim``, ``matrix`` (the matrix and the FEM compound, one pass),
+    ``total``; ``distinct_shapes`` the number of scaled sphere shapes made)."""
 
     box: object
     matrix: object
@@ -286,7 +287,7 @@ def build_geometry(meso, progress=None, cancel=None):
 
     t2 = time.perf_counter()
     _check_cancel(cancel)
-    _report(progress, 0.8, "matrix solid")
+    _report(progress, 0.8, "matrix solid and FEM compound")
     kept_trim = [(s, src) for s, src in zip(trimmed, crossing_src) if s is not None]
     aggregates = inner + [s for s, _ in kept_trim]
     source = np.array(inner_src + [src for _, src in kept_trim], dtype=int)
@@ -313,11 +314,7 @@ def build_geometry(meso, progress=None, cancel=None):
     else:
         solids = fem.Solids
         matrix, aggregates = solids[0], solids[1:]
-    timings["matrix"] = time.perf_counter() - t2
-
-    t3 = time.perf_counter()
-    _report(progress, 0.9, "FEM compound")
-    timings["fem_compound"] = time.perf_counter() - t3
+    timings["matrix"] = time.perf_counter() - t2  # the matrix and the FEM compound come out of one pass
     timings["total"] = time.perf_counter() - t0
     _report(progress, 1.0, f"{len(aggregates)} aggregates ({len(kept_trim)} trimmed), matrix and FEM compound")
     sieve = meso.sieve[source] if len(source) else np.zeros(0)
