@@ -74,12 +74,13 @@ import sys
 import time
 import traceback
 
+from . import ROOT  # the addon's folder
+
 __all__ = ["StudyError", "tasks", "run", "run_task", "table", "format_table", "save", "load", "task_main",
            "BCS", "MESH_SIZES"]
 
 BCS = ("uniaxial", "kubc", "pbc")
 MESH_SIZES = ("coarse", "default", "fine")
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 RESULT = "result.json"
 LOG = "freecadcmd.log"
 PIDFILE = "freecadcmd.pid"

@@ -13,8 +13,8 @@ How the table is read:
   with PySide) follow the same rule: a module may import one only if its row or an earlier row names it. So no
   module below the gui row imports FreeCADGui or PySide, and core imports nothing of FreeCAD. Other modules
   (the standard library, numpy, scipy, FEM's femtools, ...) are not checked;
-* ``freecad/mesopack/__init__.py`` (version string only, see the sentence below the table) may be imported by
-  every layer.
+* ``freecad/mesopack/__init__.py`` (the version and the addon folder, see the sentence below the table) may be
+  imported by every layer.
 
 A module that no row covers fails, except the ones in ``PENDING`` (a row for them is on its way): those are
 skipped with a message, and imports of them are not judged until their row is in.
@@ -238,7 +238,7 @@ def violations(rel, layers, source=None):
         if mod == PKG or mod.startswith(PKG + "."):
             target = _target_path(mod)
             if target == f"{PKG_DIR}/__init__.py":
-                continue  # the top package: version string only
+                continue  # the top package: the version and the addon folder
             other = layer_of(target, layers)
             if other is None:
                 if target in PENDING or target.rstrip("/") + ".py" in PENDING:
@@ -279,7 +279,7 @@ def test_table_is_read():
 def test_imports_follow_layer_table(rel):
     if rel == f"{PKG_DIR}/__init__.py":
         bad = [f"{rel}:{ln}: `{t}`" for ln, t, m in imports_of(rel) if m.startswith(PKG + ".")]
-        assert not bad, "the top package must stay trivial (version string only):\n" + "\n".join(bad)
+        assert not bad, "the top package must stay trivial (the version and the addon folder):\n" + "\n".join(bad)
         return
     if layer_of(rel, LAYERS) is None:
         if rel in PENDING:

@@ -4,8 +4,7 @@ import os
 
 import freecad.mesopack as _pkg
 
-#: the addon's top folder (holds ``freecad/``, ``resources/``, ``Init.py``)
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(_pkg.__file__))))
+ROOT = _pkg.ROOT
 RESOURCES = os.path.join(ROOT, "resources")
 ICONS = os.path.join(RESOURCES, "icons")
 TRANSLATIONS = os.path.join(RESOURCES, "translations")
