@@ -33,24 +33,11 @@ die() { log "ERROR: $*"; exit 1; }
 case "$DIR" in /|/usr|/usr/*|/etc|/etc/*|/work|/work/main|/work/main/*|/tmp|/root|/home) die "refusing DIR=$DIR";; esac
 
 # --- re-exec in a private mount namespace so no mount can leak to the host --------
-if [ -z "${FC1_IN_NS:-}" ] && command -v unshare >/dev/null 2>&1 \
-   && unshare -m --propagation private true 2>/dev/null; then
-    export FC1_IN_NS=1
-    exec unshare -m --propagation private bash "$0" "$@"
-fi
+# shellcheck source=tools/fc1lib.sh
+. "$HERE/fc1lib.sh"
+fc1_private_ns "$0" "$@"
 
 # --- helpers -------------------------------------------------------------------------
-MOUNTED=()
-umount_all() {
-    local i
-    for ((i=${#MOUNTED[@]}-1; i>=0; i--)); do
-        umount "${MOUNTED[i]}" 2>/dev/null || umount -l "${MOUNTED[i]}" 2>/dev/null || true
-    done
-    MOUNTED=()
-}
-trap umount_all EXIT
-trap 'exit 130' INT TERM
-
 mount_api() {   # bind the kernel file systems into DIR
     local m
     for m in proc sys dev dev/pts; do

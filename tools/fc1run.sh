@@ -25,22 +25,9 @@ REPO=${MESOPACK_SRC:-$(cd "$HERE/.." && pwd)}
 [ "$(id -u)" = 0 ] || { echo "fc1run: must run as root" >&2; exit 2; }
 [ -x "$DIR/usr/bin/env" ] || { echo "fc1run: $DIR is not a root; make it with tools/fc1root.sh $DIR" >&2; exit 2; }
 
-if [ -z "${FC1_IN_NS:-}" ] && command -v unshare >/dev/null 2>&1 \
-   && unshare -m --propagation private true 2>/dev/null; then
-    export FC1_IN_NS=1
-    exec unshare -m --propagation private bash "${BASH_SOURCE[0]}" "$DIR" "$@"
-fi
-
-MOUNTED=()
-umount_all() {
-    local i
-    for ((i=${#MOUNTED[@]}-1; i>=0; i--)); do
-        umount "${MOUNTED[i]}" 2>/dev/null || umount -l "${MOUNTED[i]}" 2>/dev/null || true
-    done
-    MOUNTED=()
-}
-trap umount_all EXIT
-trap 'exit 130' INT TERM
+# shellcheck source=tools/fc1lib.sh
+. "$HERE/fc1lib.sh"
+fc1_private_ns "${BASH_SOURCE[0]}" "$DIR" "$@"
 
 bind() {   # bind host path $1 at $DIR$1
     mkdir -p "$DIR$1"
