@@ -7,6 +7,7 @@ touching, and Monte Carlo point sampling.
 """
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 from scipy.optimize import brentq, minimize
@@ -25,21 +26,9 @@ EPS_REL = 1e-6  # "just inside / just outside" factor for the decisions
 
 # --------------------------------------------------------------------------- helpers
 def random_rotations(rng, n):
-    """Uniform over SO(3): normalised Gaussian quaternions. Rows of each matrix are the principal axes."""
-    q = rng.normal(size=(n, 4))
-    q /= np.linalg.norm(q, axis=1, keepdims=True)
-    w, x, y, z = q.T
-    R = np.empty((n, 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - z * w)
-    R[:, 0, 2] = 2 * (x * z + y * w)
-    R[:, 1, 0] = 2 * (x * y + z * w)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - x * w)
-    R[:, 2, 0] = 2 * (x * z - y * w)
-    R[:, 2, 1] = 2 * (y * z + x * w)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
+    """Uniform over SO(3), from scipy's own sampler (independent of the packer's ``rotations.random_axes``, which
+    test_packer checks against the Haar measure). Rows of each matrix are the principal axes."""
+    return Rotation.random(n, random_state=rng).as_matrix()
 
 
 def random_semi_axes(rng, n, aspect, size):
@@ -123,16 +112,6 @@ def rotate_pair_batch(G, R, r):
 
 
 # --------------------------------------------------------------------------- basics
-def test_random_rotations_are_uniform_rotations():
-    rng = np.random.default_rng(0)
-    R = random_rotations(rng, 20000)
-    assert_allclose(R @ np.swapaxes(R, 1, 2), np.broadcast_to(np.eye(3), R.shape), atol=1e-12)
-    assert_allclose(np.linalg.det(R), 1.0, atol=1e-12)
-    # Haar measure: E[R] = 0 and E[R_ij^2] = 1/3 (uniform Euler angles would fail the second moment of R_22)
-    assert_allclose(R.mean(axis=0), 0.0, atol=0.02)
-    assert_allclose((R ** 2).mean(axis=0), 1 / 3, atol=0.02)
-
-
 def test_shape_matrices():
     rng = np.random.default_rng(1)
     R = random_rotations(rng, 50)
