@@ -1,0 +1,404 @@
+"""The packer's state and its placement stages: take-and-place, free-space sampling, the paper's dislocation step.
+
+:class:`Placement` holds the packing being built (centres ``C``, frames ``R``, shape matrices ``Q``, current
+semi-axes ``L`` and full-size ones ``L0``, ``placed``), the exact tests against what is placed (through a
+:class:`.grid.Grid`), the free-space voxel map, take-and-place (stage 2) and dislocation (stage 3), and the
+helpers the compaction stages share (scale, neighbour pairs, eviction). The stages are described in
+:mod:`.packer`'s docstring; :class:`.packer._Packer` adds the compaction (:mod:`.legacy_compaction`, and
+:mod:`.compaction` as a function of the packer) and the final check (:mod:`.check`).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from .compaction import neighbour_pairs
+from .grid import Grid
+from .overlap import contact_function, overlap_kernel
+from .rotations import box_extents, random_axes, shape_matrices
+
+__all__ = ["Placement", "PackCancelled"]
+
+
+#: sphere prefilters keep pairs up to this factor beyond the sum of the bounding radii (exactly touching spheres
+#: must reach the exact test: rounding decides whether they overlap)
+_REACH = 1.0 + 1e-9
+
+
+class PackCancelled(Exception):
+    """The caller's cancel hook asked the packer to stop; nothing is returned."""
+
+
+
+
+class Placement:
+    """The packing being built and the placement stages (see the module docstring)."""
+
+    def __init__(self, mix, sieve, semi, rng, progress, cancel, n_max, max_time):
+        self.mix = mix
+        self.rng = rng
+        self.progress = progress
+        self.cancel = cancel
+        self.n_max = n_max
+        self.max_time = max_time
+        self.t0 = time.perf_counter()
+        self.periodic = mix.boundary == "periodic"
+        self.origin = np.asarray(mix.origin, float)
+        self.size = np.asarray(mix.size, float)
+        self.gap = float(mix.min_gap)
+        self.wall = float(mix.wall_gap) if not self.periodic else 0.0
+        n = len(sieve)
+        self.N = n
+        self.eps_len = 1e-9 * float(self.size.max())  # clamps land this far inside, clear of rounding
+        self.sieve = sieve
+        self.L0 = semi  # (n, 3) a >= b >= c, full size
+        self.L = semi.copy()  # current size (scaled while compacting)
+        self.scale = 1.0
+        self.vol = 4.0 / 3.0 * math.pi * np.prod(semi, axis=1)
+        self.vtarget = float(self.vol.sum())
+        self.C = np.zeros((n, 3))
+        self.R = np.zeros((n, 3, 3))
+        self.Q = np.zeros((n, 3, 3))
+        self.placed = np.zeros(n, bool)
+        self.attempts = np.zeros(n, np.int64)
+        self.counters = {"trials": 0, "exact_tests": 0, "dislocation_tries": 0, "dislocation_ok": 0,
+                         "compaction_steps": 0, "relax_iterations": 0, "fixup_moves": 0}
+        self.log = []
+        rmin_all = semi[:, 0].min() if n else 1.0
+        h = max(2.0 * rmin_all + self.gap, float(self.size.max()) / 160.0)
+        self.grid = Grid(self.origin, self.size, h, self.periodic)
+
+    # ------------------------------------------------------------------ helpers
+    def _say(self, msg):
+        self.log.append(msg)
+
+    def _poll(self, done, msg):
+        if self.cancel is not None and self.cancel():
+            raise PackCancelled("packing cancelled")
+        if self.progress is not None:
+            self.progress(float(min(max(done, 0.0), 1.0)), msg)
+
+    def _placed_volume(self):
+        return float(self.vol[self.placed].sum())
+
+    def _min_image(self, r):
+        if self.periodic:
+            r = r - self.size * np.round(r / self.size)
+        return r
+
+    def _wrap(self, c):
+        if self.periodic:
+            c = self.origin + np.mod(c - self.origin, self.size)
+        return c
+
+    def _wall_ok(self, c, q):
+        if self.periodic:
+            return np.ones(len(c), bool)
+        ext = box_extents(q)
+        lo = c - ext - self.origin
+        hi = self.origin + self.size - c - ext
+        return np.all((lo >= self.wall) & (hi >= self.wall), axis=1)
+
+    def _conflicts_with_placed(self, cc, qc, lc, ids_exclude=None):
+        """(m,) bool: candidate k conflicts with a placed inclusion (exact, with gap)."""
+        m = len(cc)
+        bad = np.zeros(m, bool)
+        if m == 0 or not self.placed.any():
+            return bad
+        rad = lc[:, 0] + self.gap / 2.0
+        k, j = self.grid.candidates(cc, rad)
+        if ids_exclude is not None and len(k):
+            keep = ~np.isin(j, ids_exclude)
+            k, j = k[keep], j[keep]
+        if len(k) == 0:
+            return bad
+        r = self._min_image(self.C[j] - cc[k])
+        d = np.sqrt(np.einsum("ij,ij->i", r, r))
+        near = d < (lc[k, 0] + self.L[j, 0] + self.gap) * _REACH  # touching spheres stay in (rounding)
+        k, j, r, d = k[near], j[near], r[near], d[near]
+        sure = d < lc[k, 2] + self.L[j, 2]  # inscribed spheres overlap
+        bad[np.unique(k[sure])] = True
+        test = ~sure & ~bad[k]
+        if np.any(test):
+            k2, j2 = k[test], j[test]
+            self.counters["exact_tests"] += len(k2)
+            hit = overlap_kernel(r[test], qc[k2], self.Q[j2], lc[k2], self.L[j2], self.gap)
+            bad[np.unique(k2[hit])] = True
+        return bad
+
+    def _mutual_conflicts(self, cc, qc, lc):
+        """Pairs (a, b), a < b, among candidates that conflict (exact)."""
+        m = len(cc)
+        if m < 2:
+            return np.zeros((0, 2), np.int64)
+        reach = 2.0 * lc[:, 0].max() + self.gap
+        if self.periodic:
+            pts = np.mod(cc - self.origin, self.size)
+            pts = np.minimum(pts, np.nextafter(self.size, 0))
+            tree = cKDTree(pts, boxsize=self.size)
+        else:
+            tree = cKDTree(cc)
+        pairs = tree.query_pairs(reach, output_type="ndarray")
+        if len(pairs) == 0:
+            return pairs
+        a, b = pairs[:, 0], pairs[:, 1]
+        r = self._min_image(cc[b] - cc[a])
+        d = np.sqrt(np.einsum("ij,ij->i", r, r))
+        near = d < (lc[a, 0] + lc[b, 0] + self.gap) * _REACH
+        a, b, r, d = a[near], b[near], r[near], d[near]
+        sure = d < lc[a, 2] + lc[b, 2]
+        hit = sure.copy()
+        t = ~sure
+        if np.any(t):
+            hit[t] = overlap_kernel(r[t], qc[a[t]], qc[b[t]], lc[a[t]], lc[b[t]], self.gap)
+        out = np.stack([a[hit], b[hit]], 1)
+        return out[np.lexsort((out[:, 1], out[:, 0]))] if len(out) else out
+
+    def _accept(self, ids, cc, rc, qc):
+        self.C[ids] = cc
+        self.R[ids] = rc
+        self.Q[ids] = qc
+        self.placed[ids] = True
+        self.grid.insert(ids, cc, self.L[ids, 0] + self.gap / 2.0)
+
+    # ------------------------------------------------------------------ free-space sampling
+    def _free_map(self):
+        """Voxel map for free-space sampling of trial centres (one per scale, updated as inclusions are placed).
+
+        A voxel is blocked when its centre lies inside a placed inclusion grown by the smallest semi-axis of all
+        inclusions plus the gap (semi-axes inflated, which stays inside the parallel body): no trial centre can be
+        feasible there, so trials are drawn uniformly in the voxels left.
+        """
+        fm = getattr(self, "_fm", None)
+        if fm is not None:
+            if fm["stale"]:
+                fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+                fm["stale"] = 0
+            return fm
+        c_new = float(self.L[:, 2].min())
+        vox = max(c_new, float(self.size.max()) / 100.0)
+        nv = np.maximum(1, np.floor(self.size / vox)).astype(np.int64)
+        fm = {"nv": nv, "hv": self.size / nv, "grow": c_new + self.gap, "blocked": np.zeros(tuple(nv), bool)}
+        self._mark(fm, np.flatnonzero(self.placed))
+        fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+        fm["stale"] = 0
+        self._fm = fm
+        return fm
+
+    def _mark(self, fm, ids):
+        nv, hv, blocked = fm["nv"], fm["hv"], fm["blocked"]
+        ids = ids[np.argsort(self.L[ids, 0], kind="stable")]  # chunks of like sizes: like voxel spans
+        for chunk in np.array_split(ids, max(1, len(ids) // 128)):
+            if len(chunk) == 0:
+                continue
+            lg = self.L[chunk] + fm["grow"]
+            qi = shape_matrices(self.R[chunk], 1.0 / lg)  # inverse of the grown shape matrix
+            rad = lg[:, 0]
+            rel = self.C[chunk] - self.origin
+            lo = np.floor((rel - rad[:, None]) / hv - 0.5).astype(np.int64)
+            span = int(np.ceil(2.0 * rad.max() / hv.min())) + 2
+            k = np.arange(span)
+            # voxel-centre offsets per axis, (m, span); the quadratic form is separable in x, y, z
+            dx = [((lo[:, i:i + 1] + k) + 0.5) * hv[i] - rel[:, i:i + 1] for i in range(3)]
+            if self.periodic:
+                dx = [d - self.size[i] * np.round(d / self.size[i]) for i, d in enumerate(dx)]
+            x = dx[0][:, :, None, None]
+            y = dx[1][:, None, :, None]
+            z = dx[2][:, None, None, :]
+            q = (qi[:, 0, 0, None, None, None] * x * x + qi[:, 1, 1, None, None, None] * y * y
+                 + qi[:, 2, 2, None, None, None] * z * z + 2.0 * qi[:, 0, 1, None, None, None] * x * y
+                 + 2.0 * qi[:, 0, 2, None, None, None] * x * z + 2.0 * qi[:, 1, 2, None, None, None] * y * z)
+            p, i, j, l = np.nonzero(q < 1.0)
+            ix, iy, iz = lo[p, 0] + i, lo[p, 1] + j, lo[p, 2] + l
+            if self.periodic:
+                ix, iy, iz = ix % nv[0], iy % nv[1], iz % nv[2]
+            else:
+                ok = (ix >= 0) & (ix < nv[0]) & (iy >= 0) & (iy < nv[1]) & (iz >= 0) & (iz < nv[2])
+                ix, iy, iz = ix[ok], iy[ok], iz[ok]
+            blocked[ix, iy, iz] = True
+        fm["stale"] = 1
+
+    def _sample_centers(self, m, fm):
+        if fm is None:
+            return self.origin + self.rng.random((m, 3)) * self.size
+        free = fm["free"]
+        pick = free[self.rng.integers(0, len(free), m)]
+        ijk = np.stack(np.unravel_index(pick, tuple(fm["nv"])), 1)
+        return self.origin + (ijk + self.rng.random((m, 3))) * fm["hv"]
+
+    # ------------------------------------------------------------------ stage 2: take-and-place
+    def take_and_place(self, ids, n_max, stage="take-and-place", free_space=False):
+        """Place inclusions ``ids`` at their current size ``self.L``, up to n_max trials each.
+
+        Returns the ids not placed.
+        """
+        waiting = np.asarray(ids, np.int64)
+        if len(waiting) == 0:
+            return waiting
+        batch_cap = 4096
+        fm = None  # free-space sampling starts once plain uniform trials begin to fail
+        if (free_space or getattr(self, "_fm", None) is not None) and self.placed.any():
+            fm = self._free_map()
+        while len(waiting):
+            if fm is not None:
+                fm = self._free_map()
+                if len(fm["free"]) == 0:
+                    break
+            now = waiting[:batch_cap]
+            # few left: several trials each in one round (vectorised), at most one accepted per inclusion
+            rep = int(max(1, min(64, 1024 // len(now), n_max - self.attempts[now].max())))
+            self.attempts[now] += rep - 1
+            now = np.repeat(now, rep)
+            m = len(now)
+            rc = random_axes(self.rng, m)
+            cc = self._sample_centers(m, fm)
+            lc = self.L[now]
+            qc = shape_matrices(rc, lc)
+            self.attempts[now[::rep]] += 1
+            self.counters["trials"] += m
+            ok = self._wall_ok(cc, qc)
+            cand = np.flatnonzero(ok)
+            bad = self._conflicts_with_placed(cc[cand], qc[cand], lc[cand])
+            cand = cand[~bad]
+            if rep > 1 and len(cand):
+                _, first = np.unique(now[cand], return_index=True)
+                cand = cand[np.sort(first)]
+            if len(cand) > 1:
+                pairs = self._mutual_conflicts(cc[cand], qc[cand], lc[cand])
+                if len(pairs):
+                    take = np.ones(len(cand), bool)
+                    later = {}
+                    for x, y in pairs.tolist():
+                        later.setdefault(y, []).append(x)
+                    for y in sorted(later):
+                        if any(take[x] for x in later[y]):
+                            take[y] = False
+                    cand = cand[take]
+            acc = now[cand]
+            if len(acc):
+                self._accept(acc, cc[cand], rc[cand], qc[cand])
+                if fm is not None:
+                    self._mark(fm, acc)
+            if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any():
+                fm = self._free_map()
+            waiting = waiting[~(self.placed[waiting] | (self.attempts[waiting] >= n_max))]
+            self._poll(self._placed_volume() / self.vtarget,
+                       f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
+        left = np.asarray(ids, np.int64)
+        return left[~self.placed[left]]
+
+    # ------------------------------------------------------------------ stage 3: dislocation
+    def dislocate(self, i):
+        """The paper's dislocation step for inclusion i (one try). True when it was placed."""
+        self.counters["dislocation_tries"] += 1
+        rc = random_axes(self.rng, 1)
+        lc = self.L[i:i + 1]
+        qc = shape_matrices(rc, lc)
+        # a random centre that satisfies the walls (the last of the trials)
+        ext = box_extents(qc)[0]
+        lo = self.origin + (0 if self.periodic else self.wall + ext)
+        hi = self.origin + self.size - (0 if self.periodic else self.wall + ext)
+        if np.any(hi < lo):
+            return False
+        c = lo + self.rng.random(3) * (hi - lo)
+        k, j = self.grid.candidates(c[None], lc[:, 0] + self.gap / 2.0)
+        if len(j) == 0:
+            self._accept(np.array([i]), c[None], rc, qc)
+            return True
+        r = self._min_image(self.C[j] - c)
+        hit = overlap_kernel(r, np.repeat(qc, len(j), 0), self.Q[j], np.repeat(lc, len(j), 0), self.L[j], self.gap)
+        nb = j[hit]
+        if len(nb) == 0:
+            self._accept(np.array([i]), c[None], rc, qc)
+            return True
+        rn = r[hit]
+        dn = np.linalg.norm(rn, axis=1)
+        if np.any(dn == 0):
+            return False
+        # circumscribed spheres just apart (a margin: exactly touching spheres are an overlap to rounding)
+        newc = c + rn / dn[:, None] * ((lc[0, 0] + self.L[nb, 0] + self.gap) * _REACH + self.eps_len)[:, None]
+        newc = self._wrap(newc)
+        if not np.all(self._wall_ok(newc, self.Q[nb])):
+            return False
+        # shifted neighbours against everyone else (not themselves), the trial and each other
+        bad = self._conflicts_with_placed(newc, self.Q[nb], self.L[nb], ids_exclude=nb)
+        if np.any(bad):
+            return False
+        rr = self._min_image(newc - c)
+        if np.any(overlap_kernel(rr, np.repeat(qc, len(nb), 0), self.Q[nb], np.repeat(lc, len(nb), 0),
+                                 self.L[nb], self.gap)):
+            return False
+        if len(nb) > 1 and len(self._mutual_conflicts(newc, self.Q[nb], self.L[nb])):
+            return False
+        self.grid.remove(nb, self.C[nb], self.L[nb, 0] + self.gap / 2.0)
+        self.C[nb] = newc
+        self._fm = None  # neighbours moved: the free-space map is rebuilt when next needed
+        self.grid.insert(nb, newc, self.L[nb, 0] + self.gap / 2.0)
+        self._accept(np.array([i]), c[None], rc, qc)
+        self.counters["dislocation_ok"] += 1
+        return True
+
+
+    # ------------------------------------------------------------------ shared by the compaction stages
+    def _set_scale(self, scale):
+        """All inclusions at ``scale`` times their size (grid and exact tests follow)."""
+        self.scale = float(scale)
+        self.L = self.L0 * self.scale
+        self._fm = None
+        ids = np.flatnonzero(self.placed)
+        self.Q[ids] = shape_matrices(self.R[ids], self.L[ids])
+        self.grid = Grid(self.origin, self.size, self.grid.h.min(), self.periodic, cap=self.grid.cells.shape[1])
+        self.grid.insert(ids, self.C[ids], self.L[ids, 0] + self.gap / 2.0)
+
+    def _neighbour_pairs(self, ids, semi, skin):
+        """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin,
+        sorted (k-d trees per radius group, :func:`.compaction.neighbour_pairs`)."""
+        rad = semi[:, 0] + self.gap / 2.0
+        return neighbour_pairs(self.C[ids], rad, skin, self.origin, self.size, self.periodic)
+
+
+    def _place_by_class(self, ids, n_max, stage, free_space=False):
+        """take_and_place class by class, largest first (small ones placed first would shut the large out)."""
+        left = []
+        ids = np.asarray(ids, np.int64)
+        for c in np.unique(self.sieve[ids])[::-1]:
+            sel = np.sort(ids[self.sieve[ids] == c])
+            self.attempts[sel] = 0
+            left.append(self.take_and_place(sel, n_max, stage=stage, free_space=free_space))
+        return np.concatenate(left) if left else ids
+
+
+    def _evict_overlaps(self, ids, limit=None):
+        """At full size, take out inclusions that overlap (working shapes): the smaller of each overlapping pair.
+
+        ``limit``: take out at most this many, those in the most overlaps first (then the smaller); the others
+        are left for the rearrangement to settle. Without a limit, until no overlap is left."""
+        ids = np.asarray(ids)
+        lw = self.L0[ids] + self.gap / 2.0
+        qw = shape_matrices(self.R[ids], lw)
+        a, b = self._neighbour_pairs(ids, self.L0[ids], 0.0)
+        r = self._min_image(self.C[ids][b] - self.C[ids][a])
+        F, _ = contact_function(r, qw[a], qw[b])
+        over = F < 1.0
+        a, b = a[over], b[over]
+        out = ~self._wall_ok(self.C[ids], shape_matrices(self.R[ids], self.L0[ids]))
+        vol = self.vol[ids]
+        if limit is not None:
+            small = np.where(vol[a] < vol[b], a, np.where(vol[b] < vol[a], b, np.minimum(a, b)))
+            n_hits = np.bincount(np.r_[a, b], minlength=len(ids))
+            cand = np.unique(small)
+            order = np.lexsort((cand, vol[cand], -n_hits[cand]))
+            out[:] = False
+            out[cand[order[:limit]]] = True
+        else:
+            for x, y in sorted(zip(a.tolist(), b.tolist())):
+                if out[x] or out[y]:
+                    continue
+                out[x if (vol[x], x) < (vol[y], y) else y] = True
+        ev = ids[out]
+        self.placed[ev] = False
+        return ev
