@@ -219,3 +219,88 @@ def test_grid_cells_of_covers_the_bounding_box(periodic):
                     want.add(int((ijk[0] * n[1] + ijk[1]) * n[2] + ijk[2]))
         have = {int(v) for v in row if v >= 0}
         assert want <= have, (c, r, sorted(want - have)[:5])
+
+
+# ------------------------------------------------------------------ the cheap prefilters (issue 11)
+def random_pairs(n, seed, spread=3.0):
+    """Random pairs of needles, plates, spheres and general ellipsoids at distances around contact."""
+    from freecad.mesopack.core.rotations import shape_matrices
+    rng = np.random.default_rng(seed)
+    shapes = np.array([[3.0, 1.0, 1.0], [3.0, 3.0, 1.0], [1.0, 1.0, 1.0], [2.0, 1.5, 1.0], [4.0, 1.0, 1.0]])
+    l1 = shapes[rng.integers(0, len(shapes), n)] * rng.uniform(0.5, 4.0, (n, 1))
+    l2 = shapes[rng.integers(0, len(shapes), n)] * rng.uniform(0.5, 4.0, (n, 1))
+    R1, R2 = random_axes(rng, n), random_axes(rng, n)
+    u = rng.standard_normal((n, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    r = u * (rng.uniform(0.0, spread, (n, 1)) * (l1[:, :1] + l2[:, :1]))
+    return r, shape_matrices(R1, l1), shape_matrices(R2, l2), l1, l2
+
+
+def test_centre_line_bound_is_a_lower_bound_of_F_and_of_the_distance():
+    """F >= (d / hs)^2 and dist >= d - hs against the PW contact function and the exact distance (independent
+    iterative solvers); equality for spheres."""
+    from freecad.mesopack.core.overlap import centre_line_bound, contact_function, separation
+    r, Q1, Q2, l1, l2 = random_pairs(4000, 7)
+    d, hs = centre_line_bound(r, Q1, Q2)
+    F, _ = contact_function(r, Q1, Q2)
+    fl = (d / hs) ** 2
+    assert np.all(fl <= F * (1.0 + 1e-12) + 1e-300)
+    assert np.mean(fl < 0.99 * F) > 0.3   # not trivially equal: the bound is loose for elongated shapes
+    dist, _ = separation(r, Q1, Q2)
+    sep = F > 1.0
+    assert np.all(dist[sep] >= (d - hs)[sep] - 1e-9 * hs[sep])
+    sph = (l1.max(1) == l1.min(1)) & (l2.max(1) == l2.min(1))
+    assert sph.sum() > 50
+    assert_allclose(fl[sph], F[sph], rtol=1e-12)
+
+
+@pytest.mark.parametrize("gap", [0.0, 0.3])
+def test_plane_prefilter_never_passes_an_overlapping_pair(gap):
+    """Pairs the centre-line plane calls apart are not overlapping for the exact test, also pairs scaled to exact
+    contact (F = 1, the hardest case) and to exactly the gap."""
+    from freecad.mesopack.core.overlap import contact_function, overlap_kernel
+    from freecad.mesopack.core.placement import _apart
+    r, Q1, Q2, l1, l2 = random_pairs(4000, 11)
+    F, _ = contact_function(r, Q1, Q2)
+    live = F > 0
+    r, Q1, Q2, l1, l2, F = r[live], Q1[live], Q2[live], l1[live], l2[live], F[live]
+    rt = r / np.sqrt(F)[:, None]          # touching
+    for rr in (r, rt, rt * (1.0 + 1e-12), rt * (1.0 + gap / 10.0)):
+        apart = _apart(rr, Q1, Q2, gap)
+        hit = overlap_kernel(rr, Q1, Q2, l1, l2, gap)
+        assert not np.any(apart & hit)
+    assert _apart(r, Q1, Q2, gap).mean() > 0.2   # and it does decide many
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_free_space_map_marks_exactly_the_voxels_inside_grown_inclusions(periodic):
+    """The voxel map (searched within each grown ellipsoid's exact extents) against every voxel centre tested
+    against every placed inclusion, no window at all."""
+    from freecad.mesopack.core import packer
+    from freecad.mesopack.core.rotations import shape_matrices
+    mix = mix_from_dict(base_mix(specimen__boundary="periodic" if periodic else "inside"))
+    rng = np.random.default_rng(2)
+    n = 60
+    semi = np.array([3.0, 1.0, 1.0]) * rng.uniform(1.0, 6.0, (n, 1))
+    pk = packer._Packer(mix, np.full(n, 10.0), semi, rng, None, None, 10, 0.0)
+    pk.C[:] = pk.origin + rng.random((n, 3)) * pk.size
+    pk.R[:] = random_axes(rng, n)
+    pk.Q[:] = shape_matrices(pk.R, semi)
+    pk.placed[:] = True
+    pk.L[:] = semi
+    fm = pk._free_map()
+    nv, hv = fm["nv"], fm["hv"]
+    ijk = np.stack(np.meshgrid(*[np.arange(x) for x in nv], indexing="ij"), -1).reshape(-1, 3)
+    vc = pk.origin + (ijk + 0.5) * hv
+    qi = shape_matrices(pk.R, 1.0 / (semi + fm["grow"]))
+    want = np.zeros(len(vc), bool)
+    for i in range(n):
+        dv = vc - pk.C[i]
+        if periodic:
+            dv -= pk.size * np.round(dv / pk.size)
+        want |= np.einsum("ni,ij,nj->n", dv, qi[i], dv) < 1.0
+    got = fm["blocked"].reshape(-1)
+    assert want.sum() > 0.05 * len(want)
+    # voxel centres within rounding of a surface may go either way; nothing else may differ
+    diff = np.flatnonzero(got != want)
+    assert len(diff) <= 2, len(diff)

@@ -40,7 +40,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .overlap import _CHUNK, _pw, _sym6, _vec3, contact_function
+from .overlap import _CHUNK, _pw, _sym6, _vec3, centre_line_bound, contact_function
 from .rotations import shape_matrices
 
 __all__ = ["grow_compaction", "neighbour_pairs"]
@@ -169,6 +169,7 @@ class _Grow:
         self.sweeps = 0
         self.rebuilds = 0
         self.evaluations = 0
+        self.bounded = 0
         self.turns = 0
         self.Qw = self._qw(np.arange(self.n))
         self._rebuild()
@@ -203,7 +204,8 @@ class _Grow:
 
     def _eval(self, idx):
         """F of pairs ``idx`` (working shapes), or a lower bound of it where that already shows F >= F_T: the
-        bounding spheres' (d / (rho_a + rho_b))^2, which follows growth the same way (F / g^2)."""
+        bounding spheres' (d / (rho_a + rho_b))^2, else the centre line's (d / (h_a(u) + h_b(u)))^2
+        (:func:`.overlap.centre_line_bound`); both follow growth the same way (F / g^2)."""
         a, b = self.pa[idx], self.pb[idx]
         r = self._r(a, b)
         d2 = np.einsum("ij,ij->i", r, r)
@@ -213,6 +215,13 @@ class _Grow:
         F = fb
         lam = np.full(len(idx), 0.5)
         exact = np.zeros(len(idx), bool)
+        if len(near):
+            # the tighter centre-line bound (d / (h_a(u) + h_b(u)))^2 <= F, which follows growth alike
+            d, hs = centre_line_bound(r[near], self.Qw[a[near]], self.Qw[b[near]])
+            fl = d * d / np.maximum(hs * hs, 1e-300)
+            F[near] = np.maximum(F[near], fl)
+            near = near[fl < self.F_T]
+            self.bounded += len(fl) - len(near)
         if len(near):
             a, b = a[near], b[near]
             warm = self.exact[idx[near]]
@@ -431,6 +440,7 @@ def grow_compaction(pk, waiting):
     pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
     pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations
     pk.counters["turns"] = pk.counters.get("turns", 0) + st.turns
+    pk.counters["centre_line_bounds"] = pk.counters.get("centre_line_bounds", 0) + st.bounded
     pk._say(f"compaction: {'resolved' if ok else 'NOT resolved'} at full size after {st.sweeps} relaxation sweeps, "
             f"{st.rebuilds} neighbour-list builds")
     st.finish()

@@ -28,6 +28,7 @@ __all__ = [
     "contact_normal",
     "separation",
     "overlap_kernel",
+    "centre_line_bound",
 ]
 
 _ORTHO_TOL = 1e-6          # accepted max |R R^T - I| for the principal directions
@@ -511,6 +512,40 @@ def separation(r, Q1, Q2, u0=None):
             dist[a:b], u[a:b] = _separation_chunk(_vec3(r[a:b]), _sym6(Q1[a:b]), _sym6(Q2[a:b]),
                                                   None if u0 is None else u0[a:b])
     return dist, u
+
+
+def centre_line_bound(r, Q1, Q2):
+    """Cheap rigorous bounds from the support functions along the centre line (no iteration).
+
+    Parameters
+    ----------
+    r : (n, 3) float
+        ``c2 - c1``.
+    Q1, Q2 : (n, 3, 3) float
+        Shape matrices.
+
+    Returns
+    -------
+    d : (n,) float
+        ``|r|``.
+    hs : (n,) float
+        ``h1(u) + h2(u)`` with ``u = r / |r|`` (0 for ``r = 0``).
+
+    Notes
+    -----
+    * ``dist >= d - hs``: the planes normal to ``u`` through the two support points separate the solids.
+    * ``F >= (d / hs)^2``: at ``lam = h1 / (h1 + h2)``, Cauchy-Schwarz gives ``r^T G^-1 r >= |r|^4 / r^T G r``
+      and ``r^T G r = |r|^2 ((1 - lam) h1^2 + lam h2^2)``, so ``F(lam) >= |r|^2 / (h1 + h2)^2``; F is the maximum
+      over lam. Exact for spheres. It scales like F (``F(k r) = k^2 F(r)``; both shapes grown by g: ``/ g^2``).
+    """
+    r = np.asarray(r, dtype=float)
+    d2 = np.einsum("ij,ij->i", r, r)
+    q1 = np.einsum("ni,nij,nj->n", r, Q1, r)
+    q2 = np.einsum("ni,nij,nj->n", r, Q2, r)
+    d = np.sqrt(d2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hs = np.where(d > 0, (np.sqrt(np.maximum(q1, 0.0)) + np.sqrt(np.maximum(q2, 0.0))) / d, 0.0)
+    return d, hs
 
 
 def overlap_kernel(r, Q1, Q2, l1, l2, gap):

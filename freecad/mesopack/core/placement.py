@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from .compaction import neighbour_pairs
 from .grid import Grid
-from .overlap import contact_function, overlap_kernel
+from .overlap import centre_line_bound, contact_function, overlap_kernel
 from .rotations import box_extents, random_axes, shape_matrices
 
 __all__ = ["Placement", "PackCancelled"]
@@ -27,6 +27,18 @@ __all__ = ["Placement", "PackCancelled"]
 #: sphere prefilters keep pairs up to this factor beyond the sum of the bounding radii (exactly touching spheres
 #: must reach the exact test: rounding decides whether they overlap)
 _REACH = 1.0 + 1e-9
+#: relative margin of the centre-line plane test (:func:`_apart`), far above rounding and above the final check's
+#: own margin (1e-10), so that a pair it lets through is never flagged there
+_APART = 1e-9
+
+
+def _apart(r, qa, qb, gap):
+    """(n,) bool: the plane normal to the centre line shows the pair apart by more than ``gap`` (rigorous, with
+    a margin; see :func:`.overlap.centre_line_bound`). Pairs it does not decide go to the exact test."""
+    d, hs = centre_line_bound(r, qa, qb)
+    if gap > 0:
+        return d - hs > gap * (1.0 + _APART) + _APART * hs
+    return d > hs * (1.0 + _APART)
 
 
 class PackCancelled(Exception):
@@ -122,12 +134,29 @@ class Placement:
         k, j, r, d = k[near], j[near], r[near], d[near]
         sure = d < lc[k, 2] + self.L[j, 2]  # inscribed spheres overlap
         bad[np.unique(k[sure])] = True
-        test = ~sure & ~bad[k]
-        if np.any(test):
-            k2, j2 = k[test], j[test]
-            self.counters["exact_tests"] += len(k2)
-            hit = overlap_kernel(r[test], qc[k2], self.Q[j2], lc[k2], self.L[j2], self.gap)
-            bad[np.unique(k2[hit])] = True
+        test = np.flatnonzero(~sure & ~bad[k])
+        if len(test):
+            # the pair of each candidate most likely to overlap first (deepest relative to the bounding spheres):
+            # a candidate it rejects needs no other test
+            k, j, r = k[test], j[test], r[test]
+            depth = d[test] / (lc[k, 0] + self.L[j, 0] + self.gap)
+            o = np.lexsort((depth, k))
+            first = np.zeros(len(k), bool)
+            first[o[np.r_[True, k[o][1:] != k[o][:-1]]]] = True
+            for sel in (np.flatnonzero(first), np.flatnonzero(~first)):
+                sel = sel[~bad[k[sel]]]
+                if len(sel) == 0:
+                    continue
+                k2, j2 = k[sel], j[sel]
+                qa, qb = qc[k2], self.Q[j2]
+                und = ~_apart(r[sel], qa, qb, self.gap)
+                self.counters["plane_tests"] = self.counters.get("plane_tests", 0) + len(sel)
+                if not np.any(und):
+                    continue
+                k2, j2 = k2[und], j2[und]
+                self.counters["exact_tests"] += len(k2)
+                hit = overlap_kernel(r[sel][und], qa[und], qb[und], lc[k2], self.L[j2], self.gap)
+                bad[np.unique(k2[hit])] = True
         return bad
 
     def _mutual_conflicts(self, cc, qc, lc):
@@ -152,8 +181,10 @@ class Placement:
         a, b, r, d = a[near], b[near], r[near], d[near]
         sure = d < lc[a, 2] + lc[b, 2]
         hit = sure.copy()
-        t = ~sure
-        if np.any(t):
+        t = np.flatnonzero(~sure)
+        if len(t):
+            t = t[~_apart(r[t], qc[a[t]], qc[b[t]], self.gap)]
+        if len(t):
             hit[t] = overlap_kernel(r[t], qc[a[t]], qc[b[t]], lc[a[t]], lc[b[t]], self.gap)
         out = np.stack([a[hit], b[hit]], 1)
         return out[np.lexsort((out[:, 1], out[:, 0]))] if len(out) else out
@@ -197,13 +228,14 @@ class Placement:
                 continue
             lg = self.L[chunk] + fm["grow"]
             qi = shape_matrices(self.R[chunk], 1.0 / lg)  # inverse of the grown shape matrix
-            rad = lg[:, 0]
+            # the voxels within the grown ellipsoid's exact extents along x, y, z (a needle's box is far smaller
+            # than its bounding sphere's)
+            ext = box_extents(shape_matrices(self.R[chunk], lg))
             rel = self.C[chunk] - self.origin
-            lo = np.floor((rel - rad[:, None]) / hv - 0.5).astype(np.int64)
-            span = int(np.ceil(2.0 * rad.max() / hv.min())) + 2
-            k = np.arange(span)
-            # voxel-centre offsets per axis, (m, span); the quadratic form is separable in x, y, z
-            dx = [((lo[:, i:i + 1] + k) + 0.5) * hv[i] - rel[:, i:i + 1] for i in range(3)]
+            lo = np.floor((rel - ext) / hv - 0.5).astype(np.int64)
+            span = np.ceil(2.0 * ext.max(axis=0) / hv).astype(np.int64) + 2
+            # voxel-centre offsets per axis, (m, span_i); the quadratic form is separable in x, y, z
+            dx = [((lo[:, i:i + 1] + np.arange(span[i])) + 0.5) * hv[i] - rel[:, i:i + 1] for i in range(3)]
             if self.periodic:
                 dx = [d - self.size[i] * np.round(d / self.size[i]) for i, d in enumerate(dx)]
             x = dx[0][:, :, None, None]
