@@ -4,9 +4,10 @@ Run: /usr/bin/python3 bench/bench_compaction.py [--quick] [--legacy-cap SECONDS]
 
 For each case it prints: inclusions (placed / target), the achieved fraction, the time of the legacy packer
 (``git show main:freecad/mesopack/core/packer.py`` loaded as a module next to the current core, so the rest of the
-core is shared) and of the current one, the ratio, and the independent exact check (overlaps/gap, walls), plus the
-grading error. The legacy packer's compaction is capped by ``max_time`` (``--legacy-cap``); where it hits the cap
-the line says so and the ratio is a lower bound. Compare ratios, not seconds, on a shared machine.
+core is shared, and switched to ``COMPACTION = "legacy"``) and of the current one, the ratio, and the independent
+exact check (overlaps/gap, walls), plus the grading error. The legacy packer's compaction is capped by ``max_time``
+(``--legacy-cap``); where it hits the cap the line says so and the ratio is a lower bound. Compare ratios, not
+seconds, on a shared machine (CPU time is printed beside wall time).
 """
 
 import argparse
@@ -42,6 +43,10 @@ def legacy_module():
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
+    if hasattr(mod, "COMPACTION"):
+        # main's packer has the growth compaction too (its default since issue 11): today's packer, the one the
+        # ratios are against, is its legacy stage 4 (main's take-and-place unchanged)
+        mod.COMPACTION = "legacy"
     return mod
 
 
@@ -154,7 +159,7 @@ def main():
                 break
     if args.scaling:
         scaling(args.scaling)
-    print(f"load average at the end {os.getloadavg()[0]:.2f}", flush=True)
+    print(f"load average at the end {os.getloadavg()[0]:.2f} (1 min), {os.getloadavg()[1]:.2f} (5 min)", flush=True)
 
 
 def scaling(edges):
@@ -163,10 +168,12 @@ def scaling(edges):
     code = ("import sys, time, resource, warnings; warnings.simplefilter('ignore'); sys.path[:0] = [{root!r}, {b!r}]\n"
             "from compaction_mixes import spheres, fuller\nfrom freecad.mesopack.core import pack\n"
             "from freecad.mesopack.core.verify import check_mesostructure\n"
-            "mix = {fn}({edge}, {phi}); t = time.perf_counter(); res = pack(mix); t = time.perf_counter() - t\n"
+            "mix = {fn}({edge}, {phi}); t, c = time.perf_counter(), time.process_time(); res = pack(mix)\n"
+            "t, c = time.perf_counter() - t, time.process_time() - c\n"
             "chk = check_mesostructure(res.meso); st = res.stats\n"
             "print(f\"  {label} {edge:>5} mm n={{st['n_placed']:>8}}/{{st['n_target']:<8}} phi={{st['achieved_fraction']:.4f}} \"\n"
-            "      f\"{{t:8.1f}} s  {{1e6 * t / st['n_placed']:7.1f}} us/inclusion  compaction {{st['timings']['compaction']:.1f}} s \"\n"
+            "      f\"{{t:8.1f}} s wall {{c:7.1f}} s cpu  {{1e6 * t / st['n_placed']:7.1f}} us/inclusion wall \"\n"
+            "      f\"{{1e6 * c / st['n_placed']:7.1f}} cpu  compaction {{st['timings']['compaction']:.1f}} s wall  \"\n"
             "      f\"peak RSS {{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f}} MB  \"\n"
             "      f\"check: {{len(chk['pairs'])}} overlaps/gap, {{len(chk['walls'])}} walls\", flush=True)\n")
     bdir = os.path.dirname(os.path.abspath(__file__))
