@@ -16,7 +16,7 @@ from freecad.mesopack.core import overlap
 PUBLIC = sorted({(n, getattr(core, n)) for n in core.__all__} | {(n, getattr(overlap, n)) for n in overlap.__all__},
                 key=lambda t: t[0])
 #: public names whose documentation is being written (the modules are being split in other branches)
-PENDING = {"Mix", "Prototype", "load_mix", "mix_from_dict", "pack", "PackResult"}
+PENDING = {"Mix", "Prototype", "load_mix", "mix_from_dict"}
 
 
 def _sections(doc):

@@ -42,6 +42,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import Callable, Optional, Union
 
 import numpy as np
 
@@ -63,6 +64,22 @@ COMPACTION = "grow"
 
 @dataclass
 class PackResult:
+    """What :func:`pack` returns.
+
+    Attributes
+    ----------
+    meso : Mesostructure
+        The packing (``meso.save(path)`` writes the mesostructure file).
+    stats : dict
+        ``target_fraction``, ``achieved_fraction``, ``shortfall``, ``reached``, ``take_and_place_fraction``,
+        ``n_target``, ``n_placed``, ``seed``, ``classes`` (per class: sieve, target_count, count, target_volume,
+        volume), ``grading`` (:func:`.report.grading_errors`), ``counters``, ``timings`` (s per stage), ``log``.
+    ok : bool
+        The target fraction was reached (within ``FRACTION_TOL``).
+    log : list of str
+        What the stages did, one line each.
+    """
+
     meso: Mesostructure
     stats: dict
     ok: bool
@@ -91,12 +108,15 @@ class _Packer(FinalCheck, LegacyCompaction, Placement):
 
 
 # ------------------------------------------------------------------------------------------------ public
-def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False):
+def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optional[float] = None,
+         progress: Optional[Callable[[float, str], None]] = None, cancel: Optional[Callable[[], bool]] = None,
+         strict: bool = False) -> PackResult:
     """Pack ``mix`` (a :class:`Mix`, a mix dict or a TOML path) into a :class:`PackResult`.
 
     Parameters
     ----------
     mix : Mix or dict or str
+        The mix, its dict form (:func:`.mix.mix_from_dict`) or the path of a TOML mix file.
     seed : int, optional
         Overrides the mix's seed. The same mix and seed give a bit-identical result.
     fraction : float, optional
@@ -112,6 +132,23 @@ def pack(mix, seed=None, fraction=None, progress=None, cancel=None, strict=False
     PackResult
         ``meso`` (the packing), ``stats`` (achieved vs target, per-class counts and volumes, per-sieve passing
         errors, timings), ``ok`` (target reached).
+
+    Raises
+    ------
+    MixError
+        A mix that cannot be packed (named key), or ``strict`` and the target not reached.
+    PackCancelled
+        ``cancel`` returned True.
+
+    Examples
+    --------
+    >>> from freecad.mesopack.core import pack
+    >>> mix = {"specimen": {"size": 30.0}, "packing": {"volume_fraction": 0.2, "seed": 1},
+    ...        "grading": {"type": "fuller", "dmax": 10.0, "classes": [8.0, 5.0]},
+    ...        "shapes": [{"prototypes": [{"ratios": [2.0, 1.5, 1.0], "share": 1.0}]}]}
+    >>> res = pack(mix)
+    >>> res.ok, len(res.meso) == res.stats["n_placed"], abs(res.stats["achieved_fraction"] - 0.2) < 0.005
+    (True, True, True)
     """
     from .mix import load_mix, mix_from_dict
     from .report import grading_errors
