@@ -364,11 +364,26 @@ class MesostructureTaskPanel:
 
     # ------------------------------------------------------------------ building the widgets
     def _build(self):
+        """The widgets: the specimen, grading and shapes pages, the run and status box, the results, the tabs;
+        then their widths, tooltips and signals. ``self.form`` is the list of task boxes (run and status, mix)."""
+        self.fields = {}
+        self._build_specimen()
+        self._build_grading()
+        self._build_shapes()
+        self._build_run()
+        self._build_results()
+        self._size_fields()
+        self._build_tabs()
+        self.form = [self.w_run, self.w_mix]
+        self._set_tooltips()
+        self._connect_signals()
+
+    def _build_specimen(self):
+        """The Specimen page: box size, boundary, fraction, gaps, N_max, dislocation, densify, seed."""
         self.w_specimen = QtWidgets.QWidget()
         self.w_specimen.setObjectName("MesoPackSpecimen")
         self.w_specimen.setWindowTitle(tr("Specimen and packing"))
         f = _form_layout(self.w_specimen)
-        self.fields = {}
         for k, label in (("size_x", tr("Length (x)")), ("size_y", tr("Width (y)")), ("size_z", tr("Height (z)"))):
             w = _quantity_box(60.0, minimum=0.0)
             w.setToolTip(tr("Edge length of the specimen box"))
@@ -409,7 +424,9 @@ class MesostructureTaskPanel:
         self.fields["seed"] = sd
         f.addRow(tr("Seed"), sd)
 
-        # grading ---------------------------------------------------------------------------------------
+    def _build_grading(self):
+        """The Grading page: the curve, the sieve table with its buttons and tail, the simulated range and
+        classes, the target plot and the class table."""
         self.w_grading = QtWidgets.QWidget()
         self.w_grading.setObjectName("MesoPackGrading")
         self.w_grading.setWindowTitle(tr("Grading"))
@@ -434,6 +451,19 @@ class MesostructureTaskPanel:
         self.lbl_a = QtWidgets.QLabel(tr("Bolomey A"))
         gf.addRow(self.lbl_a, a)
 
+        gl.addWidget(self._build_sieve_box())
+        gl.addLayout(self._build_range())
+        self.plot = GradingPlot()
+        self.plot.setObjectName("target_plot")
+        gl.addWidget(self.plot)
+        self.class_table = _readonly_table([tr("D_i [mm]"), tr("to [mm]"), tr("passing [%]"), tr("V_i [%]"),
+                                            tr("V [mm³]"), tr("n")])
+        self.class_table.setObjectName("class_table")
+        gl.addWidget(self.class_table)
+
+    def _build_sieve_box(self):
+        """The sieve table, its buttons, the interpolation and the tail below the smallest sieve (shown for a
+        sieve grading)."""
         self.sieve_box = QtWidgets.QWidget()
         sl = QtWidgets.QVBoxLayout(self.sieve_box)
         sl.setContentsMargins(0, 0, 0, 0)
@@ -472,8 +502,10 @@ class MesostructureTaskPanel:
         self.fields["tail_a"] = ta
         sf.addRow(tr("Tail A"), ta)
         sl.addLayout(sf)
-        gl.addWidget(self.sieve_box)
+        return self.sieve_box
 
+    def _build_range(self):
+        """The simulated range (dmin, up to) and the class diameters with Fill."""
         rf = _form_layout()
         self.fields["dmin"] = _quantity_box(8.0)
         self.fields["range_max"] = _quantity_box(16.0)
@@ -491,16 +523,10 @@ class MesostructureTaskPanel:
         cl.addWidget(self.class_step, 1)
         cl.addWidget(self.btn_fill)
         rf.addRow(tr("Fill in steps of"), cl)
-        gl.addLayout(rf)
-        self.plot = GradingPlot()
-        self.plot.setObjectName("target_plot")
-        gl.addWidget(self.plot)
-        self.class_table = _readonly_table([tr("D_i [mm]"), tr("to [mm]"), tr("passing [%]"), tr("V_i [%]"),
-                                            tr("V [mm³]"), tr("n")])
-        self.class_table.setObjectName("class_table")
-        gl.addWidget(self.class_table)
+        return rf
 
-        # shapes ----------------------------------------------------------------------------------------
+    def _build_shapes(self):
+        """The Shapes page: the prototypes table (the paper's Table 2) and its buttons."""
         self.w_shapes = QtWidgets.QWidget()
         self.w_shapes.setObjectName("MesoPackShapes")
         self.w_shapes.setWindowTitle(tr("Shapes"))
@@ -532,7 +558,8 @@ class MesostructureTaskPanel:
             bl.addWidget(b, k // 2, k % 2)
         hl.addLayout(bl)
 
-        # run -------------------------------------------------------------------------------------------
+    def _build_run(self):
+        """The Run and status box: the message, Run / Cancel run, the progress bar and the result summary."""
         self.w_run = QtWidgets.QWidget()
         self.w_run.setObjectName("MesoPackRun")
         self.w_run.setWindowTitle(tr("Run and status"))
@@ -572,11 +599,18 @@ class MesostructureTaskPanel:
         self.status_top = QtWidgets.QLabel()
         self.status_top.setObjectName("status_top")
         self.status_top.setVisible(False)
+
+    def _build_results(self):
+        """The Results page (shown after a run; its summary is shown in the status box)."""
         self.results = ResultsWidget()
         self.results.setVisible(False)
         self.results.plot.setMinimumSize(180, 150)
         self.results.summary.setVisible(False)  # shown in the status box (``self.summary``)
         self.plot.setMinimumSize(180, 150)
+
+    def _size_fields(self):
+        """Minimum widths of the fields, so that they fit a narrow dock (the spin boxes' own hints are far
+        too wide)."""
         for w in list(self.fields.values()) + [self.class_step]:
             if isinstance(w, QtWidgets.QAbstractSpinBox) or w.inherits("QAbstractSpinBox"):
                 # the hint is as wide as the largest value allowed (1e6 mm, 2^31): far wider than needed; room
@@ -587,7 +621,8 @@ class MesostructureTaskPanel:
                 w.setMinimumContentsLength(8)
         self.class_step.setMinimumWidth(self.class_step.fontMetrics().boundingRect("00.00 mm").width() + 40)
 
-        # the mix: one task box with a tab per part, each tab scrolls inside itself --------------------------
+    def _build_tabs(self):
+        """The Mix box: one tab per page, each page scrolls inside itself."""
         self.w_mix = QtWidgets.QWidget()
         self.w_mix.setObjectName("MesoPackMix")
         self.w_mix.setWindowTitle(tr("Mix"))
@@ -614,7 +649,8 @@ class MesostructureTaskPanel:
         self.tabs.setMinimumHeight(260)
         ml.addWidget(self.tabs)
 
-        self.form = [self.w_run, self.w_mix]
+    def _set_tooltips(self):
+        """Tooltips of the fields and buttons that have none yet; kept to restore after an error."""
         tips = {"boundary": tr("Inside: every aggregate lies wholly inside the box. Periodic: aggregates cut by a "
                                "face come back on the opposite face"),
                 "grading_type": tr("The grading curve: Fuller, Bolomey or a sieve table"),
@@ -637,7 +673,8 @@ class MesostructureTaskPanel:
         self.progress.setToolTip(tr("Progress of the run"))
         self._tips = {k: w.toolTip() for k, w in self.fields.items()}
 
-        # signals ---------------------------------------------------------------------------------------
+    def _connect_signals(self):
+        """Every edit revalidates; the buttons."""
         for k, w in self.fields.items():
             if isinstance(w, QtWidgets.QComboBox):
                 w.currentIndexChanged.connect(self._changed)
