@@ -5,13 +5,18 @@ import sys
 
 import pytest
 
+try:
+    import tomllib
+except ImportError:  # Python < 3.11
+    import tomli as tomllib
+
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 if ROOT not in sys.path:
     sys.path.insert(0, ROOT)
 
 from freecad.mesopack.core import load_mix, mix_from_dict  # noqa: E402
-from freecad.mesopack.gui.model import (ALL_CLASSES, PanelModel, achieved_grading, parse_number,  # noqa: E402
-                                        parse_table_text)
+from freecad.mesopack.gui.model import (ALL_CLASSES, PanelModel, achieved_grading, mix_to_toml,  # noqa: E402
+                                        parse_number, parse_table_text, save_mix_toml)
 
 EXAMPLES = os.path.join(ROOT, "examples")
 
@@ -164,3 +169,74 @@ def test_achieved_grading_of_a_pack():
     assert g["target"][0] == 0.0 and abs(g["target"][-1] - 100.0) < 1e-9
     assert sum(c["count"] for c in g["classes"]) == len(res.meso)
     assert 0.0 < g["fraction"] <= 0.26
+
+
+# ------------------------------------------------------------------------------------------------------------
+# mix files (issue 8 item 7): what the panel saves, core.load_mix reads back as the same mix
+
+
+@pytest.mark.parametrize("name", sorted(f for f in os.listdir(EXAMPLES) if f.endswith(".toml")))
+def test_saved_mix_reads_back_as_the_same_mix(name, tmp_path):
+    d = load_mix(os.path.join(EXAMPLES, name)).to_dict()
+    path = save_mix_toml(d, str(tmp_path / "saved.toml"), header="saved by a test\nsecond line")
+    text = open(path, encoding="utf-8").read()
+    assert text.startswith("# saved by a test\n# second line\n")
+    assert load_mix(path).to_dict() == d
+    # and what the panel shows of it is that mix again
+    r = PanelModel.from_mix_dict(load_mix(path).to_dict()).validate()
+    assert r.ok, r.message
+    assert r.mix.class_targets() == load_mix(os.path.join(EXAMPLES, name)).class_targets()
+
+
+def test_panel_model_saved_and_loaded():
+    m = small_fuller()
+    m.values.update(grading_type="bolomey", a=12.0, boundary="periodic", seed=7, min_gap=1e-5)
+    m.shapes = [["12", "2", "1.5", "1", "0.25"], ["12", "1", "1", "1", "0.75"], [ALL_CLASSES, "1.6", "1.2", "1", "1"]]
+    r = m.validate()
+    assert r.ok, r.message
+    d = r.mix.to_dict()
+    text = mix_to_toml(d)
+    assert tomllib.loads(text) == d
+    assert mix_from_dict(tomllib.loads(text)).to_dict() == d
+    assert "min_gap = 1e-05" in text and 'boundary = "periodic"' in text
+
+
+def test_toml_text_of_awkward_values():
+    d = {"name": 'quote " backslash \\ tab \t newline \n del \x7f bell \x07 µm ü', "description": "",
+         "specimen": {"size": [1.0, 2.5, 1e20], "origin": [-0.0, 0.0, 0.0], "boundary": "inside"},
+         "packing": {"n_max": 10 ** 12, "dislocation": False, "volume_fraction": 0.1 + 0.2},
+         "grading": {"type": "sieve", "sieves": [[16.0, 100.0], [8.0, 1 / 3]], "classes": [],
+                     "tail": {"type": "bolomey", "a": 12.0, "dmax": 22.4}},
+         "shapes": [{"classes": [8.0], "prototypes": [{"ratios": [2.0, 1.5, 1.0], "share": 1.0}]},
+                    {"prototypes": [{"ratios": [1.0, 1.0, 1.0], "share": 1.0}]}],
+         "odd key.with dots": {"x y": 1}}
+    back = tomllib.loads(mix_to_toml(d))
+    assert back == d
+    assert repr(back["packing"]["volume_fraction"]) == repr(0.1 + 0.2)
+    with pytest.raises(ValueError):
+        mix_to_toml({"packing": {"seed": None}})
+
+
+def test_failed_save_keeps_the_old_file(tmp_path):
+    path = tmp_path / "mix.toml"
+    path.write_text("old\n")
+    with pytest.raises(ValueError):
+        save_mix_toml({"packing": {"seed": object()}}, str(path))
+    assert path.read_text() == "old\n" and sorted(os.listdir(tmp_path)) == ["mix.toml"]
+
+
+def test_cell_messages_are_whole_sentences():
+    """The messages built from one translatable sentence each read as before."""
+    m = small_fuller()
+    m.shapes = [["13", "1", "1", "1", "1"], ["12", "1", "1", "1", "0.5"], ["12", "2", "1.5", "1", "0.4"],
+                [ALL_CLASSES, "1", "1", "1", "0.7"]]
+    reasons = {(c.row, c.col): c.reason for c in m.cell_errors()}
+    assert reasons[(0, 0)] == "not one of the classes (12, 8) or 'all'"
+    assert reasons[(1, 4)] == "the shares of 12 mm sum to 0.9, not 1"
+    assert reasons[(3, 4)] == "the shares of all classes sum to 0.7, not 1"
+    assert m.validate().message == "shapes table, row 1: not one of the classes (12, 8) or 'all'"
+    m = small_fuller()
+    m.values["grading_type"] = "sieve"
+    m.sieves = [["16", "100"], ["12", "60"], ["8", "70"], ["4", "30"]]
+    r = m.validate()
+    assert r.message == "sieve table, row 2: passing must not fall as the sieve grows (70 % at 8 mm, 60 % at 12 mm)"

@@ -5,8 +5,9 @@ into a mix dict (``to_mix_dict``) and validates it with :func:`freecad.mesopack.
 (``validate``). Table cells are checked one by one first, so that the panel can mark the offending cell and say
 why. Nothing here imports Qt or FreeCAD: the model is tested with plain pytest (``tests/gui/test_model.py``).
 
-Also here: reading pasted spreadsheet text and CSV files (``parse_table_text``), and the numbers shown after a
-run (``achieved_grading``: the simulated grading curve against the target, per-class counts and errors).
+Also here: reading pasted spreadsheet text and CSV files (``parse_table_text``), writing a mix as a TOML file
+that :func:`freecad.mesopack.core.load_mix` reads (``mix_to_toml``, ``save_mix_toml``), and the numbers shown
+after a run (``achieved_grading``: the simulated grading curve against the target, per-class counts and errors).
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import re
 import warnings
 
 __all__ = ["PanelModel", "CellError", "ValidationResult", "parse_number", "parse_table_text", "achieved_grading",
-           "ALL_CLASSES", "FIELD_KEYS"]
+           "ALL_CLASSES", "FIELD_KEYS", "mix_to_toml", "save_mix_toml"]
 
 #: what the class cell of a shapes row holds when the prototypes apply to every class without rows of its own
 ALL_CLASSES = "all"
@@ -278,8 +279,9 @@ class PanelModel:
         ordered = sorted(parsed)
         for (s0, p0, i0), (s1, p1, i1) in zip(ordered, ordered[1:]):
             if p1 < p0 and s1 != s0:
-                errs.append(CellError("sieves", i1, 1, _tr("passing must not fall as the sieve grows") +
-                                      f" ({p0:g} % at {s0:g} mm, {p1:g} % at {s1:g} mm)"))
+                errs.append(CellError("sieves", i1, 1, _tr(
+                    "passing must not fall as the sieve grows ({p0:g} % at {s0:g} mm, {p1:g} % at {s1:g} mm)").format(
+                        p0=p0, s0=s0, p1=p1, s1=s1)))
         if len(self.sieves) < 2 and self.values["grading_type"] == "sieve":
             errs.append(CellError("sieves", max(0, len(self.sieves) - 1), 0,
                                   _tr("a sieve table needs at least two rows")))
@@ -298,8 +300,8 @@ class PanelModel:
                 c = parse_number(key_text)
                 match = [x for x in classes if c is not None and abs(x - c) < 1e-9]
                 if not match:
-                    errs.append(CellError("shapes", i, 0, _tr("not one of the classes") +
-                                          f" ({', '.join(_fmt(x) for x in classes)}) " + _tr("or 'all'")))
+                    errs.append(CellError("shapes", i, 0, _tr("not one of the classes ({classes}) or 'all'").format(
+                        classes=", ".join(_fmt(x) for x in classes))))
                     continue
                 key = match[0]
             ratios = []
@@ -325,10 +327,13 @@ class PanelModel:
                     errs.append(CellError("shapes", i, 4, _tr("share must lie between 0 and 1")))
                 shares.append(x)
             if all(x is not None for x in shares) and abs(sum(shares) - 1.0) > 1e-6:
-                what = _tr("all classes") if key == ALL_CLASSES else f"{_fmt(key)} mm"
+                if key == ALL_CLASSES:
+                    text = _tr("the shares of all classes sum to {total:.4g}, not 1").format(total=sum(shares))
+                else:
+                    text = _tr("the shares of {size} mm sum to {total:.4g}, not 1").format(size=_fmt(key),
+                                                                                           total=sum(shares))
                 for i, _r, _st in items:
-                    errs.append(CellError("shapes", i, 4, _tr("the shares of") + f" {what} " + _tr("sum to") +
-                                          f" {sum(shares):.4g}, " + _tr("not 1")))
+                    errs.append(CellError("shapes", i, 4, text))
         return groups, errs
 
     def cell_errors(self):
@@ -394,8 +399,10 @@ class PanelModel:
                                     cells, ["classes"])
         if cells:
             c = cells[0]
-            where = _tr("sieve table") if c.table == "sieves" else _tr("shapes table")
-            msg = f"{where}, " + _tr("row") + f" {c.row + 1}: {c.reason}"
+            if c.table == "sieves":
+                msg = _tr("sieve table, row {row}: {reason}").format(row=c.row + 1, reason=c.reason)
+            else:
+                msg = _tr("shapes table, row {row}: {reason}").format(row=c.row + 1, reason=c.reason)
             return ValidationResult(None, msg, cells, [])
         d = self.to_mix_dict()
         with warnings.catch_warnings(record=True) as caught:
@@ -443,6 +450,107 @@ class PanelModel:
         cls = [lo + step * k for k in range(n + 1)]
         cls = [c for c in cls if c < hi - 1e-9]
         self.values["classes"] = ", ".join(_fmt(round(c, 9)) for c in sorted(cls, reverse=True))
+
+
+# ------------------------------------------------------------------------------------------------------------
+# mix files (TOML)
+
+#: the order of the tables in a written mix file (as in ``examples/*.toml``); other keys follow
+_TOML_ORDER = ("name", "description", "specimen", "packing", "grading", "shapes")
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_str(s):
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    out = ['"']
+    for ch in str(s):
+        o = ord(ch)
+        if ch == '"':
+            out.append('\\"')
+        elif ch == "\\":
+            out.append("\\\\")
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif o < 0x20 or o == 0x7F:
+            out.append(f"\\u{o:04x}")
+        else:
+            out.append(ch)
+    out.append('"')
+    return "".join(out)
+
+
+def _toml_key(k):
+    k = str(k)
+    return k if _BARE_KEY.match(k) else _toml_str(k)
+
+
+def _toml_value(v):
+    """A TOML value: bool, int, float, str, array, inline table (None has no TOML form)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)  # the shortest text that reads back as the same float ("1e-05", "0.1", "2.0")
+    if isinstance(v, str):
+        return _toml_str(v)
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if v is None:
+        raise ValueError("a mix value is None: TOML has no null")
+    try:  # numpy scalars
+        return _toml_value(v.item())
+    except AttributeError:
+        raise ValueError(f"cannot write {type(v).__name__} {v!r} to TOML") from None
+
+
+def mix_to_toml(d, header=""):
+    """The mix dict ``d`` as TOML text in the layout of ``examples/*.toml``: top-level strings first, then one
+    ``[table]`` per section and ``[[shapes]]`` per shape entry (prototypes as inline tables). ``header`` lines
+    become comments at the top. ``tomllib.loads(mix_to_toml(d)) == d`` for any mix dict of plain values."""
+    lines = [f"# {ln}".rstrip() for ln in str(header).splitlines()] if header else []
+    keys = [k for k in _TOML_ORDER if k in d] + [k for k in d if k not in _TOML_ORDER]
+    scalars = [k for k in keys if not isinstance(d[k], dict) and not _is_table_array(d[k])]
+    tables = [k for k in keys if isinstance(d[k], dict)]
+    arrays = [k for k in keys if _is_table_array(d[k])]
+    for k in scalars:
+        lines.append(f"{_toml_key(k)} = {_toml_value(d[k])}")
+    for k in tables:
+        lines += ["", f"[{_toml_key(k)}]"]
+        lines += [f"{_toml_key(kk)} = {_toml_value(v)}" for kk, v in d[k].items()]
+    for k in arrays:
+        for entry in d[k]:
+            lines += ["", f"[[{_toml_key(k)}]]"]
+            lines += [f"{_toml_key(kk)} = {_toml_value(v)}" for kk, v in entry.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _is_table_array(v):
+    return isinstance(v, (list, tuple)) and len(v) > 0 and all(isinstance(x, dict) for x in v)
+
+
+def save_mix_toml(d, path, header=""):
+    """Write the mix dict ``d`` to ``path`` as TOML (UTF-8; written next to it first, then moved into place, so a
+    failed write leaves an existing file as it was). Raises OSError or ValueError."""
+    import os
+    text = mix_to_toml(d, header)
+    tmp = f"{path}.part"
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path
 
 
 # ------------------------------------------------------------------------------------------------------------
