@@ -539,7 +539,8 @@ def test_bad_values_clear_message():
     pump()
     check(not panel.validation.ok and "volume_fraction" in panel.status.text(), panel.status.text())
     check(not panel.ok_enabled() and not panel.btn_run.isEnabled(), "OK/Run enabled with a bad fraction")
-    check("border" in panel.fields["volume_fraction"].styleSheet(), "field not marked")
+    check("volume_fraction" in panel.marked_fields() and panel.fields["volume_fraction"].styleSheet(),
+          "field not marked")
     check(panel.run() is False and panel.accept() is False, "a bad mix ran")
     panel.fields["volume_fraction"].setValue(0.2)
     pump()
@@ -1899,7 +1900,8 @@ def test_panel_fits_default_dock():
     panel.set_shapes([["all", "1.6", "1.2", "1", "1"]])
     tip = panel.fields["size_x"].toolTip()
     panel.set_values(size_x=10.0)
-    framed = [k for k in ("size_x", "size_y", "size_z") if "border" in panel.fields[k].styleSheet()]
+    framed = [k for k in ("size_x", "size_y", "size_z") if k in panel.marked_fields() and
+              panel.fields[k].styleSheet()]
     check(framed == ["size_x"], f"framed {framed} for {panel.status.text()!r}")
     check("specimen size" in panel.fields["size_x"].toolTip(), panel.fields["size_x"].toolTip())
     tabs.setCurrentIndex(tabs.indexOf(panel.tab_pages["specimen"]))
@@ -1938,7 +1940,453 @@ def test_panel_fits_default_dock():
     pump()
 
 
-TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock, test_fuller_run,
+# ------------------------------------------------------------------------------------------------------------
+# issue 8 items 4, 7, 8: the panel at the default dock width, mix files, the small things
+
+def _default_dock_panel(name, mix=None):
+    """A new panel on a new document ``name`` in the Combo View at a fresh profile's width (264 px)."""
+    close_dialog()
+    widen_combo_view(264)
+    Gui.doCommand(f"FreeCAD.newDocument({name!r})")
+    doc = FreeCAD.getDocument(name)
+    from freecad.mesopack.gui.task_panel import MesostructureTaskPanel
+    panel = MesostructureTaskPanel(doc=doc)
+    Gui.Control.showDialog(panel)
+    pump(20)
+    if mix is not None:
+        panel.set_mix_dict(mix)
+        pump(10)
+    return doc, panel
+
+
+_INPUT_CLASSES = ("QAbstractButton", "QAbstractSpinBox", "QComboBox", "QLineEdit", "QTableWidget")
+
+
+def _inputs(panel):
+    """Every input widget of the panel's boxes (not the line edit inside a spin box or combo box, nor the
+    scroll buttons of the tab bar)."""
+    out = []
+    for form in panel.form:
+        for w in [form] + form.findChildren(QtWidgets.QWidget):
+            KEEP.append(w)
+            if not any(w.inherits(c) for c in _INPUT_CLASSES):
+                continue
+            p = w.parentWidget()
+            if p is not None and (p.inherits("QAbstractSpinBox") or p.inherits("QComboBox") or
+                                  p.inherits("QTabBar") or p.inherits("QAbstractItemView") or
+                                  p.inherits("QHeaderView") or p.inherits("QAbstractScrollArea")):
+                continue
+            if w.inherits("QLineEdit") and w.parentWidget() is not None and \
+                    w.parentWidget().inherits("QAbstractItemView"):
+                continue
+            out.append(w)
+    return out
+
+
+def _name(w):
+    text = w.text() if w.inherits("QAbstractButton") or w.inherits("QLabel") else ""
+    return f"{w.metaObject().className()} {w.objectName()} {text[:30]!r}"
+
+
+def test_panel_widgets_reachable():
+    """Issue 8 item 4, widget by widget: at the default dock width every visible widget of every tab lies within
+    the page's width (no horizontal clipping) and within the page's scrollable content (reachable by
+    scrolling), no field is lower than its size hint and no wrapped label lower than its text; the run box,
+    Open / Save mix, OK and Cancel are inside the visible dock while the user scrolls to the end of each page."""
+    from freecad.mesopack.core import load_mix
+    doc, panel = _default_dock_panel("GuiReach")
+    dock, view, _tpanel = _panel_geometry(panel)
+    ok_btn, cancel_btn = panel._dialog_buttons()
+    vp = view.viewport()
+    KEEP.extend([vp, ok_btn, cancel_btn])
+    check(dock.width() <= 300, f"the Combo View is {dock.width()} px wide")
+
+    def in_view(w):
+        return w.isVisible() and _global_rect(vp).contains(_global_rect(w)) and \
+            _global_rect(dock).contains(_global_rect(w))
+
+    problems = []
+    checked = [0]
+
+    def check_page(tag):
+        pump(10)
+        i = panel.tabs.currentIndex()
+        page = panel.tabs.widget(i)
+        content = page.widget()
+        KEEP.extend([page, content])
+        width = page.viewport().width()
+        for w in content.findChildren(QtWidgets.QWidget):
+            KEEP.append(w)
+            if not w.isVisibleTo(content) or w.isWindow():
+                continue
+            p = w.parentWidget()
+            if p is not None and p is not content and not (p.inherits("QWidget") and p.layout() is not None and
+                                                           p.parentWidget() is content):
+                continue  # inside a compound widget (spin box, table, plot): its own business
+            r = QtCore.QRect(w.mapTo(content, QtCore.QPoint(0, 0)), w.size())
+            checked[0] += 1
+            if r.right() >= width or r.left() < 0:
+                problems.append(f"{tag}: {_name(w)} x {r.left()}..{r.right()} outside the page width {width}")
+            if r.bottom() >= content.height() or r.top() < 0:
+                problems.append(f"{tag}: {_name(w)} y {r.top()}..{r.bottom()} outside the content "
+                                f"({content.height()} px): not reachable by scrolling")
+            if any(w.inherits(c) for c in _INPUT_CLASSES) and not w.inherits("QTableWidget") and \
+                    w.height() < w.sizeHint().height():
+                problems.append(f"{tag}: {_name(w)} squashed: {w.height()} < its size hint {w.sizeHint().height()}")
+            if w.inherits("QLabel") and w.wordWrap() and w.text() and \
+                    w.height() < w.heightForWidth(w.width()):
+                problems.append(f"{tag}: label {w.text()[:30]!r} cut: {w.height()} < "
+                                f"{w.heightForWidth(w.width())}")
+        # scrolled to the end: the status box, Run, Cancel run, the progress bar, OK and Cancel still in view
+        page.verticalScrollBar().setValue(page.verticalScrollBar().maximum())
+        pump(5)
+        for name, w in (("status", panel.status), ("run", panel.btn_run), ("cancel run", panel.btn_cancel),
+                        ("progress", panel.progress), ("ok", ok_btn), ("cancel", cancel_btn),
+                        ("open mix", panel.btn_load_mix), ("save mix", panel.btn_save_mix)):
+            if not in_view(w):
+                problems.append(f"{tag}: {name} not in view with the page scrolled to its end")
+        if view.horizontalScrollBar().maximum() or page.horizontalScrollBar().maximum():
+            problems.append(f"{tag}: scrolls horizontally")
+        page.verticalScrollBar().setValue(0)
+
+    for mix_name, mix in (("default", None), ("sieve", "paper_5_2.toml"), ("Example 5.1", "paper_5_1.toml")):
+        if mix is not None:
+            panel.set_mix_dict(load_mix(os.path.join(ROOT, "examples", mix)).to_dict())
+        for i in range(panel.tabs.count()):
+            if not panel.tabs.isTabEnabled(i):
+                continue
+            panel.tabs.setCurrentIndex(i)
+            check_page(f"{mix_name}/{panel.tabs.tabText(i)}")
+        grab_window(os.path.join(SHOTS, f"reach_{mix_name.replace(' ', '_').replace('.', '')}_window.png"))
+    log(f"reachable: {checked[0]} widget checks, problems {problems}")
+    check(checked[0] > 60, f"only {checked[0]} widgets checked")
+    check(not problems, "; ".join(problems[:12]))
+    panel.reject()
+    pump()
+    FreeCAD.closeDocument(doc.Name)
+
+
+def test_panel_mix_files():
+    """Issue 8 item 7: Open mix... reads a TOML file into the panel (the fields show it, the document is not
+    changed), Save mix... writes one that core.load_mix reads back as the same mix; a broken file or an
+    invalid mix gives a message and changes nothing. The buttons are driven with the file dialog replaced by
+    a function that returns the path (no modal dialog)."""
+    from freecad.mesopack.core import load_mix
+    from freecad.mesopack.gui.model import PanelModel
+    doc, panel = _default_dock_panel("GuiMixFiles")
+    tmp = os.path.join(OUT, "mix_files")
+    os.makedirs(tmp, exist_ok=True)
+    src = os.path.join(ROOT, "examples", "paper_5_2.toml")
+    expected = load_mix(src)
+    fd = QtWidgets.QFileDialog
+    orig_open, orig_save = fd.getOpenFileName, fd.getSaveFileName
+    asked = []
+    try:
+        fd.getOpenFileName = staticmethod(lambda *a, **k: (asked.append("open") or src, ""))
+        panel.btn_load_mix.click()
+        pump(5)
+        check(asked == ["open"], f"the Open button did not ask for a file: {asked}")
+        check(panel.validation.ok, panel.status.text())
+        check(panel.validation.mix.to_dict() == expected.to_dict(), "the panel's mix is not the file's")
+        # the fields show the file (compared with the panel model of the file's mix, made without widgets)
+        ref = PanelModel.from_mix_dict(expected.to_dict())
+        shown = {k: panel.model.values[k] for k in ref.values}
+        check(shown == ref.values, f"fields {shown} != {ref.values}")
+        check(panel.fields["grading_type"].currentData() == "sieve" and
+              panel.sieve_table.rows() == ref.sieves, f"sieve table {panel.sieve_table.rows()}")
+        check(abs(float(panel.fields["size_x"].property("rawValue")) - 100.0) < 1e-9, "size_x field")
+        check(panel.fields["classes"].text() == ref.values["classes"], panel.fields["classes"].text())
+        check("paper_5_2.toml" in panel.status.text(), panel.status.text())
+        check(not doc.Objects, "opening a mix file changed the document")
+        # save what the panel shows after an edit; load_mix reads the same mix
+        panel.set_values(volume_fraction=0.2, seed=5)
+        want = panel.validation.mix.to_dict()
+        out = os.path.join(tmp, "saved_mix")  # no suffix: .toml is added
+        fd.getSaveFileName = staticmethod(lambda *a, **k: (asked.append("save") or out, ""))
+        panel.btn_save_mix.click()
+        pump(5)
+        check(asked[-1] == "save" and os.path.exists(out + ".toml"), f"not saved: {panel.status.text()}")
+        check(load_mix(out + ".toml").to_dict() == want, "the saved file is not the panel's mix")
+        shot_panel(panel, "mix_saved")
+        # a broken file: a message, the panel keeps its values
+        bad = os.path.join(tmp, "broken.toml")
+        with open(bad, "w") as f:
+            f.write("[packing\nvolume_fraction = 0.3\n")
+        before = panel.validation.mix.to_dict()
+        check(panel.load_mix_file(bad) is False, "a broken file was read")
+        check("Cannot open the mix file" in panel.status.text() and "broken.toml" in panel.status.text(),
+              panel.status.text())
+        check(panel.revalidate().mix.to_dict() == before, "a broken file changed the panel")
+        # a valid TOML file that is not a valid mix
+        with open(bad, "w") as f:
+            f.write(open(src).read().replace("volume_fraction = 0.263", "volume_fraction = 0.95"))
+        check(panel.load_mix_file(bad) is False and "volume_fraction" in panel.status.text(), panel.status.text())
+        shot_panel(panel, "mix_open_error")
+        # an invalid mix is not saved, and Save is disabled
+        panel.set_values(volume_fraction=0.9)
+        check(not panel.btn_save_mix.isEnabled(), "Save enabled for an invalid mix")
+        nosave = os.path.join(tmp, "invalid.toml")
+        check(panel.save_mix_file(nosave) is False and not os.path.exists(nosave), "an invalid mix was saved")
+        check("not saved" in panel.status.text(), panel.status.text())
+        panel.set_values(volume_fraction=0.2)
+        check(panel.btn_save_mix.isEnabled(), "Save disabled for a valid mix")
+        # a mix saved by the panel runs headless from the file
+        check(load_mix(out + ".toml").class_targets() == panel.validation.mix.class_targets(), "class targets")
+    finally:
+        fd.getOpenFileName, fd.getSaveFileName = orig_open, orig_save
+    check(not QtWidgets.QApplication.activeModalWidget(), "a modal dialog is open")
+    panel.reject()
+    pump()
+    FreeCAD.closeDocument(doc.Name)
+
+
+def _grab_image(w):
+    pump(3)
+    return w.grab().toImage()
+
+
+def _dark(img, rect, level=110):
+    """The pixels of ``img`` inside ``rect`` darker than ``level`` (grey 0..255): the arrow glyphs of a spin box."""
+    out = set()
+    for x in range(max(0, rect.left()), min(img.width(), rect.right() + 1)):
+        for y in range(max(0, rect.top()), min(img.height(), rect.bottom() + 1)):
+            c = QtGui.QColor(img.pixel(x, y))
+            if 0.299 * c.red() + 0.587 * c.green() + 0.114 * c.blue() < level:
+                out.add((x, y))
+    return out
+
+
+def _differs(a, b, rect):
+    n = 0
+    for x in range(max(0, rect.left()), min(a.width(), rect.right() + 1)):
+        for y in range(max(0, rect.top()), min(a.height(), rect.bottom() + 1)):
+            if a.pixel(x, y) != b.pixel(x, y):
+                n += 1
+    return n
+
+
+def test_panel_small_things():
+    """Issue 8 item 8: a tooltip on every input widget; a red mark that leaves the spin-box arrows as they were;
+    only the wrong size field framed; a class outside the range frames the classes field; the cell and field
+    tooltips back once the value is fixed."""
+    doc, panel = _default_dock_panel("GuiSmall")
+    panel.set_values(**SMALL_FULLER)
+    panel.set_values(grading_type="sieve")  # the sieve box's widgets shown too
+    for i in range(panel.tabs.count()):
+        check(panel.tabs.tabToolTip(i), f"tab {panel.tabs.tabText(i)} without a tooltip")
+    inputs = _inputs(panel)
+    without = [_name(w) for w in inputs if not w.toolTip().strip()]
+    log(f"{len(inputs)} input widgets, without a tooltip: {without}")
+    check(len(inputs) >= 30, f"only {len(inputs)} input widgets found")
+    check(not without, f"input widgets without a tooltip: {without}")
+    panel.set_values(grading_type="fuller")
+
+    # the red mark on a spin box: the text field turns red, the arrows (outside the line edit) stay as they were
+    panel.tabs.setCurrentIndex(panel.tabs.indexOf(panel.tab_pages["specimen"]))
+    for key, bad_value in (("volume_fraction", 0.9), ("size_x", 10.0)):
+        w = panel.fields[key]
+        le = w.findChild(QtWidgets.QLineEdit)
+        KEEP.extend([w, le])
+        before = _grab_image(w)
+        panel.set_values(**{key: bad_value})
+        check(key in _marked(panel), f"{key} not marked for {panel.status.text()!r}")
+        after = _grab_image(w)
+        before.save(os.path.join(SHOTS, f"small_{key}_normal.png"))
+        after.save(os.path.join(SHOTS, f"small_{key}_marked.png"))
+        check(before.size() == after.size(), "size changed")
+        g = le.geometry()
+        arrows = QtCore.QRect(g.right() + 1, 0, w.width() - g.right() - 1, w.height())
+        check(arrows.width() >= 8, f"no room for the arrows: line edit {g}, box {w.width()}")
+        n_text = _differs(before, after, g)
+        glyph, glyph_marked = _dark(before, arrows), _dark(after, arrows)
+        log(f"red mark on {key}: {n_text} pixels of the text field changed; arrow glyph pixels {len(glyph)} "
+            f"unmarked, {len(glyph_marked)} marked, {len(glyph - glyph_marked)} of them lost")
+        check(n_text > 0.3 * g.width() * g.height(), f"{key}: the text field is not marked ({n_text} pixels)")
+        # (a border in the style sheet loses them: Qt then draws flat buttons without the arrow glyphs)
+        check(len(glyph) >= 8, f"{key}: no arrows to compare ({len(glyph)} dark pixels)")
+        check(not glyph - glyph_marked and len(glyph_marked) <= 2 * len(glyph) + 4,
+              f"{key}: the red mark changed the arrows ({len(glyph - glyph_marked)} of {len(glyph)} glyph pixels "
+              f"lost, {len(glyph_marked)} dark pixels)")
+        panel.set_values(**{key: SMALL_FULLER[key]})
+        check(panel.validation.ok, panel.status.text())
+        check(_grab_image(w) == before, f"{key}: not as before once the value is fixed")
+    # only the edge that is too small, whichever it is
+    for key in ("size_y", "size_z"):
+        panel.set_values(**{key: 10.0})
+        framed = sorted(k for k in ("size_x", "size_y", "size_z") if k in _marked(panel))
+        check(framed == [key], f"framed {framed} for {panel.status.text()!r}")
+        panel.set_values(**{key: 60.0})
+    # a class outside the size range: the classes field, not the range
+    panel.tabs.setCurrentIndex(panel.tabs.indexOf(panel.tab_pages["grading"]))
+    panel.fields["classes"].setText("20, 12, 8")
+    pump()
+    check("outside the size range" in panel.status.text(), panel.status.text())
+    marked = _marked(panel)
+    check("classes" in marked and not {"dmin", "range_max"} & marked, f"marked {marked}")
+    check("outside the size range" in panel.fields["classes"].toolTip(), panel.fields["classes"].toolTip())
+    shot_panel(panel, "small_class_outside_range")
+    panel.fields["classes"].setText("12, 8")
+    pump()
+    check(panel.validation.ok and not _marked(panel), f"still marked: {_marked(panel)}")
+    check(panel.fields["classes"].toolTip() == panel._tips["classes"], panel.fields["classes"].toolTip())
+    # a cell's tooltip goes once the cell is fixed
+    panel.set_shapes([["all", "1.6", "0.5", "1", "1"]])
+    it = panel.shape_table.item(0, 2)
+    check("at least 1" in it.toolTip(), it.toolTip())
+    it.setText("1.2")
+    pump()
+    check(panel.validation.ok and panel.shape_table.item(0, 2).toolTip() == "",
+          f"cell tooltip after the fix: {panel.shape_table.item(0, 2).toolTip()!r}")
+    panel.reject()
+    pump()
+    FreeCAD.closeDocument(doc.Name)
+
+
+def _marked(panel):
+    """The fields with an error style, checked against the panel's own list."""
+    styled = {k for k, w in panel.fields.items() if w.styleSheet()}
+    check(styled == panel.marked_fields(), f"styled {styled}, marked {panel.marked_fields()}")
+    return styled
+
+
+def test_run_progress_summary_and_lock():
+    """Issue 8 items 3 and 8: during a run (with compaction) the progress bar never goes back, the fields, the
+    tables and Open mix are locked; after it they are back and the Report view has one line with the fraction
+    reached against the target, the inclusions and the time (checked against the stored packing)."""
+    import re
+    from freecad.mesopack.core import Mesostructure
+    doc, panel = _default_dock_panel("GuiProgress")
+    panel.set_values(**dict(SMALL_FULLER, densify=True, volume_fraction=0.3, seed=4))
+    panel.set_shapes([["all", "1.6", "1.2", "1", "1"]])
+    check(panel.validation.ok, panel.status.text())
+    seen = []
+
+    def hook(done, msg):
+        seen.append((float(done), panel.progress.value(), msg, panel.w_specimen.isEnabled(),
+                     panel.w_grading.isEnabled(), panel.w_shapes.isEnabled(), panel.btn_load_mix.isEnabled(),
+                     panel.shape_table.isEnabled() and panel.shape_table.isVisibleTo(panel.w_shapes) and
+                     panel.shape_table.isEnabledTo(panel.w_mix)))
+
+    panel.cancel_hook = hook
+    before_report = report_text().splitlines()
+    t0 = time.time()
+    ok = panel.run()
+    panel.cancel_hook = None
+    log(f"progress run {ok} in {time.time() - t0:.1f} s, {len(seen)} calls: "
+        f"{[(round(d, 3), v, m) for d, v, m, *_ in seen][:60]}")
+    check(ok, panel.last_error)
+    new_lines = report_text().splitlines()[len(before_report):]
+    values = [v for _d, v, *_ in seen]
+    drops = [(a, b) for a, b in zip(values, values[1:]) if b < a]
+    raw = [d for d, *_ in seen]
+    raw_drops = [(round(a, 3), round(b, 3)) for a, b in zip(raw, raw[1:]) if b < a - 1e-9]
+    log(f"progress: the run reported {len(raw_drops)} drops {raw_drops[:5]}; the bar {len(drops)}")
+    check(any("compact" in str(s[2]).lower() for s in seen), "this run had no compaction stage to test the bar "
+          "against")
+    check(not drops, f"the progress bar went back: {drops[:5]}")
+    check(panel.progress.value() == 1000, f"bar at {panel.progress.value()} after the run")
+    locked = [s for s in seen if any(s[3:8])]
+    check(not locked, f"editable during the run: {locked[:2]}")
+    check(panel.w_specimen.isEnabled() and panel.w_grading.isEnabled() and panel.w_shapes.isEnabled() and
+          panel.btn_load_mix.isEnabled(), "still locked after the run")
+    obj = panel.obj
+    meso = Mesostructure.from_json(obj.Packing)
+    lines = [ln for ln in new_lines if f"MesoPack: {obj.Label} packed:" in ln]
+    log(f"report summary: {lines}")
+    check(len(lines) == 1, f"summary lines in the Report view: {lines}")
+    m = re.search(r"fraction ([0-9.]+) of the target ([0-9.]+), (\d+) inclusions, ([0-9.]+) s\.", lines[0])
+    check(m is not None, lines[0])
+    check(abs(float(m.group(1)) - meso.volume_fraction()) < 1e-4, f"{m.group(1)} != {meso.volume_fraction()}")
+    check(abs(float(m.group(2)) - obj.Proxy.get_mix(obj)["packing"]["volume_fraction"]) < 1e-9, m.group(2))
+    check(int(m.group(3)) == len(meso), f"{m.group(3)} != {len(meso)}")
+    check(0.0 < float(m.group(4)) <= time.time() - t0 + 0.1, f"time {m.group(4)} s, the run took "
+          f"{time.time() - t0:.1f} s")
+    shot_panel(panel, "progress_done")
+    check(panel.accept(), "OK refused")
+    pump()
+    STATE["progress_doc"] = doc.Name
+
+
+def _modified(doc):
+    gdoc = Gui.getDocument(doc.Name)
+    return {"gui_modified": bool(gdoc.Modified), "touched": bool(doc.isTouched()),
+            "objects_touched": sorted(o.Name for o in doc.Objects if "Touched" in o.State),
+            "undo": list(doc.UndoNames)}
+
+
+def test_cancel_leaves_document_unmodified():
+    """Issue 8 item 8: a saved document stays unmodified (Gui document's Modified flag, Document.isTouched, no
+    touched object, no new undo step) when the panel is opened by double-click / Edit and closed with Cancel,
+    after edits, after a cancelled run, and for a new mesostructure whose panel is cancelled."""
+    from freecad.mesopack.gui.task_panel import MesostructureTaskPanel
+    doc = FreeCAD.getDocument(STATE["progress_doc"]) if "progress_doc" in STATE else None
+    if doc is None:
+        doc, panel = _default_dock_panel("GuiProgress")
+        panel.set_values(**SMALL_FULLER)
+        check(panel.run() and panel.accept(), panel.last_error)
+        pump()
+    FreeCAD.setActiveDocument(doc.Name)
+    obj = next(o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix"))
+    path = os.path.join(OUT, "GuiUnmodified.FCStd")
+    obj_name = obj.Name
+    doc.saveAs(path)
+    FreeCAD.closeDocument(doc.Name)
+    pump(5)
+    doc = FreeCAD.openDocument(path)  # as the user finds it: saved, reopened
+    pump(10)
+    obj = doc.getObject(obj_name)
+    check(obj is not None and hasattr(getattr(obj, "Proxy", None), "get_mix"), "the proxy was not restored")
+    clean = _modified(doc)
+    check(not clean["gui_modified"] and not clean["touched"] and not clean["objects_touched"],
+          f"not clean after saving: {clean}")
+    gdoc = Gui.getDocument(doc.Name)
+
+    def edit():
+        gdoc.setEdit(obj.Name)  # what a double-click does
+        pump(10)
+        p = MesostructureTaskPanel.shown()
+        check(p is not None and p.obj is obj, "setEdit did not open the panel")
+        return p
+
+    # 1. open and Cancel
+    panel = edit()
+    check(_modified(doc) == clean, f"opening the panel modified the document: {_modified(doc)}")
+    panel.reject()
+    pump(5)
+    check(_modified(doc) == clean, f"open + Cancel: {_modified(doc)}")
+    # 2. edits, then Cancel
+    panel = edit()
+    panel.set_values(volume_fraction=0.25, seed=9)
+    panel.set_shapes([["all", "2", "1.5", "1", "1"]])
+    panel.reject()
+    pump(5)
+    check(_modified(doc) == clean, f"edits + Cancel: {_modified(doc)}")
+    # 3. a run cancelled half-way, then Cancel
+    panel = edit()
+    panel.set_values(seed=12)
+    panel.cancel_hook = lambda done, msg: panel.request_cancel() if done > 0.2 else None
+    check(panel.run() is False, "the cancelled run succeeded")
+    panel.cancel_hook = None
+    check(_modified(doc) == clean, f"cancelled run: {_modified(doc)}")
+    panel.reject()
+    pump(5)
+    check(_modified(doc) == clean, f"cancelled run + Cancel: {_modified(doc)}")
+    # 4. New mesostructure, then Cancel
+    Gui.runCommand("MesoPack_New")
+    pump(10)
+    panel = MesostructureTaskPanel.shown()
+    check(panel is not None and panel.obj is None and panel.doc is doc, "New did not open a panel on the document")
+    panel.set_values(**SMALL_FULLER)
+    panel.reject()
+    pump(5)
+    check(_modified(doc) == clean, f"New + Cancel: {_modified(doc)}")
+    FreeCAD.closeDocument(doc.Name)
+    pump()
+
+
+TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock,
+         test_panel_widgets_reachable, test_panel_mix_files, test_panel_small_things,
+         test_run_progress_summary_and_lock, test_cancel_leaves_document_unmodified, test_fuller_run,
          test_grading_report_dialog,
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,

@@ -5,13 +5,16 @@ without one it starts from a small default mix and creates the object when the u
 
 The values live in a :class:`~freecad.mesopack.gui.model.PanelModel`; every edit copies the widgets into the model
 and validates it (``mix_from_dict``): invalid table cells are marked red with the reason as tooltip, invalid
-fields get a red frame, the reason is shown in the status box and OK / Run are disabled.
+fields are marked (a red frame; spin boxes and combo boxes a red background, which keeps their arrows) with the
+reason as tooltip until the value is fixed, the reason is shown in the status box and OK / Run are disabled.
 
 Layout (it fits the default Combo View, 264 px wide): two task boxes. "Run and status" on top holds the message,
-Run / Cancel run, the progress bar and the result summary; "Mix" below holds tabs (Specimen, Grading, Shapes,
-Results), each scrolling inside itself, and is as tall as the task view leaves (``_FittingTabs``), so the status
-box stays in view while the user works in the tables; wide tables scroll horizontally inside themselves. The
-fields are locked while a run uses them.
+Run / Cancel run, the progress bar and the result summary; "Mix" below holds Open mix... / Save mix... (TOML
+files as in ``examples/``, read with ``core.load_mix``: ``load_mix_file``, ``save_mix_file``) and tabs (Specimen,
+Grading, Shapes, Results), each scrolling inside itself, as tall as the task view leaves (``_FittingTabs``), so
+the status box stays in view while the user works in the tables; wide tables scroll horizontally inside
+themselves. The fields are locked while a run uses them; the progress bar never goes back during a run; after a
+run one line in the Report view gives the fraction reached against the target, the inclusions and the time.
 
 Document changes go through ``Gui.doCommand`` so that they are recorded as a macro that replays in
 ``freecadcmd``: ``make_mesostructure(...)``, ``obj.Proxy.set_mix(obj, mix)``, ``obj.Proxy.run(obj)``.
@@ -38,9 +41,20 @@ __all__ = ["MesostructureTaskPanel", "ResultsWidget", "mix_to_source"]
 
 INVALID_BG = QtGui.QColor(255, 200, 200)
 FIELD_ERROR_STYLE = "border: 2px solid #d03030;"
-#: for spin boxes: mark the text only (red background, and a frame where the style draws one), so the style
-#: keeps drawing the arrows
-SPIN_ERROR_STYLE = "QLineEdit { background-color: #ffc8c8; border: 2px solid #d03030; }"
+#: spin boxes and combo boxes are marked by a red background only: a border in a style sheet makes Qt draw the
+#: whole box itself, and its spin-box arrows and combo-box arrow are then lost (seen under Fusion, FreeCAD's
+#: default); a style for the inner QLineEdit alone showed nothing on a QDoubleSpinBox
+SPIN_ERROR_STYLE = "QAbstractSpinBox { background-color: #ffc8c8; }"
+COMBO_ERROR_STYLE = "QComboBox { background-color: #ffc8c8; }"
+
+
+def _error_style(w):
+    """The style sheet that marks the field ``w`` as invalid."""
+    if w.inherits("QAbstractSpinBox"):
+        return SPIN_ERROR_STYLE
+    if w.inherits("QComboBox"):
+        return COMBO_ERROR_STYLE
+    return FIELD_ERROR_STYLE
 
 
 def tr(text):
@@ -273,9 +287,10 @@ class ResultsWidget(QtWidgets.QWidget):
         g = achieved_grading(mix, meso)
         self.data = g
         self.summary.setText(
-            tr("Achieved fraction") + f": {g['fraction']:.4f} (" + tr("target") + f" {g['target_fraction']:.4f}), "
-            + f"{g['count']} " + tr("aggregates") + "; " + tr("grading error") +
-            f": {tr('max')} {g['max_error']:.2f} %, {tr('mean')} {g['mean_error']:.2f} %")
+            tr("Achieved fraction: {fraction:.4f} (target {target:.4f}), {count} aggregates; grading error: max "
+               "{max_error:.2f} %, mean {mean_error:.2f} %").format(
+                   fraction=g["fraction"], target=g["target_fraction"], count=g["count"], max_error=g["max_error"],
+                   mean_error=g["mean_error"]))
         target_pts = _dense_target(mix)
         self.plot.set_data(
             [Series(tr("target"), target_pts, "#1f5fbf", "line"),
@@ -603,6 +618,7 @@ class MesostructureTaskPanel:
     def _build_results(self):
         """The Results page (shown after a run; its summary is shown in the status box)."""
         self.results = ResultsWidget()
+        self.results.setWindowTitle(tr("The last run: achieved grading against the target, fraction, counts"))
         self.results.setVisible(False)
         self.results.plot.setMinimumSize(180, 150)
         self.results.summary.setVisible(False)  # shown in the status box (``self.summary``)
@@ -628,6 +644,14 @@ class MesostructureTaskPanel:
         self.w_mix.setWindowTitle(tr("Mix"))
         ml = QtWidgets.QVBoxLayout(self.w_mix)
         ml.setContentsMargins(0, 0, 0, 0)
+        fl = QtWidgets.QHBoxLayout()
+        self.btn_load_mix = QtWidgets.QPushButton(tr("Open mix..."))
+        self.btn_load_mix.setObjectName("load_mix")
+        self.btn_save_mix = QtWidgets.QPushButton(tr("Save mix..."))
+        self.btn_save_mix.setObjectName("save_mix")
+        fl.addWidget(self.btn_load_mix)
+        fl.addWidget(self.btn_save_mix)
+        ml.addLayout(fl)
         self.tabs = _FittingTabs(self)
         self.tabs.setObjectName("MesoPackTabs")
         self.tabs.setUsesScrollButtons(True)
@@ -671,7 +695,19 @@ class MesostructureTaskPanel:
         self.btn_shape_paste.setToolTip(tr("Paste rows copied from a spreadsheet (D_i, L, I, E, share); Ctrl+V "
                                            "in the table does the same"))
         self.progress.setToolTip(tr("Progress of the run"))
+        self.btn_load_mix.setToolTip(tr("Read a mix file (TOML, as in the examples folder) into the panel; the "
+                                        "document changes only when you run or press OK"))
+        self.btn_save_mix.setToolTip(tr("Write the mix shown in the panel to a TOML file that the panel, "
+                                        "api.generate and the command line read back"))
+        self.sieve_table.setToolTip(tr("Sieve sizes in mm and the passing in % (one row per sieve); paste rows "
+                                       "from a spreadsheet with Ctrl+V"))
+        self.shape_table.setToolTip(tr("Prototypes per class: class D_i (or 'all'), axis ratios L, I, E and the "
+                                       "share of the class volume; the last three columns are computed"))
+        self.class_table.setToolTip(tr("The classes of the target curve: range, passing, volume share, volume "
+                                       "and expected number of inclusions"))
+        self.results.table.setToolTip(tr("Per class: the expected and packed number of inclusions and volume"))
         self._tips = {k: w.toolTip() for k, w in self.fields.items()}
+        self._save_tip = self.btn_save_mix.toolTip()
 
     def _connect_signals(self):
         """Every edit revalidates; the buttons."""
@@ -704,6 +740,8 @@ class MesostructureTaskPanel:
             lambda: self.shape_table.paste_text(QtWidgets.QApplication.clipboard().text()))
         self.btn_fill.clicked.connect(self._fill_classes)
         self.btn_run.clicked.connect(self._run_clicked)
+        self.btn_load_mix.clicked.connect(self._load_mix_dialog)
+        self.btn_save_mix.clicked.connect(self._save_mix_dialog)
         self.btn_cancel.clicked.connect(self.request_cancel)
 
     # ------------------------------------------------------------------ model <-> widgets
@@ -837,7 +875,8 @@ class MesostructureTaskPanel:
         with open(path, "r", encoding="utf-8-sig") as f:
             rows = parse_table_text(f.read(), 2)
         if not rows:
-            self._set_status(tr("No rows of numbers found in") + f" {os.path.basename(path)}", error=True)
+            self._set_status(tr("No rows of numbers found in {file}.").format(file=os.path.basename(path)),
+                             error=True)
             return 0
         self.fields["grading_type"].setCurrentIndex(self.fields["grading_type"].findData("sieve"))
         self.sieve_table.set_rows(rows)
@@ -851,7 +890,63 @@ class MesostructureTaskPanel:
             try:
                 self.import_csv(path)
             except (OSError, UnicodeDecodeError) as e:
-                self._set_status(tr("Cannot read") + f" {path}: {e}", error=True)
+                self._set_status(tr("Cannot read {file}: {reason}").format(file=path, reason=e), error=True)
+
+    # ------------------------------------------------------------------ mix files (TOML)
+    def load_mix_file(self, path):
+        """Show the mix of the TOML file ``path`` in the panel (the document is not changed). Returns True when
+        it was read; otherwise the reason is shown in the status box and the panel keeps its values."""
+        from freecad.mesopack.core import MixError, load_mix
+        try:
+            mix = load_mix(path)
+        except MixError as e:
+            self._set_status(tr("Cannot open the mix file: {reason}").format(reason=_one_line(e)), error=True)
+            return False
+        self.set_mix_dict(mix.to_dict())
+        if self.validation.ok:
+            self._set_status(tr("Read the mix of {file}. Press Run to pack, or OK to pack and close.").format(
+                file=os.path.basename(path)))
+        return True
+
+    def save_mix_file(self, path):
+        """Write the panel's mix to ``path`` as TOML (read back by ``core.load_mix``). Returns True when written;
+        an invalid mix is not written (the reason is in the status box)."""
+        res = self.revalidate()
+        if not res.ok:
+            self._set_status(tr("The mix is not valid, so it was not saved: {reason}").format(reason=res.message),
+                             error=True)
+            return False
+        d = res.mix.to_dict()
+        header = tr("MesoPack mix, saved from the task panel.") + "\n" + \
+            tr("Read it with freecad.mesopack.core.load_mix or api.generate, or open it in the task panel.")
+        try:
+            panel_model.save_mix_toml(d, path, header=header)
+        except (OSError, ValueError) as e:
+            self._set_status(tr("Cannot save the mix to {file}: {reason}").format(file=path, reason=_one_line(e)),
+                             error=True)
+            return False
+        self._set_status(tr("Saved the mix to {file}.").format(file=os.path.basename(path)))
+        return True
+
+    def _mix_file_dir(self):
+        fn = getattr(self.doc, "FileName", "") if self.doc is not None else ""
+        return os.path.dirname(fn) if fn else ""
+
+    def _load_mix_dialog(self):
+        path, _filt = QtWidgets.QFileDialog.getOpenFileName(
+            None, tr("Open a mix file"), self._mix_file_dir(), tr("Mix files (*.toml);;All files (*)"))
+        if path:
+            self.load_mix_file(path)
+
+    def _save_mix_dialog(self):
+        if not self.revalidate().ok:
+            return
+        path, _filt = QtWidgets.QFileDialog.getSaveFileName(
+            None, tr("Save the mix"), self._mix_file_dir(), tr("Mix files (*.toml);;All files (*)"))
+        if path:
+            if not os.path.splitext(path)[1]:
+                path += ".toml"
+            self.save_mix_file(path)
 
     # ------------------------------------------------------------------ validation display
     def revalidate(self):
@@ -863,10 +958,9 @@ class MesostructureTaskPanel:
             res = panel_model.ValidationResult(None, f"{type(e).__name__}: {e}")
         self.validation = res
         self._mark_cells(res)
-        marked = self._marked_fields(res)
+        marked = self._marked = self._marked_fields(res)
         for k, w in self.fields.items():
-            bad_style = SPIN_ERROR_STYLE if w.inherits("QAbstractSpinBox") else FIELD_ERROR_STYLE
-            w.setStyleSheet(bad_style if k in marked else "")
+            w.setStyleSheet(_error_style(w) if k in marked else "")
             w.setToolTip(res.message if k in marked else self._tips.get(k, ""))
         self.shape_table.setStyleSheet(FIELD_ERROR_STYLE if "shapes" in res.fields else "")
         self.sieve_table.setStyleSheet(FIELD_ERROR_STYLE if "sieves" in res.fields else "")
@@ -874,10 +968,10 @@ class MesostructureTaskPanel:
             if self.running:
                 hint = ""
             elif self.obj is not None and self._ran_values is None and not self._needs_run():
-                hint = tr("The stored packing is of this mix: OK closes without packing; Run packs again.")
+                hint = tr("Ready. The stored packing is of this mix: OK closes without packing; Run packs again.")
             else:
-                hint = tr("Press Run to pack, or OK to pack and close.")
-            self._set_status(tr("Ready.") + " " + hint)
+                hint = tr("Ready. Press Run to pack, or OK to pack and close.")
+            self._set_status(hint or tr("Ready."))
         else:
             self._set_status(res.message, error=True)
         warnings = ([self.invalid_note] if self.invalid_note else []) + list(res.warnings)
@@ -906,6 +1000,10 @@ class MesostructureTaskPanel:
         if "dmin" in marked:
             marked.add("range_max")
         return marked
+
+    def marked_fields(self):
+        """The keys of the fields marked invalid now (for tests)."""
+        return set(getattr(self, "_marked", ()))
 
     def _mark_cells(self, res):
         bad = {}
@@ -962,7 +1060,7 @@ class MesostructureTaskPanel:
             mix = self.model.grading_preview()
             counts = False
         if mix is None:
-            self.plot.set_data([], message=tr("No curve:") + " " + res.message)
+            self.plot.set_data([], message=tr("No curve: {reason}").format(reason=res.message))
             _fill_readonly(self.class_table, [])
             self._fill_shape_info(None)
             return
@@ -1065,6 +1163,9 @@ class MesostructureTaskPanel:
         ok = self.validation.ok and not self.running
         self.btn_run.setEnabled(ok)
         self.btn_cancel.setEnabled(self.running)
+        self.btn_save_mix.setEnabled(ok)
+        self.btn_save_mix.setToolTip(self._save_tip if ok else self.validation.message or self._save_tip)
+        self.btn_load_mix.setEnabled(not self.running)
         b, c = self._dialog_buttons()
         try:
             if b is not None:
@@ -1185,8 +1286,14 @@ class MesostructureTaskPanel:
         self.progress_label.setText(tr("Cancelling..."))
 
     def _progress(self, done, message=""):
+        """The run's progress callback. The bar never goes back during a run: the packer reports the
+        take-and-place pass against the target volume (it may end at 64-70 % of the run) and then starts the
+        compaction lower (at 35 %); the bar waits there instead of dropping back."""
         try:
-            self.progress.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
+            value = int(round(1000 * max(0.0, min(1.0, float(done)))))
+            if self.running:
+                value = max(value, self.progress.value())
+            self.progress.setValue(value)
         except (TypeError, ValueError):
             pass
         if message:
@@ -1227,8 +1334,10 @@ class MesostructureTaskPanel:
         self._update_buttons()
         self.progress.setValue(0)
         self.progress_label.setText(tr("Packing..."))
+        self.result = None
         self._set_results_visible(False)
         self._set_editable(False)
+        t0 = time.monotonic()
         try:
             src = mix_to_source(mix_d)
             if self.obj is None:
@@ -1250,7 +1359,7 @@ class MesostructureTaskPanel:
             self._set_editable(True)
             cancelled = runner.is_cancel(e) or self._cancel_requested
             self.last_error = tr("Cancelled: the document is unchanged.") if cancelled else \
-                tr("The run failed, the document is unchanged:") + f" {runner.one_line(e)}"
+                tr("The run failed, the document is unchanged: {reason}").format(reason=runner.one_line(e))
             self.progress.setValue(0)
             self.progress_label.setText("")
             self._update_buttons()
@@ -1270,6 +1379,7 @@ class MesostructureTaskPanel:
         self._update_buttons()
         self._set_status(tr("Done. OK closes the panel; change values and Run again to repack."))
         self._show_existing_result()
+        self._report_summary(time.monotonic() - t0)
         try:
             from . import view
             view.style_mesostructure(self.obj)
@@ -1278,6 +1388,17 @@ class MesostructureTaskPanel:
         except Exception as e:  # noqa: BLE001
             FreeCAD.Console.PrintWarning(f"MesoPack: cannot colour the aggregates: {runner.one_line(e)}\n")
         return True
+
+    def _report_summary(self, seconds):
+        """One line in the Report view after a run: the fraction reached against the target, the inclusions
+        and the time."""
+        g = self.result
+        if not g or self.obj is None:
+            return
+        FreeCAD.Console.PrintMessage(
+            tr("MesoPack: {label} packed: fraction {fraction:.4f} of the target {target:.4f}, {count} inclusions, "
+               "{seconds:.1f} s.").format(label=self.obj.Label, fraction=g["fraction"], target=g["target_fraction"],
+                                          count=g["count"], seconds=seconds) + "\n")
 
     def _remove_created(self, before_names):
         """Remove what this panel created for a run that did not succeed (recorded, so the macro stays true)."""
