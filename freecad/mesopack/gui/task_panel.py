@@ -11,10 +11,11 @@ reason as tooltip until the value is fixed, the reason is shown in the status bo
 Layout (it fits the default Combo View, 264 px wide): two task boxes. "Run and status" on top holds the message,
 Run / Cancel run, the progress bar and the result summary; "Mix" below holds Open mix... / Save mix... (TOML
 files as in ``examples/``, read with ``core.load_mix``: ``load_mix_file``, ``save_mix_file``) and tabs (Specimen,
-Grading, Shapes, Results), each scrolling inside itself, as tall as the task view leaves (``_FittingTabs``), so
-the status box stays in view while the user works in the tables; wide tables scroll horizontally inside
-themselves. The fields are locked while a run uses them; the progress bar never goes back during a run; after a
-run one line in the Report view gives the fraction reached against the target, the inclusions and the time.
+Grading, Shapes, Results), each scrolling inside itself, as tall as the task view leaves
+(``panel_widgets.FittingTabs``), so the status box stays in view while the user works in the tables; wide tables
+scroll horizontally inside themselves. The fields are locked while a run uses them; the progress bar never goes
+back during a run; after a run one line in the Report view gives the fraction reached against the target, the
+inclusions and the time. The widgets themselves are in ``panel_widgets``.
 
 Document changes go through ``Gui.doCommand`` so that they are recorded as a macro that replays in
 ``freecadcmd``: ``make_mesostructure(...)``, ``obj.Proxy.set_mix(obj, mix)``, ``obj.Proxy.run(obj)``.
@@ -24,7 +25,6 @@ only) to pass the panel's progress and cancel callbacks; the callbacks keep the 
 edited object gets its previous mix back).
 """
 
-import math
 import os
 import time
 import weakref
@@ -33,7 +33,9 @@ import FreeCAD
 import FreeCADGui as Gui
 
 from . import model as panel_model
-from .model import ALL_CLASSES, PanelModel, achieved_grading, parse_table_text
+from .model import ALL_CLASSES, PanelModel, parse_table_text
+from .panel_widgets import (FittingTabs, PasteTable, ResultsWidget, dense_raw, dense_target, fill_readonly,
+                            form_layout, quantity_box, qvalue, readonly_table, set_qvalue)
 from .plot import GradingPlot, Series
 from .qt import QtCore, QtGui, QtWidgets, is_alive, translate
 
@@ -79,244 +81,6 @@ def _plain(x):
         return float(x)
     except (TypeError, ValueError):
         return str(x)
-
-
-def _quantity_box(value=0.0, unit="mm", minimum=0.0, maximum=1e6):
-    w = Gui.UiLoader().createWidget("Gui::QuantitySpinBox")
-    w.setProperty("unit", unit)
-    w.setProperty("minimum", minimum)
-    w.setProperty("maximum", maximum)
-    w.setProperty("rawValue", float(value))
-    return w
-
-
-def _qvalue(w):
-    """The value of a Gui::QuantitySpinBox in mm (internal length unit)."""
-    v = w.property("rawValue")
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return float(FreeCAD.Units.Quantity(w.text()).Value)
-
-
-def _set_qvalue(w, v):
-    w.setProperty("rawValue", float(v))
-
-
-class _Table(QtWidgets.QTableWidget):
-    """A table that pastes spreadsheet text (Ctrl+V) into its cells, adding rows as needed."""
-
-    pasted = QtCore.Signal()
-
-    def __init__(self, ncols, headers, editable_cols=None, parent=None):
-        super().__init__(0, ncols, parent)
-        self.setHorizontalHeaderLabels(headers)
-        self.editable_cols = set(range(ncols)) if editable_cols is None else set(editable_cols)
-        self.verticalHeader().setDefaultSectionSize(self.fontMetrics().height() + 6)
-        self.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.Stretch)
-        self.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectItems)
-
-    def keyPressEvent(self, event):  # noqa: N802 - Qt
-        if event.matches(QtGui.QKeySequence.Paste):
-            self.paste_text(QtWidgets.QApplication.clipboard().text())
-            return
-        super().keyPressEvent(event)
-
-    def paste_text(self, text):
-        ncols = len(self.editable_cols)
-        rows = parse_table_text(text, ncols)
-        if not rows:
-            return 0
-        # from the current row on (overwriting, adding rows as needed); from the top when no row is current
-        start = self.currentRow() if 0 <= self.currentRow() < self.rowCount() else 0
-        cols = sorted(self.editable_cols)
-        self.blockSignals(True)
-        for k, r in enumerate(rows):
-            i = start + k
-            if i >= self.rowCount():
-                self.insertRow(i)
-            for c, text_ in zip(cols, r):
-                self.setItem(i, c, QtWidgets.QTableWidgetItem(text_))
-        self.blockSignals(False)
-        self.pasted.emit()
-        return len(rows)
-
-    def set_rows(self, rows, cols=None):
-        cols = sorted(self.editable_cols) if cols is None else cols
-        self.blockSignals(True)
-        self.setRowCount(len(rows))
-        for i, r in enumerate(rows):
-            for c, text_ in zip(cols, r):
-                self.setItem(i, c, QtWidgets.QTableWidgetItem(str(text_)))
-        self.blockSignals(False)
-
-    def rows(self):
-        cols = sorted(self.editable_cols)
-        out = []
-        for i in range(self.rowCount()):
-            out.append([(self.item(i, c).text() if self.item(i, c) else "") for c in cols])
-        return out
-
-    def set_readonly(self, i, c, text):
-        it = QtWidgets.QTableWidgetItem(text)
-        it.setFlags(it.flags() & ~QtCore.Qt.ItemIsEditable)
-        it.setForeground(QtGui.QBrush(QtGui.QColor(90, 90, 90)))
-        self.setItem(i, c, it)
-
-
-def _readonly_table(headers):
-    t = QtWidgets.QTableWidget(0, len(headers))
-    t.setHorizontalHeaderLabels(headers)
-    t.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
-    t.verticalHeader().setVisible(False)
-    t.verticalHeader().setDefaultSectionSize(t.fontMetrics().height() + 6)
-    t.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
-    t.horizontalHeader().setStretchLastSection(True)
-    return t
-
-
-def _fill_readonly(t, rows):
-    t.setRowCount(len(rows))
-    for i, r in enumerate(rows):
-        for j, text in enumerate(r):
-            it = QtWidgets.QTableWidgetItem(text)
-            it.setTextAlignment(QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter)
-            t.setItem(i, j, it)
-    h = t.horizontalHeader().height() + sum(t.rowHeight(i) for i in range(len(rows))) + 4
-    h += t.horizontalScrollBar().sizeHint().height()  # room for the scroll bar of a table wider than the panel
-    t.setMinimumHeight(min(h, 260))
-    t.setMaximumHeight(max(min(h, 260), 60))
-
-
-def _form_layout(parent=None):
-    """A form that puts a field under its label when the panel is too narrow for both on one line."""
-    f = QtWidgets.QFormLayout(parent) if parent is not None else QtWidgets.QFormLayout()
-    f.setRowWrapPolicy(QtWidgets.QFormLayout.WrapLongRows)
-    f.setFieldGrowthPolicy(QtWidgets.QFormLayout.AllNonFixedFieldsGrow)
-    return f
-
-
-class _FittingTabs(QtWidgets.QTabWidget):
-    """The tabs of the mix: as tall as the task view leaves below the status box (so Run, Cancel, the progress
-    and the messages stay in view while the tables scroll inside their tab), at least ``minimumHeight``."""
-
-    BOTTOM = 14  # below the tabs: the task box's and the task panel's bottom margins
-
-    def __init__(self, panel):
-        super().__init__()
-        self._panel = weakref.ref(panel)
-        self._view = None
-        self._last_avail = None
-
-    def _task_view(self):
-        """The scroll area of the task view (the first QScrollArea above the tabs), or None."""
-        w = self.parentWidget()
-        while w is not None:
-            if w.inherits("QScrollArea"):
-                return w
-            w = w.parentWidget()
-        return None
-
-    def showEvent(self, event):  # noqa: N802 - Qt
-        super().showEvent(event)
-        view = self._task_view()
-        if view is not None and self._view is None:
-            self._view = view
-            view.viewport().installEventFilter(self)
-            panel = self._panel()
-            if panel is not None:
-                panel.w_run.installEventFilter(self)  # the status box grows with a long message
-            self.updateGeometry()
-
-    def eventFilter(self, obj, event):  # noqa: N802 - Qt
-        if event.type() == QtCore.QEvent.Resize:
-            self.updateGeometry()
-            # once more after the layout moved the tabs (the status box above them grew or shrank)
-            QtCore.QTimer.singleShot(0, self._refit)
-        return False
-
-    def _refit(self):
-        try:
-            if is_alive(self) and self._available_height() != self._last_avail:
-                self.updateGeometry()
-        except RuntimeError:
-            pass
-
-    def sizeHint(self):  # noqa: N802 - Qt
-        hint = super().sizeHint()
-        avail = self._last_avail = self._available_height()
-        if avail is not None:
-            hint.setHeight(max(self.minimumHeight(), avail))
-        return hint
-
-    def _available_height(self):
-        """The task view's viewport height below the top of the tabs (None when not shown in a task view)."""
-        view = self._view
-        try:
-            if view is None or not is_alive(view) or view.widget() is None:
-                return None
-            top = self.mapTo(view.widget(), QtCore.QPoint(0, 0)).y()
-            return view.viewport().height() - top - self.BOTTOM
-        except RuntimeError:
-            return None
-
-
-class ResultsWidget(QtWidgets.QWidget):
-    """After a run: the achieved grading curve against the target (the paper's Fig. 9), the achieved fraction,
-    the per-class counts and volume errors."""
-
-    def __init__(self, parent=None):
-        super().__init__(parent)
-        lay = QtWidgets.QVBoxLayout(self)
-        lay.setContentsMargins(0, 0, 0, 0)
-        self.summary = QtWidgets.QLabel()
-        self.summary.setWordWrap(True)
-        self.summary.setObjectName("results_summary")
-        self.plot = GradingPlot()
-        self.plot.setObjectName("results_plot")
-        self.table = _readonly_table([tr("D_i [mm]"), tr("target n"), tr("n"), tr("target V [mm³]"),
-                                      tr("V [mm³]"), tr("error V [%]")])
-        self.table.setObjectName("results_table")
-        self.summary.setSizePolicy(QtWidgets.QSizePolicy.Preferred, QtWidgets.QSizePolicy.Maximum)
-        lay.addWidget(self.summary)
-        lay.addWidget(self.plot, 1)
-        lay.addWidget(self.table)
-        self.data = None
-
-    def show_result(self, mix, meso):
-        g = achieved_grading(mix, meso)
-        self.data = g
-        self.summary.setText(
-            tr("Achieved fraction: {fraction:.4f} (target {target:.4f}), {count} aggregates; grading error: max "
-               "{max_error:.2f} %, mean {mean_error:.2f} %").format(
-                   fraction=g["fraction"], target=g["target_fraction"], count=g["count"], max_error=g["max_error"],
-                   mean_error=g["mean_error"]))
-        target_pts = _dense_target(mix)
-        self.plot.set_data(
-            [Series(tr("target"), target_pts, "#1f5fbf", "line"),
-             Series(tr("target at sieves"), list(zip(g["sieves"], g["target"])), "#1f5fbf", "markers", 1.0),
-             Series(tr("simulated"), list(zip(g["sieves"], g["achieved"])), "#d03030", "line+markers")],
-            ticks=g["sieves"], title=tr("Grading: simulated against target (renormalised to the range)"))
-        rows = [[f"{c['sieve']:g}", str(c["target_count"]), str(c["count"]), f"{c['target_volume']:.0f}",
-                 f"{c['volume']:.0f}", f"{c['volume_error_pct']:+.1f}"] for c in g["classes"]]
-        _fill_readonly(self.table, rows)
-        return g
-
-
-def _dense_target(mix, n=60):
-    lo, hi = mix.dmin, mix.dmax
-    xs = [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
-    ys = mix.target_passing(xs)
-    return list(zip(xs, [float(y) for y in ys]))
-
-
-def _dense_raw(mix, n=80):
-    low, high = mix.grading.domain()
-    lo = max(low, mix.dmin / 2.0) if low > 0 else mix.dmin / 2.0
-    hi = min(high, mix.dmax * 1.3) if math.isfinite(high) else mix.dmax * 1.3
-    xs = [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
-    ys = mix.grading.passing(xs)
-    return list(zip(xs, [float(y) for y in ys]))
 
 
 class MesostructureTaskPanel:
@@ -398,9 +162,9 @@ class MesostructureTaskPanel:
         self.w_specimen = QtWidgets.QWidget()
         self.w_specimen.setObjectName("MesoPackSpecimen")
         self.w_specimen.setWindowTitle(tr("Specimen and packing"))
-        f = _form_layout(self.w_specimen)
+        f = form_layout(self.w_specimen)
         for k, label in (("size_x", tr("Length (x)")), ("size_y", tr("Width (y)")), ("size_z", tr("Height (z)"))):
-            w = _quantity_box(60.0, minimum=0.0)
+            w = quantity_box(60.0, minimum=0.0)
             w.setToolTip(tr("Edge length of the specimen box"))
             self.fields[k] = w
             f.addRow(label, w)
@@ -415,10 +179,10 @@ class MesostructureTaskPanel:
         vf.setToolTip(tr("Target volume fraction of the aggregates in the simulated size range"))
         self.fields["volume_fraction"] = vf
         f.addRow(tr("Aggregate fraction"), vf)
-        self.fields["min_gap"] = _quantity_box(0.1)
+        self.fields["min_gap"] = quantity_box(0.1)
         self.fields["min_gap"].setToolTip(tr("Smallest distance between two aggregate surfaces"))
         f.addRow(tr("Min gap"), self.fields["min_gap"])
-        self.fields["wall_gap"] = _quantity_box(0.1)
+        self.fields["wall_gap"] = quantity_box(0.1)
         self.fields["wall_gap"].setToolTip(tr("Smallest distance between an aggregate and the box faces"))
         f.addRow(tr("Wall gap"), self.fields["wall_gap"])
         nm = QtWidgets.QSpinBox()
@@ -446,7 +210,7 @@ class MesostructureTaskPanel:
         self.w_grading.setObjectName("MesoPackGrading")
         self.w_grading.setWindowTitle(tr("Grading"))
         gl = QtWidgets.QVBoxLayout(self.w_grading)
-        gf = _form_layout()
+        gf = form_layout()
         gl.addLayout(gf)
         gt = QtWidgets.QComboBox()
         gt.addItem(tr("Fuller"), "fuller")
@@ -454,7 +218,7 @@ class MesostructureTaskPanel:
         gt.addItem(tr("Sieve table"), "sieve")
         self.fields["grading_type"] = gt
         gf.addRow(tr("Curve"), gt)
-        self.fields["dmax"] = _quantity_box(16.0)
+        self.fields["dmax"] = quantity_box(16.0)
         self.fields["dmax"].setToolTip(tr("Dmax of the curve (Fuller / Bolomey)"))
         self.lbl_dmax = QtWidgets.QLabel(tr("Dmax of the curve"))
         gf.addRow(self.lbl_dmax, self.fields["dmax"])
@@ -471,7 +235,7 @@ class MesostructureTaskPanel:
         self.plot = GradingPlot()
         self.plot.setObjectName("target_plot")
         gl.addWidget(self.plot)
-        self.class_table = _readonly_table([tr("D_i [mm]"), tr("to [mm]"), tr("passing [%]"), tr("V_i [%]"),
+        self.class_table = readonly_table([tr("D_i [mm]"), tr("to [mm]"), tr("passing [%]"), tr("V_i [%]"),
                                             tr("V [mm³]"), tr("n")])
         self.class_table.setObjectName("class_table")
         gl.addWidget(self.class_table)
@@ -482,7 +246,7 @@ class MesostructureTaskPanel:
         self.sieve_box = QtWidgets.QWidget()
         sl = QtWidgets.QVBoxLayout(self.sieve_box)
         sl.setContentsMargins(0, 0, 0, 0)
-        self.sieve_table = _Table(2, [tr("Sieve [mm]"), tr("Passing [%]")])
+        self.sieve_table = PasteTable(2, [tr("Sieve [mm]"), tr("Passing [%]")])
         self.sieve_table.setObjectName("sieve_table")
         self.sieve_table.setMinimumHeight(150)
         sl.addWidget(self.sieve_table)
@@ -496,7 +260,7 @@ class MesostructureTaskPanel:
         for k, b in enumerate((self.btn_sieve_add, self.btn_sieve_del, self.btn_sieve_paste, self.btn_sieve_csv)):
             bl.addWidget(b, k // 2, k % 2)
         sl.addLayout(bl)
-        sf = _form_layout()
+        sf = form_layout()
         interp = QtWidgets.QComboBox()
         interp.addItem(tr("linear in d"), "linear")
         interp.addItem(tr("linear in log d"), "log")
@@ -510,7 +274,7 @@ class MesostructureTaskPanel:
         tt.addItem(tr("Bolomey"), "bolomey")
         self.fields["tail_type"] = tt
         sf.addRow(tr("Below the smallest sieve"), tt)
-        self.fields["tail_dmax"] = _quantity_box(22.4)
+        self.fields["tail_dmax"] = quantity_box(22.4)
         sf.addRow(tr("Tail Dmax"), self.fields["tail_dmax"])
         ta = QtWidgets.QDoubleSpinBox()
         ta.setRange(0.0, 99.9)
@@ -521,16 +285,16 @@ class MesostructureTaskPanel:
 
     def _build_range(self):
         """The simulated range (dmin, up to) and the class diameters with Fill."""
-        rf = _form_layout()
-        self.fields["dmin"] = _quantity_box(8.0)
-        self.fields["range_max"] = _quantity_box(16.0)
+        rf = form_layout()
+        self.fields["dmin"] = quantity_box(8.0)
+        self.fields["range_max"] = quantity_box(16.0)
         rf.addRow(tr("Simulated from (dmin)"), self.fields["dmin"])
         rf.addRow(tr("Simulated up to"), self.fields["range_max"])
         cl = QtWidgets.QHBoxLayout()
         self.fields["classes"] = QtWidgets.QLineEdit()
         self.fields["classes"].setToolTip(tr("Nominal diameters D_i in mm, separated by commas; the smallest is "
                                              "dmin; class D_i holds the volume between D_i and the next sieve"))
-        self.class_step = _quantity_box(2.0, minimum=0.01)
+        self.class_step = quantity_box(2.0, minimum=0.01)
         self.class_step.setToolTip(tr("Step for Fill"))
         self.btn_fill = QtWidgets.QPushButton(tr("Fill"))
         self.btn_fill.setToolTip(tr("Classes from dmin in steps"))
@@ -550,7 +314,7 @@ class MesostructureTaskPanel:
                                    "volume shares γ (Table 2 of the paper)."))
         hint.setWordWrap(True)
         hl.addWidget(hint)
-        self.shape_table = _Table(8, [tr("D_i"), "L", "I", "E", tr("share γ"), tr("2l [mm]"),
+        self.shape_table = PasteTable(8, [tr("D_i"), "L", "I", "E", tr("share γ"), tr("2l [mm]"),
                                       tr("V_a,i [%]"), tr("n")], editable_cols=range(5))
         self.shape_table.setObjectName("shape_table")
         self.shape_table.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
@@ -652,7 +416,7 @@ class MesostructureTaskPanel:
         fl.addWidget(self.btn_load_mix)
         fl.addWidget(self.btn_save_mix)
         ml.addLayout(fl)
-        self.tabs = _FittingTabs(self)
+        self.tabs = FittingTabs(self)
         self.tabs.setObjectName("MesoPackTabs")
         self.tabs.setUsesScrollButtons(True)
         self.tabs.setDocumentMode(True)
@@ -763,7 +527,7 @@ class MesostructureTaskPanel:
                 elif isinstance(w, QtWidgets.QDoubleSpinBox):
                     w.setValue(float(val))
                 else:
-                    _set_qvalue(w, val)
+                    set_qvalue(w, val)
             self.sieve_table.set_rows(self.model.sieves)
             self.shape_table.set_rows(self.model.shapes)
         finally:
@@ -782,7 +546,7 @@ class MesostructureTaskPanel:
             elif isinstance(w, (QtWidgets.QSpinBox, QtWidgets.QDoubleSpinBox)):
                 v[k] = w.value()
             else:
-                v[k] = _qvalue(w)
+                v[k] = qvalue(w)
         self.model.sieves = self.sieve_table.rows()
         self.model.shapes = self.shape_table.rows()
 
@@ -866,7 +630,7 @@ class MesostructureTaskPanel:
 
     def _fill_classes(self):
         self._read_widgets()
-        self.model.fill_classes(_qvalue(self.class_step))
+        self.model.fill_classes(qvalue(self.class_step))
         self._load_model()
         self.revalidate()
 
@@ -1061,13 +825,13 @@ class MesostructureTaskPanel:
             counts = False
         if mix is None:
             self.plot.set_data([], message=tr("No curve: {reason}").format(reason=res.message))
-            _fill_readonly(self.class_table, [])
+            fill_readonly(self.class_table, [])
             self._fill_shape_info(None)
             return
         try:
             self.plot.set_data(
-                [Series(tr("grading curve"), _dense_raw(mix), "#909090", "dash", 1.5),
-                 Series(tr("target in the simulated range"), _dense_target(mix), "#1f5fbf", "line")],
+                [Series(tr("grading curve"), dense_raw(mix), "#909090", "dash", 1.5),
+                 Series(tr("target in the simulated range"), dense_target(mix), "#1f5fbf", "line")],
                 ticks=sorted(set(mix.classes) | {mix.dmax}), shade=(mix.dmin, mix.dmax),
                 title=tr("Target grading curve"))
             targets = mix.class_targets()
@@ -1076,7 +840,7 @@ class MesostructureTaskPanel:
                 n = sum(p["count"] for p in t["prototypes"])
                 rows.append([f"{t['sieve']:g}", f"{t['upper']:g}", f"{float(mix.grading.passing(t['sieve'])):.2f}",
                              f"{100.0 * t['share']:.2f}", f"{t['target_volume']:.0f}", str(n) if counts else "–"])
-            _fill_readonly(self.class_table, rows)
+            fill_readonly(self.class_table, rows)
             self._fill_shape_info(mix if counts else None)
         except Exception as e:  # noqa: BLE001
             self.plot.set_data([], message=str(e))
