@@ -2265,7 +2265,7 @@ def test_run_progress_summary_and_lock():
         seen.append((float(done), panel.progress.value(), msg, panel.w_specimen.isEnabled(),
                      panel.w_grading.isEnabled(), panel.w_shapes.isEnabled(), panel.btn_load_mix.isEnabled(),
                      panel.shape_table.isEnabled() and panel.shape_table.isVisibleTo(panel.w_shapes) and
-                     panel.shape_table.isEnabledTo(panel.w_mix)))
+                     panel.shape_table.isEnabledTo(panel.w_mix), panel.status.text()))
 
     panel.cancel_hook = hook
     before_report = report_text().splitlines()
@@ -2287,6 +2287,7 @@ def test_run_progress_summary_and_lock():
     check(panel.progress.value() == 1000, f"bar at {panel.progress.value()} after the run")
     locked = [s for s in seen if any(s[3:8])]
     check(not locked, f"editable during the run: {locked[:2]}")
+    check(all(s[8].startswith("Running") for s in seen), f"status during the run: {seen[0][8]!r}")
     check(panel.w_specimen.isEnabled() and panel.w_grading.isEnabled() and panel.w_shapes.isEnabled() and
           panel.btn_load_mix.isEnabled(), "still locked after the run")
     obj = panel.obj

@@ -1098,6 +1098,8 @@ class MesostructureTaskPanel:
         self._update_buttons()
         self.progress.setValue(0)
         self.progress_label.setText(tr("Packing..."))
+        self._set_status(tr("Running: the mix is locked until the run ends. Cancel run stops it and leaves the "
+                            "document as it was."))
         self.result = None
         self._set_results_visible(False)
         self._set_editable(False)
