@@ -5,13 +5,17 @@ without one it starts from a small default mix and creates the object when the u
 
 The values live in a :class:`~freecad.mesopack.gui.model.PanelModel`; every edit copies the widgets into the model
 and validates it (``mix_from_dict``): invalid table cells are marked red with the reason as tooltip, invalid
-fields get a red frame, the reason is shown in the status box and OK / Run are disabled.
+fields are marked (a red frame; spin boxes and combo boxes a red background, which keeps their arrows) with the
+reason as tooltip until the value is fixed, the reason is shown in the status box and OK / Run are disabled.
 
 Layout (it fits the default Combo View, 264 px wide): two task boxes. "Run and status" on top holds the message,
-Run / Cancel run, the progress bar and the result summary; "Mix" below holds tabs (Specimen, Grading, Shapes,
-Results), each scrolling inside itself, and is as tall as the task view leaves (``_FittingTabs``), so the status
-box stays in view while the user works in the tables; wide tables scroll horizontally inside themselves. The
-fields are locked while a run uses them.
+Run / Cancel run, the progress bar and the result summary; "Mix" below holds Open mix... / Save mix... (TOML
+files as in ``examples/``, read with ``core.load_mix``: ``load_mix_file``, ``save_mix_file``) and tabs (Specimen,
+Grading, Shapes, Results), each scrolling inside itself, as tall as the task view leaves
+(``panel_widgets.FittingTabs``), so the status box stays in view while the user works in the tables; wide tables
+scroll horizontally inside themselves. The fields are locked while a run uses them; the progress bar never goes
+back during a run; after a run one line in the Report view gives the fraction reached against the target, the
+inclusions and the time. The widgets themselves are in ``panel_widgets``.
 
 Document changes go through ``Gui.doCommand`` so that they are recorded as a macro that replays in
 ``freecadcmd``: ``make_mesostructure(...)``, ``obj.Proxy.set_mix(obj, mix)``, ``obj.Proxy.run(obj)``.
@@ -21,7 +25,6 @@ only) to pass the panel's progress and cancel callbacks; the callbacks keep the 
 edited object gets its previous mix back).
 """
 
-import math
 import os
 import time
 import weakref
@@ -31,7 +34,9 @@ import FreeCADGui as Gui
 
 from ..core.errors import one_line as _one_line
 from . import model as panel_model
-from .model import ALL_CLASSES, PanelModel, achieved_grading, parse_table_text
+from .model import ALL_CLASSES, PanelModel, parse_table_text
+from .panel_widgets import (FittingTabs, PasteTable, ResultsWidget, dense_raw, dense_target, fill_readonly,
+                            form_layout, quantity_box, qvalue, readonly_table, set_qvalue)
 from .plot import GradingPlot, Series
 from .qt import QtCore, QtGui, QtWidgets, is_alive, translate
 
@@ -39,9 +44,20 @@ __all__ = ["MesostructureTaskPanel", "ResultsWidget", "mix_to_source"]
 
 INVALID_BG = QtGui.QColor(255, 200, 200)
 FIELD_ERROR_STYLE = "border: 2px solid #d03030;"
-#: for spin boxes: mark the text only (red background, and a frame where the style draws one), so the style
-#: keeps drawing the arrows
-SPIN_ERROR_STYLE = "QLineEdit { background-color: #ffc8c8; border: 2px solid #d03030; }"
+#: spin boxes and combo boxes are marked by a red background only: a border in a style sheet makes Qt draw the
+#: whole box itself, and its spin-box arrows and combo-box arrow are then lost (seen under Fusion, FreeCAD's
+#: default); a style for the inner QLineEdit alone showed nothing on a QDoubleSpinBox
+SPIN_ERROR_STYLE = "QAbstractSpinBox { background-color: #ffc8c8; }"
+COMBO_ERROR_STYLE = "QComboBox { background-color: #ffc8c8; }"
+
+
+def _error_style(w):
+    """The style sheet that marks the field ``w`` as invalid."""
+    if w.inherits("QAbstractSpinBox"):
+        return SPIN_ERROR_STYLE
+    if w.inherits("QComboBox"):
+        return COMBO_ERROR_STYLE
+    return FIELD_ERROR_STYLE
 
 
 def tr(text):
@@ -66,243 +82,6 @@ def _plain(x):
         return float(x)
     except (TypeError, ValueError):
         return str(x)
-
-
-def _quantity_box(value=0.0, unit="mm", minimum=0.0, maximum=1e6):
-    w = Gui.UiLoader().createWidget("Gui::QuantitySpinBox")
-    w.setProperty("unit", unit)
-    w.setProperty("minimum", minimum)
-    w.setProperty("maximum", maximum)
-    w.setProperty("rawValue", float(value))
-    return w
-
-
-def _qvalue(w):
-    """The value of a Gui::QuantitySpinBox in mm (internal length unit)."""
-    v = w.property("rawValue")
-    try:
-        return float(v)
-    except (TypeError, ValueError):
-        return float(FreeCAD.Units.Quantity(w.text()).Value)
-
-
-def _set_qvalue(w, v):
-    w.setProperty("rawValue", float(v))
-
-
-class _Table(QtWidgets.QTableWidget):
-    """A table that pastes spreadsheet text (Ctrl+V) into its cells, adding rows as needed."""
-
-    pasted = QtCore.Signal()
-
-    def __init__(self, ncols, headers, editable_cols=None, parent=None):
-        super().__init__(0, ncols, parent)
-        self.setHorizontalHeaderLabels(headers)
-        self.editable_cols = set(range(ncols)) if editable_cols is None else set(editable_cols)
-        self.verticalHeader().setDefaultSectionSize(self.fontMetrics().height() + 6)
-        self.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.Stretch)
-        self.setSelectionBehavior(QtWidgets.QAbstractItemView.SelectItems)
-
-    def keyPressEvent(self, event):  # noqa: N802 - Qt
-        if event.matches(QtGui.QKeySequence.Paste):
-            self.paste_text(QtWidgets.QApplication.clipboard().text())
-            return
-        super().keyPressEvent(event)
-
-    def paste_text(self, text):
-        ncols = len(self.editable_cols)
-        rows = parse_table_text(text, ncols)
-        if not rows:
-            return 0
-        # from the current row on (overwriting, adding rows as needed); from the top when no row is current
-        start = self.currentRow() if 0 <= self.currentRow() < self.rowCount() else 0
-        cols = sorted(self.editable_cols)
-        self.blockSignals(True)
-        for k, r in enumerate(rows):
-            i = start + k
-            if i >= self.rowCount():
-                self.insertRow(i)
-            for c, text_ in zip(cols, r):
-                self.setItem(i, c, QtWidgets.QTableWidgetItem(text_))
-        self.blockSignals(False)
-        self.pasted.emit()
-        return len(rows)
-
-    def set_rows(self, rows, cols=None):
-        cols = sorted(self.editable_cols) if cols is None else cols
-        self.blockSignals(True)
-        self.setRowCount(len(rows))
-        for i, r in enumerate(rows):
-            for c, text_ in zip(cols, r):
-                self.setItem(i, c, QtWidgets.QTableWidgetItem(str(text_)))
-        self.blockSignals(False)
-
-    def rows(self):
-        cols = sorted(self.editable_cols)
-        out = []
-        for i in range(self.rowCount()):
-            out.append([(self.item(i, c).text() if self.item(i, c) else "") for c in cols])
-        return out
-
-    def set_readonly(self, i, c, text):
-        it = QtWidgets.QTableWidgetItem(text)
-        it.setFlags(it.flags() & ~QtCore.Qt.ItemIsEditable)
-        it.setForeground(QtGui.QBrush(QtGui.QColor(90, 90, 90)))
-        self.setItem(i, c, it)
-
-
-def _readonly_table(headers):
-    t = QtWidgets.QTableWidget(0, len(headers))
-    t.setHorizontalHeaderLabels(headers)
-    t.setEditTriggers(QtWidgets.QAbstractItemView.NoEditTriggers)
-    t.verticalHeader().setVisible(False)
-    t.verticalHeader().setDefaultSectionSize(t.fontMetrics().height() + 6)
-    t.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
-    t.horizontalHeader().setStretchLastSection(True)
-    return t
-
-
-def _fill_readonly(t, rows):
-    t.setRowCount(len(rows))
-    for i, r in enumerate(rows):
-        for j, text in enumerate(r):
-            it = QtWidgets.QTableWidgetItem(text)
-            it.setTextAlignment(QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter)
-            t.setItem(i, j, it)
-    h = t.horizontalHeader().height() + sum(t.rowHeight(i) for i in range(len(rows))) + 4
-    h += t.horizontalScrollBar().sizeHint().height()  # room for the scroll bar of a table wider than the panel
-    t.setMinimumHeight(min(h, 260))
-    t.setMaximumHeight(max(min(h, 260), 60))
-
-
-def _form_layout(parent=None):
-    """A form that puts a field under its label when the panel is too narrow for both on one line."""
-    f = QtWidgets.QFormLayout(parent) if parent is not None else QtWidgets.QFormLayout()
-    f.setRowWrapPolicy(QtWidgets.QFormLayout.WrapLongRows)
-    f.setFieldGrowthPolicy(QtWidgets.QFormLayout.AllNonFixedFieldsGrow)
-    return f
-
-
-class _FittingTabs(QtWidgets.QTabWidget):
-    """The tabs of the mix: as tall as the task view leaves below the status box (so Run, Cancel, the progress
-    and the messages stay in view while the tables scroll inside their tab), at least ``minimumHeight``."""
-
-    BOTTOM = 14  # below the tabs: the task box's and the task panel's bottom margins
-
-    def __init__(self, panel):
-        super().__init__()
-        self._panel = weakref.ref(panel)
-        self._view = None
-        self._last_avail = None
-
-    def _task_view(self):
-        """The scroll area of the task view (the first QScrollArea above the tabs), or None."""
-        w = self.parentWidget()
-        while w is not None:
-            if w.inherits("QScrollArea"):
-                return w
-            w = w.parentWidget()
-        return None
-
-    def showEvent(self, event):  # noqa: N802 - Qt
-        super().showEvent(event)
-        view = self._task_view()
-        if view is not None and self._view is None:
-            self._view = view
-            view.viewport().installEventFilter(self)
-            panel = self._panel()
-            if panel is not None:
-                panel.w_run.installEventFilter(self)  # the status box grows with a long message
-            self.updateGeometry()
-
-    def eventFilter(self, obj, event):  # noqa: N802 - Qt
-        if event.type() == QtCore.QEvent.Resize:
-            self.updateGeometry()
-            # once more after the layout moved the tabs (the status box above them grew or shrank)
-            QtCore.QTimer.singleShot(0, self._refit)
-        return False
-
-    def _refit(self):
-        try:
-            if is_alive(self) and self._available_height() != self._last_avail:
-                self.updateGeometry()
-        except RuntimeError:
-            pass
-
-    def sizeHint(self):  # noqa: N802 - Qt
-        hint = super().sizeHint()
-        avail = self._last_avail = self._available_height()
-        if avail is not None:
-            hint.setHeight(max(self.minimumHeight(), avail))
-        return hint
-
-    def _available_height(self):
-        """The task view's viewport height below the top of the tabs (None when not shown in a task view)."""
-        view = self._view
-        try:
-            if view is None or not is_alive(view) or view.widget() is None:
-                return None
-            top = self.mapTo(view.widget(), QtCore.QPoint(0, 0)).y()
-            return view.viewport().height() - top - self.BOTTOM
-        except RuntimeError:
-            return None
-
-
-class ResultsWidget(QtWidgets.QWidget):
-    """After a run: the achieved grading curve against the target (the paper's Fig. 9), the achieved fraction,
-    the per-class counts and volume errors."""
-
-    def __init__(self, parent=None):
-        super().__init__(parent)
-        lay = QtWidgets.QVBoxLayout(self)
-        lay.setContentsMargins(0, 0, 0, 0)
-        self.summary = QtWidgets.QLabel()
-        self.summary.setWordWrap(True)
-        self.summary.setObjectName("results_summary")
-        self.plot = GradingPlot()
-        self.plot.setObjectName("results_plot")
-        self.table = _readonly_table([tr("D_i [mm]"), tr("target n"), tr("n"), tr("target V [mm³]"),
-                                      tr("V [mm³]"), tr("error V [%]")])
-        self.table.setObjectName("results_table")
-        self.summary.setSizePolicy(QtWidgets.QSizePolicy.Preferred, QtWidgets.QSizePolicy.Maximum)
-        lay.addWidget(self.summary)
-        lay.addWidget(self.plot, 1)
-        lay.addWidget(self.table)
-        self.data = None
-
-    def show_result(self, mix, meso):
-        g = achieved_grading(mix, meso)
-        self.data = g
-        self.summary.setText(
-            tr("Achieved fraction") + f": {g['fraction']:.4f} (" + tr("target") + f" {g['target_fraction']:.4f}), "
-            + f"{g['count']} " + tr("aggregates") + "; " + tr("grading error") +
-            f": {tr('max')} {g['max_error']:.2f} %, {tr('mean')} {g['mean_error']:.2f} %")
-        target_pts = _dense_target(mix)
-        self.plot.set_data(
-            [Series(tr("target"), target_pts, "#1f5fbf", "line"),
-             Series(tr("target at sieves"), list(zip(g["sieves"], g["target"])), "#1f5fbf", "markers", 1.0),
-             Series(tr("simulated"), list(zip(g["sieves"], g["achieved"])), "#d03030", "line+markers")],
-            ticks=g["sieves"], title=tr("Grading: simulated against target (renormalised to the range)"))
-        rows = [[f"{c['sieve']:g}", str(c["target_count"]), str(c["count"]), f"{c['target_volume']:.0f}",
-                 f"{c['volume']:.0f}", f"{c['volume_error_pct']:+.1f}"] for c in g["classes"]]
-        _fill_readonly(self.table, rows)
-        return g
-
-
-def _dense_target(mix, n=60):
-    lo, hi = mix.dmin, mix.dmax
-    xs = [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
-    ys = mix.target_passing(xs)
-    return list(zip(xs, [float(y) for y in ys]))
-
-
-def _dense_raw(mix, n=80):
-    low, high = mix.grading.domain()
-    lo = max(low, mix.dmin / 2.0) if low > 0 else mix.dmin / 2.0
-    hi = min(high, mix.dmax * 1.3) if math.isfinite(high) else mix.dmax * 1.3
-    xs = [lo * (hi / lo) ** (k / (n - 1)) for k in range(n)]
-    ys = mix.grading.passing(xs)
-    return list(zip(xs, [float(y) for y in ys]))
 
 
 class MesostructureTaskPanel:
@@ -365,13 +144,28 @@ class MesostructureTaskPanel:
 
     # ------------------------------------------------------------------ building the widgets
     def _build(self):
+        """The widgets: the specimen, grading and shapes pages, the run and status box, the results, the tabs;
+        then their widths, tooltips and signals. ``self.form`` is the list of task boxes (run and status, mix)."""
+        self.fields = {}
+        self._build_specimen()
+        self._build_grading()
+        self._build_shapes()
+        self._build_run()
+        self._build_results()
+        self._size_fields()
+        self._build_tabs()
+        self.form = [self.w_run, self.w_mix]
+        self._set_tooltips()
+        self._connect_signals()
+
+    def _build_specimen(self):
+        """The Specimen page: box size, boundary, fraction, gaps, N_max, dislocation, densify, seed."""
         self.w_specimen = QtWidgets.QWidget()
         self.w_specimen.setObjectName("MesoPackSpecimen")
         self.w_specimen.setWindowTitle(tr("Specimen and packing"))
-        f = _form_layout(self.w_specimen)
-        self.fields = {}
+        f = form_layout(self.w_specimen)
         for k, label in (("size_x", tr("Length (x)")), ("size_y", tr("Width (y)")), ("size_z", tr("Height (z)"))):
-            w = _quantity_box(60.0, minimum=0.0)
+            w = quantity_box(60.0, minimum=0.0)
             w.setToolTip(tr("Edge length of the specimen box"))
             self.fields[k] = w
             f.addRow(label, w)
@@ -386,10 +180,10 @@ class MesostructureTaskPanel:
         vf.setToolTip(tr("Target volume fraction of the aggregates in the simulated size range"))
         self.fields["volume_fraction"] = vf
         f.addRow(tr("Aggregate fraction"), vf)
-        self.fields["min_gap"] = _quantity_box(0.1)
+        self.fields["min_gap"] = quantity_box(0.1)
         self.fields["min_gap"].setToolTip(tr("Smallest distance between two aggregate surfaces"))
         f.addRow(tr("Min gap"), self.fields["min_gap"])
-        self.fields["wall_gap"] = _quantity_box(0.1)
+        self.fields["wall_gap"] = quantity_box(0.1)
         self.fields["wall_gap"].setToolTip(tr("Smallest distance between an aggregate and the box faces"))
         f.addRow(tr("Wall gap"), self.fields["wall_gap"])
         nm = QtWidgets.QSpinBox()
@@ -410,12 +204,14 @@ class MesostructureTaskPanel:
         self.fields["seed"] = sd
         f.addRow(tr("Seed"), sd)
 
-        # grading ---------------------------------------------------------------------------------------
+    def _build_grading(self):
+        """The Grading page: the curve, the sieve table with its buttons and tail, the simulated range and
+        classes, the target plot and the class table."""
         self.w_grading = QtWidgets.QWidget()
         self.w_grading.setObjectName("MesoPackGrading")
         self.w_grading.setWindowTitle(tr("Grading"))
         gl = QtWidgets.QVBoxLayout(self.w_grading)
-        gf = _form_layout()
+        gf = form_layout()
         gl.addLayout(gf)
         gt = QtWidgets.QComboBox()
         gt.addItem(tr("Fuller"), "fuller")
@@ -423,7 +219,7 @@ class MesostructureTaskPanel:
         gt.addItem(tr("Sieve table"), "sieve")
         self.fields["grading_type"] = gt
         gf.addRow(tr("Curve"), gt)
-        self.fields["dmax"] = _quantity_box(16.0)
+        self.fields["dmax"] = quantity_box(16.0)
         self.fields["dmax"].setToolTip(tr("Dmax of the curve (Fuller / Bolomey)"))
         self.lbl_dmax = QtWidgets.QLabel(tr("Dmax of the curve"))
         gf.addRow(self.lbl_dmax, self.fields["dmax"])
@@ -435,10 +231,23 @@ class MesostructureTaskPanel:
         self.lbl_a = QtWidgets.QLabel(tr("Bolomey A"))
         gf.addRow(self.lbl_a, a)
 
+        gl.addWidget(self._build_sieve_box())
+        gl.addLayout(self._build_range())
+        self.plot = GradingPlot()
+        self.plot.setObjectName("target_plot")
+        gl.addWidget(self.plot)
+        self.class_table = readonly_table([tr("D_i [mm]"), tr("to [mm]"), tr("passing [%]"), tr("V_i [%]"),
+                                            tr("V [mm³]"), tr("n")])
+        self.class_table.setObjectName("class_table")
+        gl.addWidget(self.class_table)
+
+    def _build_sieve_box(self):
+        """The sieve table, its buttons, the interpolation and the tail below the smallest sieve (shown for a
+        sieve grading)."""
         self.sieve_box = QtWidgets.QWidget()
         sl = QtWidgets.QVBoxLayout(self.sieve_box)
         sl.setContentsMargins(0, 0, 0, 0)
-        self.sieve_table = _Table(2, [tr("Sieve [mm]"), tr("Passing [%]")])
+        self.sieve_table = PasteTable(2, [tr("Sieve [mm]"), tr("Passing [%]")])
         self.sieve_table.setObjectName("sieve_table")
         self.sieve_table.setMinimumHeight(150)
         sl.addWidget(self.sieve_table)
@@ -452,7 +261,7 @@ class MesostructureTaskPanel:
         for k, b in enumerate((self.btn_sieve_add, self.btn_sieve_del, self.btn_sieve_paste, self.btn_sieve_csv)):
             bl.addWidget(b, k // 2, k % 2)
         sl.addLayout(bl)
-        sf = _form_layout()
+        sf = form_layout()
         interp = QtWidgets.QComboBox()
         interp.addItem(tr("linear in d"), "linear")
         interp.addItem(tr("linear in log d"), "log")
@@ -466,25 +275,27 @@ class MesostructureTaskPanel:
         tt.addItem(tr("Bolomey"), "bolomey")
         self.fields["tail_type"] = tt
         sf.addRow(tr("Below the smallest sieve"), tt)
-        self.fields["tail_dmax"] = _quantity_box(22.4)
+        self.fields["tail_dmax"] = quantity_box(22.4)
         sf.addRow(tr("Tail Dmax"), self.fields["tail_dmax"])
         ta = QtWidgets.QDoubleSpinBox()
         ta.setRange(0.0, 99.9)
         self.fields["tail_a"] = ta
         sf.addRow(tr("Tail A"), ta)
         sl.addLayout(sf)
-        gl.addWidget(self.sieve_box)
+        return self.sieve_box
 
-        rf = _form_layout()
-        self.fields["dmin"] = _quantity_box(8.0)
-        self.fields["range_max"] = _quantity_box(16.0)
+    def _build_range(self):
+        """The simulated range (dmin, up to) and the class diameters with Fill."""
+        rf = form_layout()
+        self.fields["dmin"] = quantity_box(8.0)
+        self.fields["range_max"] = quantity_box(16.0)
         rf.addRow(tr("Simulated from (dmin)"), self.fields["dmin"])
         rf.addRow(tr("Simulated up to"), self.fields["range_max"])
         cl = QtWidgets.QHBoxLayout()
         self.fields["classes"] = QtWidgets.QLineEdit()
         self.fields["classes"].setToolTip(tr("Nominal diameters D_i in mm, separated by commas; the smallest is "
                                              "dmin; class D_i holds the volume between D_i and the next sieve"))
-        self.class_step = _quantity_box(2.0, minimum=0.01)
+        self.class_step = quantity_box(2.0, minimum=0.01)
         self.class_step.setToolTip(tr("Step for Fill"))
         self.btn_fill = QtWidgets.QPushButton(tr("Fill"))
         self.btn_fill.setToolTip(tr("Classes from dmin in steps"))
@@ -492,16 +303,10 @@ class MesostructureTaskPanel:
         cl.addWidget(self.class_step, 1)
         cl.addWidget(self.btn_fill)
         rf.addRow(tr("Fill in steps of"), cl)
-        gl.addLayout(rf)
-        self.plot = GradingPlot()
-        self.plot.setObjectName("target_plot")
-        gl.addWidget(self.plot)
-        self.class_table = _readonly_table([tr("D_i [mm]"), tr("to [mm]"), tr("passing [%]"), tr("V_i [%]"),
-                                            tr("V [mm³]"), tr("n")])
-        self.class_table.setObjectName("class_table")
-        gl.addWidget(self.class_table)
+        return rf
 
-        # shapes ----------------------------------------------------------------------------------------
+    def _build_shapes(self):
+        """The Shapes page: the prototypes table (the paper's Table 2) and its buttons."""
         self.w_shapes = QtWidgets.QWidget()
         self.w_shapes.setObjectName("MesoPackShapes")
         self.w_shapes.setWindowTitle(tr("Shapes"))
@@ -510,7 +315,7 @@ class MesostructureTaskPanel:
                                    "volume shares γ (Table 2 of the paper)."))
         hint.setWordWrap(True)
         hl.addWidget(hint)
-        self.shape_table = _Table(8, [tr("D_i"), "L", "I", "E", tr("share γ"), tr("2l [mm]"),
+        self.shape_table = PasteTable(8, [tr("D_i"), "L", "I", "E", tr("share γ"), tr("2l [mm]"),
                                       tr("V_a,i [%]"), tr("n")], editable_cols=range(5))
         self.shape_table.setObjectName("shape_table")
         self.shape_table.horizontalHeader().setSectionResizeMode(QtWidgets.QHeaderView.ResizeToContents)
@@ -533,7 +338,8 @@ class MesostructureTaskPanel:
             bl.addWidget(b, k // 2, k % 2)
         hl.addLayout(bl)
 
-        # run -------------------------------------------------------------------------------------------
+    def _build_run(self):
+        """The Run and status box: the message, Run / Cancel run, the progress bar and the result summary."""
         self.w_run = QtWidgets.QWidget()
         self.w_run.setObjectName("MesoPackRun")
         self.w_run.setWindowTitle(tr("Run and status"))
@@ -573,11 +379,19 @@ class MesostructureTaskPanel:
         self.status_top = QtWidgets.QLabel()
         self.status_top.setObjectName("status_top")
         self.status_top.setVisible(False)
+
+    def _build_results(self):
+        """The Results page (shown after a run; its summary is shown in the status box)."""
         self.results = ResultsWidget()
+        self.results.setWindowTitle(tr("The last run: achieved grading against the target, fraction, counts"))
         self.results.setVisible(False)
         self.results.plot.setMinimumSize(180, 150)
         self.results.summary.setVisible(False)  # shown in the status box (``self.summary``)
         self.plot.setMinimumSize(180, 150)
+
+    def _size_fields(self):
+        """Minimum widths of the fields, so that they fit a narrow dock (the spin boxes' own hints are far
+        too wide)."""
         for w in list(self.fields.values()) + [self.class_step]:
             if isinstance(w, QtWidgets.QAbstractSpinBox) or w.inherits("QAbstractSpinBox"):
                 # the hint is as wide as the largest value allowed (1e6 mm, 2^31): far wider than needed; room
@@ -588,13 +402,22 @@ class MesostructureTaskPanel:
                 w.setMinimumContentsLength(8)
         self.class_step.setMinimumWidth(self.class_step.fontMetrics().boundingRect("00.00 mm").width() + 40)
 
-        # the mix: one task box with a tab per part, each tab scrolls inside itself --------------------------
+    def _build_tabs(self):
+        """The Mix box: one tab per page, each page scrolls inside itself."""
         self.w_mix = QtWidgets.QWidget()
         self.w_mix.setObjectName("MesoPackMix")
         self.w_mix.setWindowTitle(tr("Mix"))
         ml = QtWidgets.QVBoxLayout(self.w_mix)
         ml.setContentsMargins(0, 0, 0, 0)
-        self.tabs = _FittingTabs(self)
+        fl = QtWidgets.QHBoxLayout()
+        self.btn_load_mix = QtWidgets.QPushButton(tr("Open mix..."))
+        self.btn_load_mix.setObjectName("load_mix")
+        self.btn_save_mix = QtWidgets.QPushButton(tr("Save mix..."))
+        self.btn_save_mix.setObjectName("save_mix")
+        fl.addWidget(self.btn_load_mix)
+        fl.addWidget(self.btn_save_mix)
+        ml.addLayout(fl)
+        self.tabs = FittingTabs(self)
         self.tabs.setObjectName("MesoPackTabs")
         self.tabs.setUsesScrollButtons(True)
         self.tabs.setDocumentMode(True)
@@ -615,7 +438,8 @@ class MesostructureTaskPanel:
         self.tabs.setMinimumHeight(260)
         ml.addWidget(self.tabs)
 
-        self.form = [self.w_run, self.w_mix]
+    def _set_tooltips(self):
+        """Tooltips of the fields and buttons that have none yet; kept to restore after an error."""
         tips = {"boundary": tr("Inside: every aggregate lies wholly inside the box. Periodic: aggregates cut by a "
                                "face come back on the opposite face"),
                 "grading_type": tr("The grading curve: Fuller, Bolomey or a sieve table"),
@@ -636,10 +460,23 @@ class MesostructureTaskPanel:
         self.btn_shape_paste.setToolTip(tr("Paste rows copied from a spreadsheet (D_i, L, I, E, share); Ctrl+V "
                                            "in the table does the same"))
         self.progress.setToolTip(tr("Progress of the run"))
+        self.btn_load_mix.setToolTip(tr("Read a mix file (TOML, as in the examples folder) into the panel; the "
+                                        "document changes only when you run or press OK"))
+        self.btn_save_mix.setToolTip(tr("Write the mix shown in the panel to a TOML file that the panel, "
+                                        "api.generate and the command line read back"))
+        self.sieve_table.setToolTip(tr("Sieve sizes in mm and the passing in % (one row per sieve); paste rows "
+                                       "from a spreadsheet with Ctrl+V"))
+        self.shape_table.setToolTip(tr("Prototypes per class: class D_i (or 'all'), axis ratios L, I, E and the "
+                                       "share of the class volume; the last three columns are computed"))
+        self.class_table.setToolTip(tr("The classes of the target curve: range, passing, volume share, volume "
+                                       "and expected number of inclusions"))
+        self.results.table.setToolTip(tr("Per class: the expected and packed number of inclusions and volume"))
         self._tips = {k: w.toolTip() for k, w in self.fields.items()}
+        self._save_tip = self.btn_save_mix.toolTip()
 
-        # signals ---------------------------------------------------------------------------------------
-        for k, w in self.fields.items():
+    def _connect_signals(self):
+        """Every edit revalidates; the buttons."""
+        for w in self.fields.values():
             if isinstance(w, QtWidgets.QComboBox):
                 w.currentIndexChanged.connect(self._changed)
             elif isinstance(w, QtWidgets.QCheckBox):
@@ -668,6 +505,8 @@ class MesostructureTaskPanel:
             lambda: self.shape_table.paste_text(QtWidgets.QApplication.clipboard().text()))
         self.btn_fill.clicked.connect(self._fill_classes)
         self.btn_run.clicked.connect(self._run_clicked)
+        self.btn_load_mix.clicked.connect(self._load_mix_dialog)
+        self.btn_save_mix.clicked.connect(self._save_mix_dialog)
         self.btn_cancel.clicked.connect(self.request_cancel)
 
     # ------------------------------------------------------------------ model <-> widgets
@@ -689,7 +528,7 @@ class MesostructureTaskPanel:
                 elif isinstance(w, QtWidgets.QDoubleSpinBox):
                     w.setValue(float(val))
                 else:
-                    _set_qvalue(w, val)
+                    set_qvalue(w, val)
             self.sieve_table.set_rows(self.model.sieves)
             self.shape_table.set_rows(self.model.shapes)
         finally:
@@ -708,7 +547,7 @@ class MesostructureTaskPanel:
             elif isinstance(w, (QtWidgets.QSpinBox, QtWidgets.QDoubleSpinBox)):
                 v[k] = w.value()
             else:
-                v[k] = _qvalue(w)
+                v[k] = qvalue(w)
         self.model.sieves = self.sieve_table.rows()
         self.model.shapes = self.shape_table.rows()
 
@@ -792,7 +631,7 @@ class MesostructureTaskPanel:
 
     def _fill_classes(self):
         self._read_widgets()
-        self.model.fill_classes(_qvalue(self.class_step))
+        self.model.fill_classes(qvalue(self.class_step))
         self._load_model()
         self.revalidate()
 
@@ -801,7 +640,8 @@ class MesostructureTaskPanel:
         with open(path, "r", encoding="utf-8-sig") as f:
             rows = parse_table_text(f.read(), 2)
         if not rows:
-            self._set_status(tr("No rows of numbers found in") + f" {os.path.basename(path)}", error=True)
+            self._set_status(tr("No rows of numbers found in {file}.").format(file=os.path.basename(path)),
+                             error=True)
             return 0
         self.fields["grading_type"].setCurrentIndex(self.fields["grading_type"].findData("sieve"))
         self.sieve_table.set_rows(rows)
@@ -815,7 +655,63 @@ class MesostructureTaskPanel:
             try:
                 self.import_csv(path)
             except (OSError, UnicodeDecodeError) as e:
-                self._set_status(tr("Cannot read") + f" {path}: {e}", error=True)
+                self._set_status(tr("Cannot read {file}: {reason}").format(file=path, reason=e), error=True)
+
+    # ------------------------------------------------------------------ mix files (TOML)
+    def load_mix_file(self, path):
+        """Show the mix of the TOML file ``path`` in the panel (the document is not changed). Returns True when
+        it was read; otherwise the reason is shown in the status box and the panel keeps its values."""
+        from freecad.mesopack.core import MixError, load_mix
+        try:
+            mix = load_mix(path)
+        except MixError as e:
+            self._set_status(tr("Cannot open the mix file: {reason}").format(reason=_one_line(e)), error=True)
+            return False
+        self.set_mix_dict(mix.to_dict())
+        if self.validation.ok:
+            self._set_status(tr("Read the mix of {file}. Press Run to pack, or OK to pack and close.").format(
+                file=os.path.basename(path)))
+        return True
+
+    def save_mix_file(self, path):
+        """Write the panel's mix to ``path`` as TOML (read back by ``core.load_mix``). Returns True when written;
+        an invalid mix is not written (the reason is in the status box)."""
+        res = self.revalidate()
+        if not res.ok:
+            self._set_status(tr("The mix is not valid, so it was not saved: {reason}").format(reason=res.message),
+                             error=True)
+            return False
+        d = res.mix.to_dict()
+        header = tr("MesoPack mix, saved from the task panel.") + "\n" + \
+            tr("Read it with freecad.mesopack.core.load_mix or api.generate, or open it in the task panel.")
+        try:
+            panel_model.save_mix_toml(d, path, header=header)
+        except (OSError, ValueError) as e:
+            self._set_status(tr("Cannot save the mix to {file}: {reason}").format(file=path, reason=_one_line(e)),
+                             error=True)
+            return False
+        self._set_status(tr("Saved the mix to {file}.").format(file=os.path.basename(path)))
+        return True
+
+    def _mix_file_dir(self):
+        fn = getattr(self.doc, "FileName", "") if self.doc is not None else ""
+        return os.path.dirname(fn) if fn else ""
+
+    def _load_mix_dialog(self):
+        path, _filt = QtWidgets.QFileDialog.getOpenFileName(
+            None, tr("Open a mix file"), self._mix_file_dir(), tr("Mix files (*.toml);;All files (*)"))
+        if path:
+            self.load_mix_file(path)
+
+    def _save_mix_dialog(self):
+        if not self.revalidate().ok:
+            return
+        path, _filt = QtWidgets.QFileDialog.getSaveFileName(
+            None, tr("Save the mix"), self._mix_file_dir(), tr("Mix files (*.toml);;All files (*)"))
+        if path:
+            if not os.path.splitext(path)[1]:
+                path += ".toml"
+            self.save_mix_file(path)
 
     # ------------------------------------------------------------------ validation display
     def revalidate(self):
@@ -827,10 +723,9 @@ class MesostructureTaskPanel:
             res = panel_model.ValidationResult(None, f"{type(e).__name__}: {e}")
         self.validation = res
         self._mark_cells(res)
-        marked = self._marked_fields(res)
+        marked = self._marked = self._marked_fields(res)
         for k, w in self.fields.items():
-            bad_style = SPIN_ERROR_STYLE if w.inherits("QAbstractSpinBox") else FIELD_ERROR_STYLE
-            w.setStyleSheet(bad_style if k in marked else "")
+            w.setStyleSheet(_error_style(w) if k in marked else "")
             w.setToolTip(res.message if k in marked else self._tips.get(k, ""))
         self.shape_table.setStyleSheet(FIELD_ERROR_STYLE if "shapes" in res.fields else "")
         self.sieve_table.setStyleSheet(FIELD_ERROR_STYLE if "sieves" in res.fields else "")
@@ -838,10 +733,10 @@ class MesostructureTaskPanel:
             if self.running:
                 hint = ""
             elif self.obj is not None and self._ran_values is None and not self._needs_run():
-                hint = tr("The stored packing is of this mix: OK closes without packing; Run packs again.")
+                hint = tr("Ready. The stored packing is of this mix: OK closes without packing; Run packs again.")
             else:
-                hint = tr("Press Run to pack, or OK to pack and close.")
-            self._set_status(tr("Ready.") + " " + hint)
+                hint = tr("Ready. Press Run to pack, or OK to pack and close.")
+            self._set_status(hint or tr("Ready."))
         else:
             self._set_status(res.message, error=True)
         warnings = ([self.invalid_note] if self.invalid_note else []) + list(res.warnings)
@@ -870,6 +765,10 @@ class MesostructureTaskPanel:
         if "dmin" in marked:
             marked.add("range_max")
         return marked
+
+    def marked_fields(self):
+        """The keys of the fields marked invalid now (for tests)."""
+        return set(getattr(self, "_marked", ()))
 
     def _mark_cells(self, res):
         bad = {}
@@ -926,14 +825,14 @@ class MesostructureTaskPanel:
             mix = self.model.grading_preview()
             counts = False
         if mix is None:
-            self.plot.set_data([], message=tr("No curve:") + " " + res.message)
-            _fill_readonly(self.class_table, [])
+            self.plot.set_data([], message=tr("No curve: {reason}").format(reason=res.message))
+            fill_readonly(self.class_table, [])
             self._fill_shape_info(None)
             return
         try:
             self.plot.set_data(
-                [Series(tr("grading curve"), _dense_raw(mix), "#909090", "dash", 1.5),
-                 Series(tr("target in the simulated range"), _dense_target(mix), "#1f5fbf", "line")],
+                [Series(tr("grading curve"), dense_raw(mix), "#909090", "dash", 1.5),
+                 Series(tr("target in the simulated range"), dense_target(mix), "#1f5fbf", "line")],
                 ticks=sorted(set(mix.classes) | {mix.dmax}), shade=(mix.dmin, mix.dmax),
                 title=tr("Target grading curve"))
             targets = mix.class_targets()
@@ -942,7 +841,7 @@ class MesostructureTaskPanel:
                 n = sum(p["count"] for p in t["prototypes"])
                 rows.append([f"{t['sieve']:g}", f"{t['upper']:g}", f"{float(mix.grading.passing(t['sieve'])):.2f}",
                              f"{100.0 * t['share']:.2f}", f"{t['target_volume']:.0f}", str(n) if counts else "–"])
-            _fill_readonly(self.class_table, rows)
+            fill_readonly(self.class_table, rows)
             self._fill_shape_info(mix if counts else None)
         except Exception as e:  # noqa: BLE001
             self.plot.set_data([], message=str(e))
@@ -1029,6 +928,9 @@ class MesostructureTaskPanel:
         ok = self.validation.ok and not self.running
         self.btn_run.setEnabled(ok)
         self.btn_cancel.setEnabled(self.running)
+        self.btn_save_mix.setEnabled(ok)
+        self.btn_save_mix.setToolTip(self._save_tip if ok else self.validation.message or self._save_tip)
+        self.btn_load_mix.setEnabled(not self.running)
         b, c = self._dialog_buttons()
         try:
             if b is not None:
@@ -1149,8 +1051,14 @@ class MesostructureTaskPanel:
         self.progress_label.setText(tr("Cancelling..."))
 
     def _progress(self, done, message=""):
+        """The run's progress callback. The bar never goes back during a run: the packer reports the
+        take-and-place pass against the target volume (it may end at 64-70 % of the run) and then starts the
+        compaction lower (at 35 %); the bar waits there instead of dropping back."""
         try:
-            self.progress.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
+            value = int(round(1000 * max(0.0, min(1.0, float(done)))))
+            if self.running:
+                value = max(value, self.progress.value())
+            self.progress.setValue(value)
         except (TypeError, ValueError):
             pass
         if message:
@@ -1191,8 +1099,12 @@ class MesostructureTaskPanel:
         self._update_buttons()
         self.progress.setValue(0)
         self.progress_label.setText(tr("Packing..."))
+        self._set_status(tr("Running: the mix is locked until the run ends. Cancel run stops it and leaves the "
+                            "document as it was."))
+        self.result = None
         self._set_results_visible(False)
         self._set_editable(False)
+        t0 = time.monotonic()
         try:
             src = mix_to_source(mix_d)
             if self.obj is None:
@@ -1207,14 +1119,14 @@ class MesostructureTaskPanel:
                 runner.run_recorded(self.obj, self._progress, self._cancel)
             else:
                 runner.run_recorded(self.obj, self._progress, self._cancel, mix=mix_d, mix_source=src)
-        except BaseException as e:  # noqa: BLE001 - cancel, MixError, geometry errors: shown, never a traceback
+        except BaseException as e:  # cancel, MixError, geometry errors: shown, never a traceback
             if created:
                 self._remove_created(before_names)
             self.running = False
             self._set_editable(True)
             cancelled = runner.is_cancel(e) or self._cancel_requested
             self.last_error = tr("Cancelled: the document is unchanged.") if cancelled else \
-                tr("The run failed, the document is unchanged:") + f" {runner.one_line(e)}"
+                tr("The run failed, the document is unchanged: {reason}").format(reason=runner.one_line(e))
             self.progress.setValue(0)
             self.progress_label.setText("")
             self._update_buttons()
@@ -1234,6 +1146,7 @@ class MesostructureTaskPanel:
         self._update_buttons()
         self._set_status(tr("Done. OK closes the panel; change values and Run again to repack."))
         self._show_existing_result()
+        self._report_summary(time.monotonic() - t0)
         try:
             from . import view
             view.style_mesostructure(self.obj)
@@ -1242,6 +1155,17 @@ class MesostructureTaskPanel:
         except Exception as e:  # noqa: BLE001
             FreeCAD.Console.PrintWarning(f"MesoPack: cannot colour the aggregates: {runner.one_line(e)}\n")
         return True
+
+    def _report_summary(self, seconds):
+        """One line in the Report view after a run: the fraction reached against the target, the inclusions
+        and the time."""
+        g = self.result
+        if not g or self.obj is None:
+            return
+        FreeCAD.Console.PrintMessage(
+            tr("MesoPack: {label} packed: fraction {fraction:.4f} of the target {target:.4f}, {count} inclusions, "
+               "{seconds:.1f} s.").format(label=self.obj.Label, fraction=g["fraction"], target=g["target_fraction"],
+                                          count=g["count"], seconds=seconds) + "\n")
 
     def _remove_created(self, before_names):
         """Remove what this panel created for a run that did not succeed (recorded, so the macro stays true)."""
