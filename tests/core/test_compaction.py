@@ -119,6 +119,25 @@ def test_cancel_during_compaction():
     assert any("overlapping pairs" in m for m in seen)
 
 
+@pytest.mark.parametrize("mode", ["growth", "legacy"])
+def test_progress_never_goes_back(monkeypatch, mode):
+    """The fraction reported to ``progress`` only grows, from 0 to 1, through take-and-place and compaction
+    (take-and-place used to end at up to 70 % and the compaction restart at 50 %: the panel's bar fell back)."""
+    if mode == "legacy":
+        monkeypatch.setattr(packer, "COMPACTION", "legacy")
+    seen = []
+    pack(needle_plate(edge=35.0), progress=lambda f, msg: seen.append((f, msg)))
+    done = [f for f, _ in seen]
+    assert any(m.startswith("compaction:") and "overlapping" in m for _, m in seen)
+    assert done[0] == 0.0 and done[-1] == 1.0
+    drops = [(a, b) for (a, _), (b, m) in zip(seen, seen[1:]) if b < a]
+    assert not drops, drops[:3]
+    # the compaction's share of the bar is not empty: it moves while the overlaps are resolved (the legacy stage
+    # measures by the count of overlapping pairs, which can stay above its start until the end)
+    comp = [f for f, m in seen if m.startswith("compaction:") and "overlapping" in m]
+    assert mode == "legacy" or comp[-1] > comp[0]
+
+
 def test_legacy_compaction_still_reachable(monkeypatch):
     monkeypatch.setattr(packer, "COMPACTION", "legacy")
     d = base_mix(packing__volume_fraction=0.45, packing__n_max=30)

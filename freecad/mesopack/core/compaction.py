@@ -412,6 +412,7 @@ def grow_compaction(pk, waiting):
     # everything to full size at once; the relaxation removes the overlaps that this makes
     st.grow_to(np.ones(st.n))
     n0 = best = max(1, len(st.overlapping()))
+    pk._stage_start(0.95)
     since = 0
     while True:
         if time.perf_counter() - pk.t0 > t_budget:
@@ -433,7 +434,7 @@ def grow_compaction(pk, waiting):
                     f"{len(out)} inclusions taken out")
             best, since = max(1, len(st.overlapping())), 0
         if st.sweeps % 5 == 0:
-            pk._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
+            pk._poll_stage(1.0 - min(n_over, n0) / n0,
                      f"compaction: {n_over} overlapping pairs ({int(st.alive.sum())} inclusions)")
     pk.counters["compaction_steps"] += 1
     pk.counters["relax_iterations"] += st.sweeps

@@ -131,6 +131,7 @@ class LegacyCompaction:
         cache = {}
         ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
         n0 = best = max(1, n_over)
+        self._stage_start(0.95)
         best_depth = cache.get("depth", math.inf)
         since_best = 0
         sweeps = 0
@@ -174,7 +175,7 @@ class LegacyCompaction:
                               f"{len(ev)} inclusions taken out")
                     ok, n_over = self._relax(ids, 1.0, 1, ftarget, cache)
                     best, best_depth, since_best = max(1, n_over), cache.get("depth", math.inf), 0
-            self._poll(0.5 + 0.45 * (1.0 - min(n_over, n0) / n0),
+            self._poll_stage(1.0 - min(n_over, n0) / n0,
                        f"compaction: {n_over} overlapping pairs left ({len(ids)} inclusions)")
         self._say(f"compaction: {'resolved' if ok else 'NOT resolved'} after {sweeps} rearrangement sweeps")
         if not ok:

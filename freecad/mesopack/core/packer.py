@@ -180,7 +180,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
         if mix.dislocation and not dislocation_off:
             for i in left:
                 pk.dislocate(int(i))
-                pk._poll(pk._placed_volume() / pk.vtarget, f"dislocation: class {c:g} mm")
+                pk._poll_placed(f"dislocation: class {c:g} mm")
                 tries, good = pk.counters["dislocation_tries"], pk.counters["dislocation_ok"]
                 if mix.densify and tries >= 50 and good < 0.05 * tries:
                     # the paper's step hardly ever succeeds here (a dense packing); compaction does the rest

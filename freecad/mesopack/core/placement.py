@@ -47,6 +47,10 @@ class PackCancelled(Exception):
 
 
 
+#: the share of the progress bar for take-and-place and dislocation (compaction and the check have the rest)
+PLACE_SHARE = 0.6
+
+
 class Placement:
     """The packing being built and the placement stages (see the module docstring)."""
 
@@ -55,6 +59,8 @@ class Placement:
         self.rng = rng
         self.progress = progress
         self.cancel = cancel
+        self._done = 0.0  # the largest fraction reported so far
+        self._stage = (0.0, 1.0)
         self.n_max = n_max
         self.max_time = max_time
         self.t0 = time.perf_counter()
@@ -89,10 +95,26 @@ class Placement:
         self.log.append(msg)
 
     def _poll(self, done, msg):
+        """Check the cancel hook and report progress; the reported fraction never goes back."""
         if self.cancel is not None and self.cancel():
             raise PackCancelled("packing cancelled")
+        self._done = min(max(done, self._done), 1.0)
         if self.progress is not None:
-            self.progress(float(min(max(done, 0.0), 1.0)), msg)
+            self.progress(float(self._done), msg)
+
+    def _poll_placed(self, msg):
+        """Progress of take-and-place and dislocation: the placed share of the target volume, on the first
+        ``PLACE_SHARE`` of the bar (compaction, when it follows, fills the rest)."""
+        self._poll(PLACE_SHARE * self._placed_volume() / self.vtarget, msg)
+
+    def _stage_start(self, end):
+        """A later stage (compaction) reports from where the bar is now up to ``end``: see :meth:`_poll_stage`."""
+        self._stage = (self._done, float(end))
+
+    def _poll_stage(self, x, msg):
+        """Progress ``x`` in [0, 1] of the stage begun with :meth:`_stage_start`."""
+        lo, hi = self._stage
+        self._poll(lo + (hi - lo) * min(max(x, 0.0), 1.0), msg)
 
     def _placed_volume(self):
         return float(self.vol[self.placed].sum())
@@ -318,8 +340,7 @@ class Placement:
             if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any():
                 fm = self._free_map()
             waiting = waiting[~(self.placed[waiting] | (self.attempts[waiting] >= n_max))]
-            self._poll(self._placed_volume() / self.vtarget,
-                       f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
+            self._poll_placed(f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
         left = np.asarray(ids, np.int64)
         return left[~self.placed[left]]
 
