@@ -171,3 +171,114 @@ def test_not_toml(tmp_path):
         load_mix(str(p))
     with pytest.raises(MixError, match="not found"):
         load_mix(str(tmp_path / "missing.toml"))
+
+
+# ------------------------------------------------------------------ MixError.key (issue 9 item 2)
+def _raise_calls(path, cls):
+    import ast
+    tree = ast.parse(open(os.path.join(ROOT, path)).read())
+    return [n for n in ast.walk(tree) if isinstance(n, ast.Raise) and isinstance(n.exc, ast.Call)
+            and getattr(n.exc.func, "id", None) == cls]
+
+
+@pytest.mark.parametrize("path, cls", [("freecad/mesopack/core/mix.py", "MixError"),
+                                       ("freecad/mesopack/core/grading.py", "GradingError")])
+def test_every_raise_gives_a_key(path, cls):
+    calls = _raise_calls(path, cls)
+    assert len(calls) > 10
+    missing = [n.lineno for n in calls if not any(k.arg == "key" for k in n.exc.keywords)]
+    assert missing == [], f"{path}: raise {cls} without key= at lines {missing}"
+
+
+def _shapes(*protos, classes=None):
+    t = {"prototypes": list(protos)}
+    if classes is not None:
+        t["classes"] = classes
+    return [t]
+
+
+def _sieve_grading(**g):
+    d = {"type": "sieve", "sieves": [[4.0, 20.0], [8.0, 45.0], [16.0, 100.0]], "size_range": [4.0, 16.0],
+         "classes": [12.0, 8.0, 4.0]}
+    d.update(g)
+    return d
+
+
+@pytest.mark.parametrize("over, key", [
+    ({"packing__volume_fraction": 0.9}, "packing.volume_fraction"),
+    ({"packing__volume_fraction": "0.3"}, "packing.volume_fraction"),
+    ({"packing__volume_fraction": 1e-9}, "packing.volume_fraction"),   # no inclusion (check_population)
+    ({"packing__min_gap": -1.0}, "packing.min_gap"),
+    ({"packing__min_gap": 55.0}, "packing.min_gap"),                  # does not fit in the box (check_box)
+    ({"packing__wall_gap": float("nan")}, "packing.wall_gap"),
+    ({"packing__n_max": 10 ** 30}, "packing.n_max"),
+    ({"packing__seed": 1.5}, "packing.seed"),
+    ({"packing__densify": 1}, "packing.densify"),
+    ({"packing__bogus": 1}, "packing.bogus"),
+    ({"specimen__size": [60.0, -1.0, 60.0]}, "specimen.size"),
+    ({"specimen__size": 10.0}, "specimen.size"),                        # smaller than the largest inclusion
+    ({"specimen__size": 1e5}, "specimen.size"),                         # too many inclusions
+    ({"specimen__boundary": "open"}, "specimen.boundary"),
+    ({"specimen__origin": [0, 0]}, "specimen.origin"),
+    ({"grading__type": "weibull"}, "grading.type"),
+    ({"grading__dmax": 0}, "grading.dmax"),
+    ({"grading__interpolation": "cubic"}, "grading.interpolation"),
+    ({"grading__size_range": [16.0, 4.0]}, "grading.size_range"),
+    ({"grading__size_range": [4.0, 32.0]}, "grading.size_range"),
+    ({"grading__classes": [12.0, 10.0]}, "grading.classes"),           # the smallest is not dmin
+    ({"grading__classes": [12.0, 8.0, 4.0, 20.0]}, "grading.classes"),
+    ({"grading__class_step": 1e-9}, "grading.classes"),                # both given
+    ({"grading__classes": None, "grading__class_step": 1e-9}, "grading.class_step"),
+    ({"grading__sieves": [[4.0, 20.0]]}, "grading.sieves"),            # only for type = 'sieve'
+    ({"shapes__": None}, "shapes"),
+])
+def test_mix_error_key_names_the_key(over, key):
+    d = base_mix()
+    for k, v in over.items():
+        sect, name = k.split("__")
+        if sect == "shapes":
+            d.pop("shapes")
+        elif v is None:
+            d[sect].pop(name)
+        else:
+            d[sect][name] = v
+    with pytest.raises(MixError) as err:
+        mix_from_dict(d)
+    assert err.value.key == key, str(err.value)
+
+
+@pytest.mark.parametrize("grading, shapes, key", [
+    (_sieve_grading(sieves=[[4.0, 20.0], [8.0, 10.0], [16.0, 100.0]]), None, "grading.sieves"),
+    (_sieve_grading(sieves=[[4.0, "x"], [16.0, 100.0]]), None, "grading.sieves"),
+    (_sieve_grading(tail={"type": "fuller", "dmax": -1}), None, "grading.tail.dmax"),
+    (_sieve_grading(tail={"type": "bolomey", "dmax": 16.0, "a": 120}), None, "grading.tail.a"),
+    (_sieve_grading(tail={"type": "x"}), None, "grading.tail.type"),
+    (None, _shapes({"ratios": [1.0, 1.0], "share": 1.0}), "shapes[0].prototypes[0].ratios"),
+    (None, _shapes({"ratios": [1, 1, 1], "share": 0.5}, {"ratios": [2, 1, 1], "share": 0.2}), "shapes[0]"),
+    (None, _shapes({"ratios": [1, 1, 1], "share": 1.0}, classes=[12.0, 5.0]), "shapes[0].classes"),
+    (None, _shapes({"ratios": [1, 1, 1], "share": 1.0}, classes=[12.0, 8.0]), "shapes"),  # 4 mm has none
+    (None, [{"prototypes": [{"ratios": [1, 1, 1]}], "colour": 1}], "shapes[0].colour"),
+])
+def test_mix_error_key_grading_and_shapes(grading, shapes, key):
+    d = base_mix()
+    if grading is not None:
+        d["grading"] = grading
+    if shapes is not None:
+        d["shapes"] = shapes
+    with pytest.raises(MixError) as err:
+        mix_from_dict(d)
+    assert err.value.key == key, str(err.value)
+
+
+def test_mix_error_key_survives_pickle_and_files(tmp_path):
+    import pickle
+    e = pickle.loads(pickle.dumps(MixError("'packing.seed' must be a number", key="packing.seed")))
+    assert isinstance(e, MixError) and e.key == "packing.seed" and str(e) == "'packing.seed' must be a number"
+    assert MixError("x").key is None
+    g = pickle.loads(pickle.dumps(GradingError("bad", key="grading.sieves")))
+    assert g.key == "grading.sieves"
+    p = tmp_path / "bad.toml"
+    p.write_text("[specimen\n")
+    with pytest.raises(MixError) as err:
+        load_mix(str(p))
+    assert err.value.key == ""  # the file as a whole

@@ -21,7 +21,15 @@ __all__ = ["GradingError", "Grading", "Fuller", "Bolomey", "SieveTable"]
 
 
 class GradingError(ValueError):
-    """A grading curve that cannot be used (one line, naming the problem)."""
+    """A grading curve that cannot be used (one line, naming the problem); ``err.key`` is the mix key it is about
+    (``"grading.sieves"``, ``"grading.dmax"``, ...), as for :class:`~freecad.mesopack.core.mix.MixError`."""
+
+    def __init__(self, message, key=None):
+        super().__init__(message)
+        self.key = key
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.key))
 
 
 class Grading:
@@ -53,7 +61,7 @@ class Grading:
 def _check_positive(name, value):
     if not (isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
             and value > 0):
-        raise GradingError(f"{name} must be a positive number of mm, got {value!r}")
+        raise GradingError(f"{name} must be a positive number of mm, got {value!r}", key=name)
     return float(value)
 
 
@@ -81,7 +89,7 @@ class Bolomey(Grading):
     def __init__(self, dmax, a):
         self.dmax = _check_positive("grading.dmax", dmax)
         if not (isinstance(a, (int, float)) and not isinstance(a, bool) and 0.0 <= a < 100.0):
-            raise GradingError(f"grading.a (Bolomey's A) must be in [0, 100), got {a!r}")
+            raise GradingError(f"grading.a (Bolomey's A) must be in [0, 100), got {a!r}", key="grading.a")
         self.a = float(a)
 
     def passing(self, d):
@@ -102,42 +110,47 @@ class SieveTable(Grading):
 
     def __init__(self, rows, interpolation="linear", tail=None):
         if interpolation not in ("linear", "log"):
-            raise GradingError(f"grading.interpolation must be 'linear' or 'log', got {interpolation!r}")
+            raise GradingError(f"grading.interpolation must be 'linear' or 'log', got {interpolation!r}",
+                               key="grading.interpolation")
         self.interpolation = interpolation
         if not isinstance(rows, (list, tuple)):
-            raise GradingError("grading.sieves must be a list of [sieve mm, passing %] pairs")
+            raise GradingError("grading.sieves must be a list of [sieve mm, passing %] pairs", key="grading.sieves")
         for k, row in enumerate(rows):
             if not isinstance(row, (list, tuple)) or any(
                     isinstance(x, bool) or not isinstance(x, (int, float)) for x in row):
                 raise GradingError(f"grading.sieves[{k}] must be a pair of numbers [sieve mm, passing %], "
-                                   f"got {row!r}")
+                                   f"got {row!r}", key="grading.sieves")
             if any(isinstance(x, int) and abs(x) > 2 ** 63 for x in row):
-                raise GradingError(f"grading.sieves[{k}] holds a number out of range")
+                raise GradingError(f"grading.sieves[{k}] holds a number out of range", key="grading.sieves")
         try:
             arr = np.array(rows, dtype=float)
         except (TypeError, ValueError):
-            raise GradingError("grading.sieves must be a list of [sieve mm, passing %] pairs") from None
+            raise GradingError("grading.sieves must be a list of [sieve mm, passing %] pairs",
+                               key="grading.sieves") from None
         if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 2:
-            raise GradingError("grading.sieves must hold at least two [sieve mm, passing %] pairs")
+            raise GradingError("grading.sieves must hold at least two [sieve mm, passing %] pairs",
+                               key="grading.sieves")
         if not np.all(np.isfinite(arr)):
-            raise GradingError("grading.sieves holds a value that is not a finite number")
+            raise GradingError("grading.sieves holds a value that is not a finite number", key="grading.sieves")
         if np.any(arr[:, 0] <= 0):
             bad = arr[arr[:, 0] <= 0][0, 0]
-            raise GradingError(f"grading.sieves: sieve sizes must be positive, got {bad:g} mm")
+            raise GradingError(f"grading.sieves: sieve sizes must be positive, got {bad:g} mm", key="grading.sieves")
         if np.any((arr[:, 1] < 0) | (arr[:, 1] > 100)):
             bad = arr[(arr[:, 1] < 0) | (arr[:, 1] > 100)][0]
-            raise GradingError(f"grading.sieves: passing at {bad[0]:g} mm is {bad[1]:g} %, outside 0-100 %")
+            raise GradingError(f"grading.sieves: passing at {bad[0]:g} mm is {bad[1]:g} %, outside 0-100 %",
+                               key="grading.sieves")
         order = np.argsort(arr[:, 0], kind="stable")
         arr = arr[order]
         if np.any(np.diff(arr[:, 0]) == 0):
             dup = arr[1:][np.diff(arr[:, 0]) == 0][0, 0]
-            raise GradingError(f"grading.sieves: sieve {dup:g} mm appears twice")
+            raise GradingError(f"grading.sieves: sieve {dup:g} mm appears twice", key="grading.sieves")
         dec = np.diff(arr[:, 1]) < 0
         if np.any(dec):
             k = int(np.argmax(dec))
             raise GradingError(
                 "grading.sieves is not monotonic: passing falls from "
-                f"{arr[k, 1]:g} % at {arr[k, 0]:g} mm to {arr[k + 1, 1]:g} % at {arr[k + 1, 0]:g} mm")
+                f"{arr[k, 1]:g} % at {arr[k, 0]:g} mm to {arr[k + 1, 1]:g} % at {arr[k + 1, 0]:g} mm",
+                key="grading.sieves")
         self.sieves = arr[:, 0].copy()
         self.values = arr[:, 1].copy()
         self.tail = tail

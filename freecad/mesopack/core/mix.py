@@ -39,7 +39,19 @@ MAX_N_MAX = 10_000
 
 
 class MixError(ValueError):
-    """A mix that cannot be packed; ``str(err)`` is one line naming the problem."""
+    """A mix that cannot be packed; ``str(err)`` is one line naming the problem.
+
+    ``err.key`` is the mix key it is about, as a path: ``"packing.volume_fraction"``, ``"grading.sieves"``,
+    ``"grading.tail.dmax"``, ``"shapes[0].prototypes[1].ratios"``, ``"shapes"`` (a class without shapes); ``""``
+    for the mix (or mix file) as a whole; None when whoever raised it did not say (the GUI maps it to the panel
+    field instead of reading the English message)."""
+
+    def __init__(self, message, key=None):
+        super().__init__(message)
+        self.key = key
+
+    def __reduce__(self):  # keep the key through pickle (Dask, multiprocessing)
+        return (type(self), (str(self), self.key))
 
 
 class ShapeWarning(UserWarning):
@@ -91,17 +103,17 @@ def _unknown(where, d, allowed):
     for k in d:
         if k not in allowed:
             path = f"{where}.{k}" if where else k
-            raise MixError(f"unknown key '{path}' (allowed here: {', '.join(sorted(allowed))})")
+            raise MixError(f"unknown key '{path}' (allowed here: {', '.join(sorted(allowed))})", key=path)
 
 
 def _table(d, key, required=True):
     if key not in d:
         if required:
-            raise MixError(f"missing table [{key}]")
+            raise MixError(f"missing table [{key}]", key=key)
         return {}
     v = d[key]
     if not isinstance(v, dict):
-        raise MixError(f"'{key}' must be a table")
+        raise MixError(f"'{key}' must be a table", key=key)
     return v
 
 
@@ -109,31 +121,31 @@ def _num(d, where, key, default=None, positive=False, nonneg=False, integer=Fals
     path = f"{where}.{key}"
     if key not in d or d[key] is None:
         if default is None:
-            raise MixError(f"missing key '{path}'")
+            raise MixError(f"missing key '{path}'", key=path)
         return default
     v = d[key]
     if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise MixError(f"'{path}' must be a number, got {v!r}")
+        raise MixError(f"'{path}' must be a number, got {v!r}", key=path)
     if isinstance(v, int) and abs(v) > 2 ** 63:
-        raise MixError(f"'{path}' is out of range, got a number with {len(str(abs(v)))} digits")
+        raise MixError(f"'{path}' is out of range, got a number with {len(str(abs(v)))} digits", key=path)
     if integer and (not float(v).is_integer()):
-        raise MixError(f"'{path}' must be a whole number, got {v!r}")
+        raise MixError(f"'{path}' must be a whole number, got {v!r}", key=path)
     try:
         v = int(v) if integer else float(v)
     except OverflowError:
-        raise MixError(f"'{path}' is out of range, got a number with {len(str(int(v)))} digits") from None
+        raise MixError(f"'{path}' is out of range, got a number with {len(str(int(v)))} digits", key=path) from None
     if integer and abs(v) > 2 ** 53:
-        raise MixError(f"'{path}' is out of range ({v:.3g})")
+        raise MixError(f"'{path}' is out of range ({v:.3g})", key=path)
     if not math.isfinite(v):
-        raise MixError(f"'{path}' must be finite, got {v!r}")
+        raise MixError(f"'{path}' must be finite, got {v!r}", key=path)
     if positive and v <= 0:
-        raise MixError(f"'{path}' must be positive, got {v!r}")
+        raise MixError(f"'{path}' must be positive, got {v!r}", key=path)
     if nonneg and v < 0:
-        raise MixError(f"'{path}' must not be negative, got {v!r}")
+        raise MixError(f"'{path}' must not be negative, got {v!r}", key=path)
     if lo is not None and v < lo:
-        raise MixError(f"'{path}' must be at least {lo}, got {v!r}")
+        raise MixError(f"'{path}' must be at least {lo}, got {v!r}", key=path)
     if hi is not None and v > hi:
-        raise MixError(f"'{path}' must be at most {hi}, got {v!r}")
+        raise MixError(f"'{path}' must be at most {hi}, got {v!r}", key=path)
     return v
 
 
@@ -141,21 +153,21 @@ def _vec(d, where, key, n, default=None, positive=False):
     path = f"{where}.{key}"
     if key not in d:
         if default is None:
-            raise MixError(f"missing key '{path}'")
+            raise MixError(f"missing key '{path}'", key=path)
         return np.array(default, dtype=float)
     v = d[key]
     if isinstance(v, (int, float)) and not isinstance(v, bool) and n == 3 and positive:
         v = [v, v, v]
     if not isinstance(v, (list, tuple)) or len(v) != n or any(
             isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
-        raise MixError(f"'{path}' must be a list of {n} numbers, got {v!r}")
+        raise MixError(f"'{path}' must be a list of {n} numbers, got {v!r}", key=path)
     if any(isinstance(x, int) and abs(x) > 2 ** 63 for x in v):
-        raise MixError(f"'{path}' is out of range (a number with more than 19 digits)")
+        raise MixError(f"'{path}' is out of range (a number with more than 19 digits)", key=path)
     arr = np.array(v, dtype=float)
     if not np.all(np.isfinite(arr)):
-        raise MixError(f"'{path}' must hold finite numbers, got {v!r}")
+        raise MixError(f"'{path}' must hold finite numbers, got {v!r}", key=path)
     if positive and np.any(arr <= 0):
-        raise MixError(f"'{path}' must hold positive sizes in mm, got {v!r}")
+        raise MixError(f"'{path}' must hold positive sizes in mm, got {v!r}", key=path)
     return arr
 
 
@@ -166,37 +178,49 @@ def _model(g, where):
     if t == "bolomey":
         return Bolomey(_num(g, where, "dmax", positive=True), _num(g, where, "a", lo=0.0, hi=99.999))
     raise MixError(f"'{where}.type' must be 'fuller' or 'bolomey'" + ("" if where != "grading" else " or 'sieve'")
-                   + f", got {t!r}")
+                   + f", got {t!r}", key=f"{where}.type")
 
 
 # --------------------------------------------------------------------------------------------------------------
 
 
 class Mix:
-    """A validated mix. Build it with :func:`mix_from_dict` or :func:`load_mix`."""
+    """A validated mix. Build it with :func:`mix_from_dict` or :func:`load_mix`.
+
+    The dict is read in four steps, each checking its own table: :meth:`_parse_specimen`,
+    :meth:`_parse_packing`, :meth:`_parse_grading` (curve, simulated size range, classes) and
+    :meth:`_parse_shapes`."""
 
     def __init__(self, d):
         if not isinstance(d, dict):
-            raise MixError("a mix must be a table of tables ([specimen], [packing], [grading], [[shapes]])")
+            raise MixError("a mix must be a table of tables ([specimen], [packing], [grading], [[shapes]])", key="")
         _unknown("", d, set(_SCHEMA))
         self.name = str(d.get("name", ""))
         self.description = str(d.get("description", ""))
+        self._parse_specimen(_table(d, "specimen"))
+        self._parse_packing(_table(d, "packing"))
+        self._parse_grading(_table(d, "grading"))
+        self._parse_shapes(d.get("shapes"))
 
-        sp = _table(d, "specimen")
+    def _parse_specimen(self, sp):
+        """[specimen]: size, origin, boundary."""
         _unknown("specimen", sp, _SCHEMA["specimen"])
         self.size = _vec(sp, "specimen", "size", 3, positive=True)
         self.origin = _vec(sp, "specimen", "origin", 3, default=[0.0, 0.0, 0.0])
         self.boundary = sp.get("boundary", "inside")
         if self.boundary not in ("inside", "periodic"):
-            raise MixError(f"'specimen.boundary' must be 'inside' or 'periodic', got {self.boundary!r}")
+            raise MixError(f"'specimen.boundary' must be 'inside' or 'periodic', got {self.boundary!r}",
+                           key="specimen.boundary")
 
-        pk = _table(d, "packing")
+    def _parse_packing(self, pk):
+        """[packing]: volume fraction, gaps, trials, seed, time limit, switches."""
         _unknown("packing", pk, _SCHEMA["packing"])
         self.volume_fraction = _num(pk, "packing", "volume_fraction", positive=True)
         if self.volume_fraction > MAX_FRACTION:
             raise MixError(
                 f"'packing.volume_fraction' = {self.volume_fraction:g} is above what any packing of ellipsoids "
-                f"can hold (at most {MAX_FRACTION}, the densest known ellipsoid packings)")
+                f"can hold (at most {MAX_FRACTION}, the densest known ellipsoid packings)",
+                key="packing.volume_fraction")
         self.min_gap = _num(pk, "packing", "min_gap", default=0.0, nonneg=True)
         self.wall_gap = _num(pk, "packing", "wall_gap", default=0.0, nonneg=True)
         self.n_max = _num(pk, "packing", "n_max", default=100, integer=True, lo=1, hi=MAX_N_MAX)
@@ -205,41 +229,51 @@ class Mix:
         for key in ("dislocation", "densify"):
             v = pk.get(key, True)
             if not isinstance(v, bool):
-                raise MixError(f"'packing.{key}' must be true or false, got {v!r}")
+                raise MixError(f"'packing.{key}' must be true or false, got {v!r}", key=f"packing.{key}")
             setattr(self, key, v)
 
-        g = _table(d, "grading")
+    def _parse_grading(self, g):
+        """[grading]: the curve, then the simulated size range, then the class diameters."""
         _unknown("grading", g, _SCHEMA["grading"])
         self._grading_dict = copy.deepcopy(g)
+        self.grading, self.interpolation = self._parse_curve(g)
+        self.dmin, self.dmax = self._parse_size_range(g)
+        self.classes = self._parse_classes(g)
+
+    @staticmethod
+    def _parse_curve(g):
+        """(Grading, interpolation) of the [grading] table."""
         gtype = g.get("type")
         interp = g.get("interpolation", "linear")
         try:
             if gtype == "sieve":
                 if "sieves" not in g:
-                    raise MixError("missing key 'grading.sieves' (a list of [sieve mm, passing %])")
+                    raise MixError("missing key 'grading.sieves' (a list of [sieve mm, passing %])",
+                                   key="grading.sieves")
                 tail = None
                 if "tail" in g:
                     t = g["tail"]
                     if not isinstance(t, dict):
-                        raise MixError("'grading.tail' must be a table (type, dmax, a)")
+                        raise MixError("'grading.tail' must be a table (type, dmax, a)", key="grading.tail")
                     _unknown("grading.tail", t, _TAIL_KEYS)
                     tail = _model(t, "grading.tail")
-                self.grading = SieveTable(g["sieves"], interp, tail)
-            elif gtype in ("fuller", "bolomey"):
+                return SieveTable(g["sieves"], interp, tail), interp
+            if gtype in ("fuller", "bolomey"):
                 for k in ("sieves", "tail"):
                     if k in g:
-                        raise MixError(f"'grading.{k}' is only for type = 'sieve'")
+                        raise MixError(f"'grading.{k}' is only for type = 'sieve'", key=f"grading.{k}")
                 if interp not in ("linear", "log"):
-                    raise MixError(f"'grading.interpolation' must be 'linear' or 'log', got {interp!r}")
-                self.grading = _model(g, "grading")
-                self.grading.interpolation = interp
-            else:
-                raise MixError(f"'grading.type' must be 'fuller', 'bolomey' or 'sieve', got {gtype!r}")
+                    raise MixError(f"'grading.interpolation' must be 'linear' or 'log', got {interp!r}",
+                                   key="grading.interpolation")
+                curve = _model(g, "grading")
+                curve.interpolation = interp
+                return curve, interp
+            raise MixError(f"'grading.type' must be 'fuller', 'bolomey' or 'sieve', got {gtype!r}", key="grading.type")
         except GradingError as e:
-            raise MixError(str(e)) from None
-        self.interpolation = interp
+            raise MixError(str(e), key=getattr(e, "key", None) or "grading") from None
 
-        # simulated size range
+    def _parse_size_range(self, g):
+        """(dmin, dmax) of the simulated range: 'grading.size_range', else the smallest class to the curve's top."""
         low, high = self.grading.domain()
         if "size_range" in g:
             rng = _vec(g, "grading", "size_range", 2)
@@ -251,67 +285,74 @@ class Mix:
                 try:
                     lo_c = float(min(g["classes"]))
                 except (TypeError, ValueError):
-                    raise MixError("'grading.classes' must be a list of diameters in mm") from None
+                    raise MixError("'grading.classes' must be a list of diameters in mm",
+                                   key="grading.classes") from None
             else:
-                raise MixError("missing key 'grading.size_range' ([dmin, dmax] in mm)")
+                raise MixError("missing key 'grading.size_range' ([dmin, dmax] in mm)", key="grading.size_range")
             rng = np.array([lo_c, top])
-        self.dmin, self.dmax = float(rng[0]), float(rng[1])
-        if not (self.dmin > 0):
-            raise MixError(f"'grading.size_range': dmin must be positive, got {self.dmin:g} mm")
-        if self.dmin >= self.dmax:
-            raise MixError(f"'grading.size_range': dmin ({self.dmin:g} mm) must be below dmax ({self.dmax:g} mm)")
-        if self.dmin < low - 1e-12 or self.dmax > high + 1e-12:
+        dmin, dmax = float(rng[0]), float(rng[1])
+        key = "grading.size_range"
+        if not (dmin > 0):
+            raise MixError(f"'grading.size_range': dmin must be positive, got {dmin:g} mm", key=key)
+        if dmin >= dmax:
+            raise MixError(f"'grading.size_range': dmin ({dmin:g} mm) must be below dmax ({dmax:g} mm)", key=key)
+        if dmin < low - 1e-12 or dmax > high + 1e-12:
             hi_txt = "inf" if math.isinf(high) else f"{high:g}"
-            raise MixError(f"'grading.size_range' [{self.dmin:g}, {self.dmax:g}] mm lies outside the curve "
-                           f"(defined on [{low:g}, {hi_txt}] mm)")
-        p_lo, p_hi = float(self.grading.passing(self.dmin)), float(self.grading.passing(self.dmax))
+            raise MixError(f"'grading.size_range' [{dmin:g}, {dmax:g}] mm lies outside the curve "
+                           f"(defined on [{low:g}, {hi_txt}] mm)", key=key)
+        p_lo, p_hi = float(self.grading.passing(dmin)), float(self.grading.passing(dmax))
         if not (p_hi - p_lo > 1e-9):
-            raise MixError(f"the curve holds no volume in the size range [{self.dmin:g}, {self.dmax:g}] mm "
-                           f"(passing {p_lo:g} % to {p_hi:g} %)")
+            raise MixError(f"the curve holds no volume in the size range [{dmin:g}, {dmax:g}] mm "
+                           f"(passing {p_lo:g} % to {p_hi:g} %)", key=key)
+        return dmin, dmax
 
-        # class diameters
+    def _parse_classes(self, g):
+        """The class diameters D_i (descending), from 'grading.classes' or 'grading.class_step'."""
+        key = "grading.classes"
         if "classes" in g and "class_step" in g:
-            raise MixError("give either 'grading.classes' or 'grading.class_step', not both")
+            raise MixError("give either 'grading.classes' or 'grading.class_step', not both", key=key)
         if "classes" in g:
             cl = g["classes"]
             if not isinstance(cl, list) or not cl or any(
                     isinstance(x, bool) or not isinstance(x, (int, float)) for x in cl):
-                raise MixError("'grading.classes' must be a non-empty list of diameters in mm")
+                raise MixError("'grading.classes' must be a non-empty list of diameters in mm", key=key)
             cls = np.array(cl, dtype=float)
             if np.any(~np.isfinite(cls)) or np.any(cls <= 0):
-                raise MixError(f"'grading.classes' must hold positive diameters in mm, got {cl!r}")
+                raise MixError(f"'grading.classes' must hold positive diameters in mm, got {cl!r}", key=key)
             if len(np.unique(cls)) != len(cls):
-                raise MixError("'grading.classes' holds a diameter twice")
+                raise MixError("'grading.classes' holds a diameter twice", key=key)
             if len(cls) > MAX_CLASSES:
-                raise MixError(f"'grading.classes' holds {len(cls)} classes (at most {MAX_CLASSES})")
+                raise MixError(f"'grading.classes' holds {len(cls)} classes (at most {MAX_CLASSES})", key=key)
         elif "class_step" in g:
             step = _num(g, "grading", "class_step", positive=True)
             nf = (self.dmax - self.dmin) / step
             if not nf <= MAX_CLASSES:
                 raise MixError(f"'grading.class_step' = {step:g} mm gives {nf:.3g} classes in "
-                               f"[{self.dmin:g}, {self.dmax:g}] mm (at most {MAX_CLASSES})")
+                               f"[{self.dmin:g}, {self.dmax:g}] mm (at most {MAX_CLASSES})", key="grading.class_step")
             n = int(math.floor(nf + 1e-9))
             cls = self.dmin + step * np.arange(n + 1)
             cls = cls[cls < self.dmax - 1e-9]
         else:
-            raise MixError("missing key 'grading.classes' (nominal diameters D_i in mm) or 'grading.class_step'")
+            raise MixError("missing key 'grading.classes' (nominal diameters D_i in mm) or 'grading.class_step'",
+                           key=key)
         cls = np.sort(cls)[::-1]
         for c in cls:
             if c < self.dmin - 1e-9 or c >= self.dmax - 1e-9:
-                raise MixError(f"class {c:g} mm lies outside the size range [{self.dmin:g}, {self.dmax:g}) mm")
+                raise MixError(f"class {c:g} mm lies outside the size range [{self.dmin:g}, {self.dmax:g}) mm",
+                               key=key)
         if abs(cls[-1] - self.dmin) > 1e-9:
             raise MixError(f"the smallest class ({cls[-1]:g} mm) must equal dmin ({self.dmin:g} mm): "
-                           "class D_i holds the volume between D_i and the next larger sieve")
-        self.classes = [float(c) for c in cls]
+                           "class D_i holds the volume between D_i and the next larger sieve", key=key)
+        return [float(c) for c in cls]
 
-        # shapes
-        shapes = d.get("shapes")
+    def _parse_shapes(self, shapes):
+        """[[shapes]]: prototypes per class (one table may omit 'classes': the default)."""
         if shapes is None:
-            raise MixError("missing [[shapes]]: give at least one set of prototypes (ratios and shares)")
+            raise MixError("missing [[shapes]]: give at least one set of prototypes (ratios and shares)", key="shapes")
         if isinstance(shapes, dict):
             shapes = [shapes]
         if not isinstance(shapes, list) or not all(isinstance(s, dict) for s in shapes):
-            raise MixError("'shapes' must be an array of tables ([[shapes]])")
+            raise MixError("'shapes' must be an array of tables ([[shapes]])", key="shapes")
         self.shapes = {}
         default = None
         for k, s in enumerate(shapes):
@@ -321,46 +362,51 @@ class Mix:
             if "classes" in s:
                 cl = s["classes"]
                 if not isinstance(cl, list) or not cl:
-                    raise MixError(f"'{where}.classes' must be a non-empty list of class diameters")
+                    raise MixError(f"'{where}.classes' must be a non-empty list of class diameters",
+                                   key=f"{where}.classes")
                 for c in cl:
                     match = [x for x in self.classes if isinstance(c, (int, float)) and abs(x - c) < 1e-9]
                     if not match:
                         raise MixError(f"'{where}.classes': {c!r} mm is not one of the classes "
-                                       f"{', '.join(f'{x:g}' for x in self.classes)}")
+                                       f"{', '.join(f'{x:g}' for x in self.classes)}", key=f"{where}.classes")
                     if match[0] in self.shapes:
-                        raise MixError(f"'{where}.classes': class {c:g} mm has shapes twice")
+                        raise MixError(f"'{where}.classes': class {c:g} mm has shapes twice", key=f"{where}.classes")
                     self.shapes[match[0]] = protos
             else:
                 if default is not None:
-                    raise MixError(f"'{where}': only one [[shapes]] table may omit 'classes' (the default)")
+                    raise MixError(f"'{where}': only one [[shapes]] table may omit 'classes' (the default)",
+                                   key=where)
                 default = protos
         for c in self.classes:
             if c not in self.shapes:
                 if default is None:
-                    raise MixError(f"class {c:g} mm has no shapes (add it to a [[shapes]] table or give a default)")
+                    raise MixError(f"class {c:g} mm has no shapes (add it to a [[shapes]] table or give a default)",
+                                   key="shapes")
                 self.shapes[c] = default
 
     @staticmethod
     def _prototypes(s, where):
         pl = s.get("prototypes")
         if not isinstance(pl, list) or not pl:
-            raise MixError(f"'{where}.prototypes' must be a non-empty list of {{ratios = [L, I, E], share = ...}}")
+            raise MixError(f"'{where}.prototypes' must be a non-empty list of {{ratios = [L, I, E], share = ...}}",
+                           key=f"{where}.prototypes")
         protos = []
         for j, p in enumerate(pl):
             pw = f"{where}.prototypes[{j}]"
             if not isinstance(p, dict):
-                raise MixError(f"'{pw}' must be a table {{ratios = [L, I, E], share = ...}}")
+                raise MixError(f"'{pw}' must be a table {{ratios = [L, I, E], share = ...}}", key=pw)
             _unknown(pw, p, _PROTO_KEYS)
             r = p.get("ratios")
             if not isinstance(r, list) or len(r) != 3 or any(
                     isinstance(x, bool) or not isinstance(x, (int, float)) for x in r):
-                raise MixError(f"'{pw}.ratios' must be three numbers L:I:E, got {r!r}")
+                raise MixError(f"'{pw}.ratios' must be three numbers L:I:E, got {r!r}", key=f"{pw}.ratios")
             if any(not math.isfinite(x) or x < 1.0 for x in r):
                 raise MixError(f"'{pw}.ratios' must each be >= 1 (axis lengths relative to the smallest, E = 1), "
-                               f"got {r!r}")
+                               f"got {r!r}", key=f"{pw}.ratios")
             if max(r) > 1e12 or max(r) / min(r) > 1e6:
                 raise MixError(f"'{pw}.ratios' = {r!r}: L/E = {max(r) / min(r):.3g} with values up to "
-                               f"{max(r):.3g} is no aggregate shape (L/E at most 1e6, values at most 1e12)")
+                               f"{max(r):.3g} is no aggregate shape (L/E at most 1e6, values at most 1e12)",
+                               key=f"{pw}.ratios")
             share = _num(p, pw, "share", default=None if len(pl) > 1 else 1.0, nonneg=True)
             proto = Prototype(r, share)
             proto.where = pw
@@ -370,7 +416,7 @@ class Mix:
             protos.append(proto)
         total = sum(p.share for p in protos)
         if abs(total - 1.0) > _TOL_SHARE:
-            raise MixError(f"'{where}': prototype shares (gamma) sum to {total:.6g}, not 1")
+            raise MixError(f"'{where}': prototype shares (gamma) sum to {total:.6g}, not 1", key=where)
         return protos
 
     # ------------------------------------------------------------------ derived quantities
@@ -431,11 +477,11 @@ class Mix:
             what = ("the largest inclusion plus the wall gaps" if self.boundary == "inside"
                     else "twice the largest inclusion plus the gap (periodic images)")
             raise MixError(f"specimen size {float(np.min(self.size)):g} mm is smaller than {what} "
-                           f"({need:g} mm)")
+                           f"({need:g} mm)", key="specimen.size")
         if self.min_gap > 0 and float(np.min(self.size)) < dmax_incl + self.min_gap:
             raise MixError(f"'packing.min_gap' = {self.min_gap:g} mm does not fit in the specimen: its smallest "
                            f"edge ({float(np.min(self.size)):g} mm) is below the largest inclusion plus the gap "
-                           f"({dmax_incl + self.min_gap:g} mm)")
+                           f"({dmax_incl + self.min_gap:g} mm)", key="packing.min_gap")
         self.check_population()
 
     def estimated_counts(self, fraction=None):
@@ -454,7 +500,8 @@ class Mix:
         """Raise MixError (naming the key) when the population cannot be allocated or holds no inclusion."""
         size_txt = " x ".join(f"{x:g}" for x in self.size)
         if not math.isfinite(self.box_volume):
-            raise MixError(f"'specimen.size' = {size_txt} mm: the box volume is not a finite number")
+            raise MixError(f"'specimen.size' = {size_txt} mm: the box volume is not a finite number",
+                           key="specimen.size")
         phi = self.volume_fraction if fraction is None else float(fraction)
         est = self.estimated_counts(fraction)
         total = sum(n for n, _c, _p in est)
@@ -464,10 +511,12 @@ class Mix:
             why = (f"most of them in class {c:g} mm, '{key}.ratios' L/E = {p.le:.3g}" if p.le > NON_CUBIC_LE
                    else f"most of them in class {c:g} mm")
             raise MixError(f"'specimen.size' = {size_txt} mm at 'packing.volume_fraction' = {phi:g} needs about "
-                           f"{total:.3g} inclusions ({why}); at most {MAX_INCLUSIONS:,} can be packed")
+                           f"{total:.3g} inclusions ({why}); at most {MAX_INCLUSIONS:,} can be packed",
+                           key="specimen.size")
         if sum(p["count"] for c in self.class_targets(fraction) for p in c["prototypes"]) == 0:
             raise MixError(f"'packing.volume_fraction' = {phi:g} gives no inclusion in a {size_txt} mm specimen "
-                           f"(the smallest holds {min(p.volume(c) for _n, c, p in est):.3g} mm3)")
+                           f"(the smallest holds {min(p.volume(c) for _n, c, p in est):.3g} mm3)",
+                           key="packing.volume_fraction")
 
     def target_grading_points(self):
         return self.grading.sample_points(self.dmin, self.dmax, self.classes)
@@ -510,7 +559,7 @@ class Mix:
             elif k in _SCHEMA["specimen"]:
                 d["specimen"][k] = v
             else:
-                raise MixError(f"unknown key '{k}'")
+                raise MixError(f"unknown key '{k}'", key=k)
         return mix_from_dict(d)
 
 
@@ -532,13 +581,13 @@ def load_mix(path):
         with open(path, "rb") as f:
             d = tomllib.load(f)
     except FileNotFoundError:
-        raise MixError(f"mix file not found: {path}") from None
+        raise MixError(f"mix file not found: {path}", key="") from None
     except tomllib.TOMLDecodeError as e:
-        raise MixError(f"{path} is not a valid TOML file: {e}") from None
+        raise MixError(f"{path} is not a valid TOML file: {e}", key="") from None
     except (OSError, UnicodeDecodeError) as e:
-        raise MixError(f"cannot read mix file {path}: {e}") from None
+        raise MixError(f"cannot read mix file {path}: {e}", key="") from None
     except RecursionError:
-        raise MixError(f"{path} is not a valid TOML file: nested too deeply") from None
+        raise MixError(f"{path} is not a valid TOML file: nested too deeply", key="") from None
     except ValueError as e:  # e.g. an integer beyond Python's int-str limit
-        raise MixError(f"{path} is not a valid TOML file: {e}") from None
+        raise MixError(f"{path} is not a valid TOML file: {e}", key="") from None
     return mix_from_dict(d)
