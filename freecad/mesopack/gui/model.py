@@ -29,17 +29,18 @@ FIELD_KEYS = ("size_x", "size_y", "size_z", "boundary", "volume_fraction", "min_
               "dislocation", "densify", "seed", "grading_type", "dmax", "a", "interpolation", "tail_type",
               "tail_dmax", "tail_a", "dmin", "range_max", "classes")
 
-# a MixError message naming one of these (checked in this order) belongs to that field
-_MESSAGE_FIELDS = [
-    ("grading.tail.dmax", "tail_dmax"), ("grading.tail.a", "tail_a"), ("grading.tail", "tail_type"),
-    ("specimen.size", "size_x"), ("specimen size", "size_x"), ("specimen.boundary", "boundary"),
-    ("packing.volume_fraction", "volume_fraction"), ("packing.min_gap", "min_gap"),
-    ("packing.wall_gap", "wall_gap"), ("packing.n_max", "n_max"), ("packing.seed", "seed"),
-    ("grading.dmax", "dmax"), ("grading.a", "a"), ("grading.interpolation", "interpolation"),
-    ("grading.size_range", "dmin"), ("size range", "dmin"), ("grading.classes", "classes"),
-    ("smallest class", "classes"), ("lies outside the size range", "classes"), ("grading.sieves", "sieves"),
-    ("holds no volume", "dmin"), ("shapes", "shapes"), ("has no shapes", "shapes"),
-]
+#: the panel field of a MixError's ``key`` (``err.key``, a path into the mix): the longest entry that is the key or
+#: a prefix of it (followed by "." or "[") wins; a key not listed here marks no field
+_KEY_FIELDS = {
+    "specimen.size": "size_x", "specimen.boundary": "boundary",
+    "packing.volume_fraction": "volume_fraction", "packing.min_gap": "min_gap", "packing.wall_gap": "wall_gap",
+    "packing.n_max": "n_max", "packing.seed": "seed", "packing.dislocation": "dislocation",
+    "packing.densify": "densify",
+    "grading.type": "grading_type", "grading.dmax": "dmax", "grading.a": "a", "grading.interpolation": "interpolation",
+    "grading.tail": "tail_type", "grading.tail.dmax": "tail_dmax", "grading.tail.a": "tail_a",
+    "grading.size_range": "dmin", "grading.classes": "classes", "grading.class_step": "classes",
+    "grading.sieves": "sieves", "shapes": "shapes",
+}
 
 
 def _tr(text):
@@ -403,8 +404,7 @@ class PanelModel:
             try:
                 mix = mixmod.mix_from_dict(d)
             except mixmod.MixError as e:
-                msg = str(e)
-                return ValidationResult(None, msg, [], self.fields_of_message(msg))
+                return ValidationResult(None, str(e), [], self.fields_of_key(getattr(e, "key", None)))
             except (TypeError, ValueError) as e:  # defensive: a value the schema did not foresee
                 return ValidationResult(None, str(e).splitlines()[0] if str(e) else type(e).__name__, [], [])
         warns = [str(w.message) for w in caught if issubclass(w.category, mixmod.ShapeWarning)]
@@ -428,11 +428,16 @@ class PanelModel:
             return None
 
     @staticmethod
-    def fields_of_message(msg):
-        for needle, field in _MESSAGE_FIELDS:
-            if needle in msg:
-                return [field]
-        return []
+    def fields_of_key(key):
+        """The panel fields a MixError with ``err.key == key`` is about (``[]`` when none, or no key)."""
+        if not key:
+            return []
+        best = None
+        for k in _KEY_FIELDS:
+            under = key == k or key.startswith(k + ".") or key.startswith(k + "[")
+            if under and (best is None or len(k) > len(best)):
+                best = k
+        return [_KEY_FIELDS[best]] if best is not None else []
 
     def fill_classes(self, step):
         """Classes from dmin up to (not including) range_max in steps of ``step`` mm."""
