@@ -43,20 +43,31 @@ def generate(doc, mix, seed=None, name="Mesostructure", fraction=None, progress=
     m = load_mix(mix)
     if fraction is not None:
         m = m.replace(volume_fraction=float(fraction))
-    obj = make_mesostructure(doc, m, name=name, seed=seed)
-    return _run_new(doc, obj, progress=progress, cancel=cancel)
+    return _run_new(doc, lambda: make_mesostructure(doc, m, name=name, seed=seed), "MesoPack: generate",
+                    progress=progress, cancel=cancel)
 
 
-def _run_new(doc, obj, **kw):
-    """Run a just-made Mesostructure; on any failure remove it again, so the document is as it was."""
+def _run_new(doc, make, transaction, **kw):
+    """Make a Mesostructure (``make()``) and run it in one transaction (with undo on, one Undo removes the object
+    and its outputs together, and Redo brings them back packed); on any failure remove it again, so the document
+    is as it was."""
+    before = {o.Name for o in doc.Objects}
+    doc.openTransaction(transaction)
+    obj = None
     try:
-        obj.Proxy.run(obj, **kw)
+        obj = make()
+        obj.Proxy.run(obj, transaction=None, **kw)
     except BaseException:
-        try:
-            doc.removeObject(obj.Name)
+        from .objects.mesostructure import abort_transaction, remove_new_objects
+        abort_transaction(doc)
+        try:  # (without undo the abort removes nothing)
+            if obj is not None and doc.getObject(obj.Name) is not None:
+                doc.removeObject(obj.Name)
         except Exception:  # noqa: BLE001
             pass
+        remove_new_objects(doc, before)
         raise
+    doc.commitTransaction()
     return obj
 
 
@@ -75,8 +86,8 @@ def build(doc, path, name="Mesostructure", progress=None, cancel=None, check=Tru
     if check:
         _check_before_build(meso, os.fspath(path))
     mix = meso.extra.get("mix") or _mix_from_meso(meso)
-    obj = make_mesostructure(doc, mix, name=name)
-    return _run_new(doc, obj, progress=progress, cancel=cancel, meso=meso)
+    return _run_new(doc, lambda: make_mesostructure(doc, mix, name=name), "MesoPack: build",
+                    progress=progress, cancel=cancel, meso=meso)
 
 
 def _check_before_build(meso, path):

@@ -37,7 +37,7 @@ def test_make_mesostructure_mix_round_trip(doc, examples):
     assert got == want
     # properties carry units
     assert str(obj.Length.Unit) == str(FreeCAD.Units.Length) or obj.Length.Unit == FreeCAD.Units.Quantity("1 mm").Unit
-    assert obj.getTypeIdOfProperty("MinGap") == "App::PropertyLength"
+    assert obj.getTypeIdOfProperty("MinGap") == "App::PropertyDistance"  # (a Length clamps -1 to 0)
     assert obj.getTypeIdOfProperty("VolumeFraction") == "App::PropertyFloatConstraint"
     assert obj.getTypeIdOfProperty("Boundary") == "App::PropertyEnumeration"
     # set_mix validates
@@ -321,3 +321,191 @@ def test_gui_recompute_leaves_the_repack_to_the_handler(doc, examples, monkeypat
         assert meso.Packing != packing and meso.Status == "Up to date"
     finally:
         ms._GUI_HANDLER[:] = saved
+
+
+# ------------------------------------------------------------------ bad property values, undo, delete (issue 10)
+def _output_state(meso):
+    return sorted((o.Name, len(o.Shape.Solids)) for o in meso.Group)
+
+
+@pytest.mark.parametrize("prop, value, key", [
+    ("VolumeFraction", 2.0, "packing.volume_fraction"),
+    ("VolumeFraction", -0.5, "packing.volume_fraction"),
+    ("VolumeFraction", float("nan"), "packing.volume_fraction"),
+    ("MinGap", -1.0, "packing.min_gap"),
+    ("WallGap", -0.5, "packing.wall_gap"),
+    ("Length", -10.0, "specimen.size"),
+    ("VolumeFraction", float("inf"), "packing.volume_fraction"),
+    ("Grading", "[" * 100000 + "]" * 100000, "Grading"),  # found by tools/hostile.py: RecursionError
+    ("Shapes", "[" * 100000 + "]" * 100000, "Shapes"),
+])
+def test_bad_property_value_is_refused_not_clamped(doc, examples, prop, value, key):
+    """Issue 10: VolumeFraction = 2 re-packed at 0.77 (clamped by the constraint; unbounded time on a real box),
+    -0.5 became 0.001 and a negative gap 0 mm, each re-packed without a word. Now the value stays what was set,
+    the mix check names the key, and the recompute fails in one line, keeping the packing and the outputs."""
+    import math
+    import time
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    packing, mixjson, out0 = meso.Packing, meso.MixJSON, _output_state(meso)
+    setattr(meso, prop, value)
+    if not isinstance(value, str):
+        got = float(getattr(getattr(meso, prop), "Value", getattr(meso, prop)))
+        assert got == value or (math.isnan(value) and math.isnan(got)), f"{prop} = {value} was changed to {got}"
+    assert meso.Status.startswith("Invalid mix: ") and f"'{key}'" in meso.Status and "\n" not in meso.Status
+    assert meso.MixJSON == mixjson
+    t = time.perf_counter()
+    doc.recompute()
+    assert time.perf_counter() - t < 20.0
+    assert "Invalid" in meso.State and f"'{key}'" in meso.getStatusString()
+    assert meso.Packing == packing and _output_state(meso) == out0
+    with pytest.raises(MixError, match=key):
+        meso.Proxy.run(meso)
+    assert meso.Packing == packing and _output_state(meso) == out0
+    # set back: valid and current again, no re-pack
+    meso.Proxy.set_mix(meso, json.loads(mixjson))
+    doc.recompute()
+    assert meso.Status == "Up to date" and meso.Packing == packing and "Invalid" not in meso.State
+
+
+def test_gap_properties_of_old_documents_are_migrated(doc, examples):
+    """Documents made before hold the sizes and gaps as App::PropertyLength: restored, they become
+    PropertyDistance with the same value (and the mix is unchanged)."""
+    meso = api.generate(doc, small_mix(examples, min_gap=0.25, wall_gap=0.5), seed=3)
+    mix = meso.Proxy.get_mix(meso)
+    for name, v in (("MinGap", 0.25), ("WallGap", 0.5), ("Length", 40.0), ("Height", 40.0)):
+        group, text = meso.getGroupOfProperty(name), meso.getDocumentationOfProperty(name)
+        meso.removeProperty(name)
+        meso.addProperty("App::PropertyLength", name, group, text)
+        setattr(meso, name, v)
+    meso.Proxy.onDocumentRestored(meso)
+    assert meso.getTypeIdOfProperty("MinGap") == meso.getTypeIdOfProperty("WallGap") == "App::PropertyDistance"
+    assert meso.getTypeIdOfProperty("Length") == meso.getTypeIdOfProperty("Height") == "App::PropertyDistance"
+    assert meso.MinGap.Value == 0.25 and meso.WallGap.Value == 0.5 and meso.Length.Value == 40.0
+    assert meso.Proxy.get_mix(meso) == mix and not meso.Proxy.is_stale(meso)
+    meso.MinGap = -1.0
+    assert meso.MinGap.Value == -1.0 and "'packing.min_gap'" in meso.Status
+
+
+@pytest.mark.parametrize("text, why", [
+    ("{garbage", "not a JSON mesostructure"),
+    (json.dumps({"format": "x"}), "not a mesostructure file"),
+    ("[]", "must be a JSON object"),
+])
+def test_corrupt_packing_is_named_in_one_line(doc, examples, text, why):
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    out0 = _output_state(meso)
+    meso.Packing = text
+    meso.touch()
+    doc.recompute()
+    msg = meso.getStatusString()
+    assert "Invalid" in meso.State
+    assert "'Packing'" in msg and why in msg and "\n" not in msg and "Error" not in msg.split(":")[0]
+    assert meso.Status.startswith("Corrupt packing: ") and why in meso.Status
+    assert _output_state(meso) == out0 and meso.Packing == text
+    meso.Proxy.run(meso)  # packing again mends it
+    assert meso.Status == "Up to date" and meso.Proxy.mesostructure(meso) is not None
+
+
+def test_undo_after_generate_removes_it_all(doc, examples):
+    """api.generate is one transaction: one Undo removes the Mesostructure with its outputs (before: the
+    Mesostructure stayed, unpacked, and the next recompute re-packed it); Redo brings it back packed."""
+    doc.UndoMode = 1
+    n0 = len(doc.UndoNames)
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    name, packing, names = meso.Name, meso.Packing, sorted(o.Name for o in doc.Objects)
+    assert len(doc.UndoNames) == n0 + 1 and doc.UndoNames[0] == "MesoPack: generate"
+    doc.undo()
+    assert [o.Name for o in doc.Objects] == []
+    doc.recompute()
+    assert [o.Name for o in doc.Objects] == []
+    doc.redo()
+    assert sorted(o.Name for o in doc.Objects) == names
+    meso = doc.getObject(name)
+    assert meso.Packing == packing and not meso.Proxy.is_stale(meso)
+    doc.recompute()
+    assert meso.Packing == packing and "Invalid" not in meso.State
+
+
+def test_failed_generate_leaves_no_undo_step(doc, examples):
+    doc.UndoMode = 1
+    with pytest.raises(PackCancelled):
+        api.generate(doc, small_mix(examples), seed=3, cancel=lambda: True)
+    assert list(doc.Objects) == [] and len(doc.UndoNames) == 0
+
+
+def test_delete_removes_the_outputs(doc, examples):
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    other = api.generate(doc, small_mix(examples), seed=4, name="Other")
+    others = sorted(o.Name for o in [other] + list(other.Group))
+    assert len(meso.Group) >= 3
+    doc.removeObject(meso.Name)
+    assert sorted(o.Name for o in doc.Objects) == others  # the other Mesostructure is untouched
+
+
+def test_delete_keeps_outputs_other_objects_use(doc, examples):
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    fem = outputs(meso)["fem"]
+    user = doc.addObject("App::FeaturePython", "User")
+    user.addProperty("App::PropertyLink", "Source", "Base", "uses the FEM compound")
+    user.Source = fem
+    doc.removeObject(meso.Name)
+    assert sorted(o.Name for o in doc.Objects) == sorted([fem.Name, "User"]) and user.Source == fem
+
+
+def test_delete_with_undo_is_one_step(doc, examples):
+    doc.UndoMode = 1
+    meso = api.generate(doc, small_mix(examples), seed=3)
+    names = sorted(o.Name for o in doc.Objects)
+    doc.openTransaction("Delete")
+    doc.removeObject(meso.Name)
+    doc.commitTransaction()
+    assert list(doc.Objects) == []
+    doc.undo()
+    assert sorted(o.Name for o in doc.Objects) == names
+    meso = doc.getObject("Mesostructure")
+    assert len(meso.Group) == len(names) - 1
+
+
+def test_delete_through_the_view_provider_spares_selected_outputs(doc, examples, monkeypatch):
+    """The GUI's Delete: ViewProviderMesostructure.onDelete, then removeObject of each selected object. Outputs
+    selected with the Mesostructure are left to the command (removing them first would make it find them gone);
+    the others go with the Mesostructure. FreeCADGui is replaced by a stand-in giving the selection."""
+    import sys
+    import types
+    from freecad.mesopack.objects import mesostructure as ms
+    saved_vp, saved_handler = dict(ms.VIEW_PROVIDERS), list(ms._GUI_HANDLER)
+    try:
+        from freecad.mesopack.gui.view_providers import ViewProviderMesostructure
+        meso = api.generate(doc, small_mix(examples), seed=3)
+        matrix = outputs(meso)["matrix"]
+        gui = types.ModuleType("FreeCADGui")
+        gui.Selection = types.SimpleNamespace(getSelection=lambda name=None: [meso, matrix])
+        monkeypatch.setitem(sys.modules, "FreeCADGui", gui)
+        vp = ViewProviderMesostructure()
+        assert vp.onDelete(types.SimpleNamespace(Object=meso), []) is True
+        doc.removeObject(meso.Name)
+        assert [o.Name for o in doc.Objects] == [matrix.Name]  # the command removes it next
+        doc.removeObject(matrix.Name)
+        assert list(doc.Objects) == []
+    finally:
+        ms.VIEW_PROVIDERS.clear()
+        ms.VIEW_PROVIDERS.update(saved_vp)
+        ms._GUI_HANDLER[:] = saved_handler
+
+
+def test_old_document_gets_distance_properties_with_its_values():
+    """A document saved before (tests/gui/fixtures/old_view_provider.FCStd: sizes and gaps as PropertyLength):
+    reopened, the properties are PropertyDistance with the values the document stored (its MixJSON)."""
+    old = FreeCAD.openDocument(OLD_DOC)
+    try:
+        from freecad.mesopack.objects.mesostructure import is_mesostructure
+        meso = next(o for o in old.Objects if is_mesostructure(o))
+        stored = json.loads(meso.MixJSON)
+        for name in ("Length", "Width", "Height", "MinGap", "WallGap"):
+            assert meso.getTypeIdOfProperty(name) == "App::PropertyDistance", name
+        assert [meso.Length.Value, meso.Width.Value, meso.Height.Value] == pytest.approx(stored["specimen"]["size"])
+        assert meso.MinGap.Value == pytest.approx(stored["packing"]["min_gap"])
+        assert meso.WallGap.Value == pytest.approx(stored["packing"]["wall_gap"])
+        assert meso.Proxy.check_mix(meso)[1] == "" and not meso.Proxy.is_stale(meso)
+    finally:
+        FreeCAD.closeDocument(old.Name)

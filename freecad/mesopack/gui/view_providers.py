@@ -101,6 +101,17 @@ class ViewProviderMesostructure(_ViewProviderBase):
         return True
 
     def onDelete(self, vobj, subelements):  # noqa: N802
+        """Delete of the Mesostructure: its outputs go with it (the object layer removes them when the object is
+        removed, in the same undo step); outputs that are selected too are left to the Delete command, which
+        removes each selected object itself. Outputs other objects use are kept (with a warning)."""
+        try:
+            import FreeCADGui as Gui
+            obj = vobj.Object
+            selected = {o.Name for o in Gui.Selection.getSelection(obj.Document.Name)}
+            if hasattr(_objects, "spare_on_delete"):
+                _objects.spare_on_delete(obj, selected)
+        except Exception as e:  # noqa: BLE001 - never block a delete
+            FreeCAD.Console.PrintLog(f"MesoPack: onDelete: {e}\n")
         return True
 
 

@@ -26,19 +26,22 @@ so a reopened document never re-packs. With the GUI up it never packs itself: th
 (:func:`register_gui_handler`) re-packs a small structure through its runner (progress, Cancel) and leaves a
 large one marked "Re-pack needed" (``Status``). ``run(obj, mix=...)`` sets a new mix in the same transaction as
 its packing (one undo step). Mix properties are validated when set (``onChanged``): an invalid value is reported
-in one line and ``MixJSON`` keeps the last valid mix.
+in one line and ``MixJSON`` keeps the last valid mix; nothing is clamped (sizes and gaps are distances, the
+fraction's constraint has no bounds), so a bad number is refused, not silently changed and re-packed. Removing a
+Mesostructure removes its outputs with it (an output another object uses is kept, with a warning).
 """
 
 from __future__ import annotations
 
 import json
+import math
 import time
 
 import FreeCAD
 
 __all__ = ["make_mesostructure", "MesostructureProxy", "OutputProxy", "is_mesostructure", "outputs", "source_of",
            "register_view_provider", "register_gui_handler", "MIX_PROPERTIES", "TYPE", "OUTPUT_TYPE",
-           "PROXY_VERSION"]
+           "PROXY_VERSION", "remove_outputs", "spare_on_delete"]
 
 TYPE = "Mesostructure"
 OUTPUT_TYPE = "MesostructureOutput"
@@ -57,6 +60,21 @@ def _add(obj, ptype, name, group, doc, mode=0):
 def _q(v):
     """A length property (Quantity) or a float -> float mm."""
     return float(getattr(v, "Value", v))
+
+
+#: bounds of the VolumeFraction constraint: none, so that a bad value is refused by the mix check, not clamped
+_FLOAT_BOUND = math.inf
+
+
+def _migrate_type(obj, name, ptype):
+    """Replace property ``name`` of another type by one of ``ptype`` with the same value, group and text."""
+    if name not in obj.PropertiesList or obj.getTypeIdOfProperty(name) == ptype:
+        return
+    value = _q(getattr(obj, name))
+    group, doc_text = obj.getGroupOfProperty(name), obj.getDocumentationOfProperty(name)
+    obj.removeProperty(name)
+    obj.addProperty(ptype, name, group, doc_text)
+    setattr(obj, name, value)
 
 
 # ================================================================================================= the proxy
@@ -89,9 +107,13 @@ class MesostructureProxy:
     def _add_properties(obj):
         _add(obj, "App::PropertyString", "MixName", "Mix", "Name of the mix")
         _add(obj, "App::PropertyString", "Description", "Mix", "Description of the mix")
-        _add(obj, "App::PropertyLength", "Length", "Specimen", "Specimen size along x")
-        _add(obj, "App::PropertyLength", "Width", "Specimen", "Specimen size along y")
-        _add(obj, "App::PropertyLength", "Height", "Specimen", "Specimen size along z")
+        # sizes and gaps: App::PropertyDistance, not PropertyLength: a length clamps a negative value to 0
+        # silently (a negative gap re-packed with no gap); here the mix check refuses it in one line. Documents
+        # made before get the properties migrated, keeping their values
+        for name, doc_text in (("Length", "Specimen size along x"), ("Width", "Specimen size along y"),
+                               ("Height", "Specimen size along z")):
+            _migrate_type(obj, name, "App::PropertyDistance")
+            _add(obj, "App::PropertyDistance", name, "Specimen", doc_text)
         _add(obj, "App::PropertyVectorDistance", "Origin", "Specimen", "Lower corner of the specimen box")
         _add(obj, "App::PropertyEnumeration", "Boundary", "Specimen",
              "inside: inclusions wholly inside the box; periodic: inclusions wrap around (trimmed by the box)")
@@ -101,13 +123,16 @@ class MesostructureProxy:
             obj.Boundary = current if current in _BOUNDARIES else "inside"
         had_vf = "VolumeFraction" in obj.PropertiesList
         _add(obj, "App::PropertyFloatConstraint", "VolumeFraction", "Packing",
-             "Target aggregate volume fraction of the simulated size range")
-        # the constraint is not saved with the document: set it again, keeping the value
-        from ..core.mix import MAX_FRACTION
+             "Target aggregate volume fraction of the simulated size range (above 0, at most 0.77)")
+        # the constraint is not saved with the document: set it again, keeping the value. It has no bounds on
+        # purpose (only the step): bounds clamp silently (2 became 0.77 and re-packed, -0.5 became 0.001); without
+        # them the value stays what was typed and the mix validation refuses it in one line (onChanged, execute)
         value = float(obj.VolumeFraction) if had_vf else 0.5
-        obj.VolumeFraction = (min(max(value, 0.001), MAX_FRACTION), 0.001, MAX_FRACTION, 0.01)
-        _add(obj, "App::PropertyLength", "MinGap", "Packing", "Minimum gap between inclusion surfaces")
-        _add(obj, "App::PropertyLength", "WallGap", "Packing", "Minimum gap between inclusions and the box faces")
+        obj.VolumeFraction = (value, -_FLOAT_BOUND, _FLOAT_BOUND, 0.01)
+        for name, doc_text in (("MinGap", "Minimum gap between inclusion surfaces"),
+                               ("WallGap", "Minimum gap between inclusions and the box faces")):
+            _migrate_type(obj, name, "App::PropertyDistance")
+            _add(obj, "App::PropertyDistance", name, "Packing", doc_text)
         _add(obj, "App::PropertyInteger", "NMax", "Packing", "Placement attempts per inclusion (N_max)")
         _add(obj, "App::PropertyInteger", "Seed", "Packing", "Random seed of the packing")
         _add(obj, "App::PropertyBool", "Dislocation", "Packing", "Move blocking inclusions aside (dislocation)")
@@ -147,6 +172,9 @@ class MesostructureProxy:
             except ValueError as e:
                 parsed[prop] = text
                 bad.append(f"'{prop}' is not valid JSON ({e})")
+            except RecursionError:
+                parsed[prop] = text
+                bad.append(f"'{prop}' is not valid JSON (nested too deeply)")
         d = {
             "specimen": {"size": [_q(obj.Length), _q(obj.Width), _q(obj.Height)],
                          "origin": [float(obj.Origin.x), float(obj.Origin.y), float(obj.Origin.z)],
@@ -315,11 +343,13 @@ class MesostructureProxy:
         self._geometry = (hash(obj.Packing), geo)
         return _update_outputs(obj, geo, progress=progress, meso=meso)
 
-    def run(self, obj, progress=None, cancel=None, meso=None, mix=None):
+    def run(self, obj, progress=None, cancel=None, meso=None, mix=None, transaction="MesoPack: pack and build"):
         """Pack and build in one transaction. On error or cancel the document is left as it was and the exception
         propagates (``PackCancelled`` on cancel). With ``meso`` (a core Mesostructure) it builds that packing
         instead of packing. With ``mix`` (a Mix or a mix dict) it packs that mix and sets it (``set_mix``) in the
-        same transaction as the result, so one Undo brings back the previous mix and its packing."""
+        same transaction as the result, so one Undo brings back the previous mix and its packing.
+        ``transaction=None``: the caller has opened the transaction (``api.generate``: the new object and its
+        packing are one undo step) and commits or aborts it; the result is still written or restored by hand."""
         from ..core import Mix, MixError, mix_from_dict
         doc = obj.Document
         if mix is not None:
@@ -340,7 +370,8 @@ class MesostructureProxy:
                  + MIX_PROPERTIES + ("MixJSON",) if p in obj.PropertiesList}
         saved_group = list(obj.Group)
         saved_shapes = {o.Name: o.Shape for o in saved_group if hasattr(o, "Shape")}  # handles, not copies
-        doc.openTransaction("MesoPack: pack and build")
+        if transaction:
+            doc.openTransaction(transaction)
         try:
             if progress:
                 progress(0.96, "writing the document objects")
@@ -360,7 +391,8 @@ class MesostructureProxy:
             if "Invalid" in obj.State or bad:
                 raise RuntimeError("recompute failed for " + ", ".join([obj.Name] * ("Invalid" in obj.State) + bad))
         except BaseException:
-            doc.abortTransaction()
+            if transaction:
+                abort_transaction(doc)
             # without undo (headless documents may have it off) restore by hand
             remove_new_objects(doc, before)
             self._setting = True
@@ -390,7 +422,8 @@ class MesostructureProxy:
                 pass
         if progress:
             progress(0.999, "writing the document objects: undo step")
-        doc.commitTransaction()
+        if transaction:
+            doc.commitTransaction()
         if progress:
             progress(1.0, f"{len(meso)} inclusions, {len(geo.aggregates)} aggregate solids")
         return obj
@@ -436,10 +469,23 @@ class MesostructureProxy:
             for o in self.apply(obj, meso, text, stats, geo):
                 obj.Document.removeObject(o.Name)
         else:
-            _set_status(obj, STATUS_OK)
             if self.outputs_current(obj):
+                _set_status(obj, STATUS_OK)
                 return  # (after an undo: the outputs' shapes came back with the packing)
-            geo = self.geometry(obj)
+            from ..core import MesostructureError
+            try:
+                geo = self.geometry(obj)
+            except MesostructureError as e:
+                # a corrupt ``Packing`` (edited by a script, a damaged file): say so in one line, keep the outputs
+                why = _one_line(e)
+                _set_status(obj, "Corrupt packing: " + why)
+                msg = (f"{obj.Label}: the stored packing (property 'Packing') is not a valid mesostructure: {why}; "
+                       f"nothing was rebuilt, the outputs are kept: undo, or pack again (Re-pack, or Proxy.run)")
+                if handler is not None:
+                    handler("invalid", obj, msg)
+                    return
+                raise MesostructureError(msg) from None
+            _set_status(obj, STATUS_OK)
             if geo is None:
                 return
             _update_outputs(obj, geo, create=False)
@@ -506,6 +552,75 @@ def _stale_status(obj, d=None):
 def _one_line(e):
     s = str(e).strip().splitlines()
     return s[0] if s else type(e).__name__
+
+
+class _DeleteObserver:
+    """``doc.removeObject`` of a Mesostructure (a script, or the GUI's Delete) removes its outputs with it
+    (:func:`remove_outputs`), in the same transaction (one Undo brings all back). Not during an undo/redo or an
+    aborted transaction (FreeCAD removes what belongs to it), nor while a document closes. FreeCAD calls no
+    ``unsetupObject`` of a Python proxy (0.20, 1.0): hence an application-wide document observer."""
+
+    def slotDeletedObject(self, obj):  # noqa: N802 - FreeCAD API
+        try:
+            if not is_mesostructure(obj):
+                return
+            doc = obj.Document
+            if getattr(doc, "Transacting", False) or getattr(doc, "Restoring", False) or _ROLLBACK:
+                return
+            remove_outputs(obj)
+        except Exception as e:  # noqa: BLE001 - never a traceback from a delete
+            FreeCAD.Console.PrintWarning(f"MesoPack: outputs of a deleted Mesostructure not removed: {_one_line(e)}\n")
+
+
+#: set while MesoPack aborts a transaction of its own (the abort removes the new objects itself)
+_ROLLBACK = []
+#: {(document name, Mesostructure name): output names the next delete leaves alone} (:func:`spare_on_delete`)
+_SPARE = {}
+
+
+def spare_on_delete(obj, names):
+    """The coming ``removeObject`` of ``obj`` leaves its outputs among ``names`` alone: the GUI's Delete removes
+    the selected objects itself, one by one, and would find an output the observer removed already gone."""
+    _SPARE[(obj.Document.Name, obj.Name)] = set(names)
+
+
+_OBSERVER = _DeleteObserver()
+FreeCAD.addDocumentObserver(_OBSERVER)
+
+
+def abort_transaction(doc):
+    """``doc.abortTransaction()`` without :class:`_DeleteObserver` removing outputs on its own."""
+    _ROLLBACK.append(doc.Name)
+    try:
+        doc.abortTransaction()
+    finally:
+        _ROLLBACK.pop()
+
+
+def remove_outputs(obj):
+    """Remove the output objects of the Mesostructure ``obj`` (its ``Group``) that nothing else uses; returns the
+    names of those kept because another object uses them (a warning names them)."""
+    doc = obj.Document
+    spare = _SPARE.pop((doc.Name, obj.Name), set())
+    group = [o for o in list(getattr(obj, "Group", []) or []) if getattr(o, "Role", "")]
+    names = {o.Name for o in group}
+    group = [o for o in group if o.Name not in spare]
+    kept = []
+    for o in group:
+        users = [u for u in o.InList if u.Name not in names and u.Name != obj.Name]
+        if users:
+            kept.append(o)
+            continue
+        try:
+            if doc.getObject(o.Name) is not None:
+                doc.removeObject(o.Name)
+        except Exception as e:  # noqa: BLE001 - never a traceback from a delete
+            FreeCAD.Console.PrintWarning(f"MesoPack: could not remove {o.Label}: {_one_line(e)}\n")
+    if kept:
+        FreeCAD.Console.PrintWarning(
+            f"MesoPack: {obj.Label} was deleted; its outputs {', '.join(o.Label for o in kept)} are kept because "
+            f"other objects use them ({', '.join(sorted({u.Label for o in kept for u in o.InList if u != obj}))})\n")
+    return [o.Name for o in kept]
 
 
 def remove_new_objects(doc, before):
