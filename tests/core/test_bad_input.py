@@ -370,3 +370,38 @@ def test_strict_077_without_time_budget_terminates(tmp_path):
     assert time.monotonic() - t < 400
     assert "not reached" in r.stderr and "Traceback" not in r.stderr
     no_files(tmp_path, out)
+
+
+# ---------------------------------------------------------------------------------------------- the sweep
+def test_version_true_is_not_version_1():
+    """Found by tools/hostile.py: "version": true was read as version 1 (True == 1)."""
+    with pytest.raises(MesostructureError, match="unsupported mesostructure version True"):
+        Mesostructure.from_dict(edit(("version",), True))
+    assert len(Mesostructure.from_dict(edit(("version",), 1))) == 2
+
+
+def test_hostile_sweep_of_the_readers_finds_nothing():
+    """tools/hostile.py --quick: every mix and mesostructure probe (strings, booleans, NaN/inf, huge integers,
+    nesting, empty and zero inclusions, absurd sizes) is refused with one line or accepted where it may be, each
+    within 10 s."""
+    sys.path.insert(0, os.path.join(ROOT, "tools"))
+    try:
+        import hostile
+    finally:
+        sys.path.remove(os.path.join(ROOT, "tools"))
+    n, findings = hostile.sweep_readers(limit=10.0)
+    assert n > 400
+    assert [str(f) for f in findings] == []
+
+
+def test_box_volume_overflow_gives_no_numpy_warning():
+    """Found by tools/hostile.py (--freecad, Length = 1e308): numpy's "overflow encountered in reduce" was printed
+    before the one-line refusal."""
+    import tomllib
+    import warnings
+    d = tomllib.loads(SMALL)
+    d["specimen"]["size"] = [1e308, 1e308, 50.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(MixError, match="box volume is not a finite number"):
+            mix_from_dict(d)

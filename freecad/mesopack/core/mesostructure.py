@@ -191,7 +191,7 @@ class Mesostructure:
             raise MesostructureError("a mesostructure must be a JSON object")
         if d.get("format") != FORMAT:
             raise MesostructureError(f"not a mesostructure file: format is {d.get('format')!r}, expected {FORMAT!r}")
-        if d.get("version") != VERSION:
+        if d.get("version") != VERSION or isinstance(d.get("version"), bool):  # (true == 1 in Python)
             raise MesostructureError(f"unsupported mesostructure version {d.get('version')!r} (this reads {VERSION})")
         if d.get("units") != "mm":
             raise MesostructureError(f"units must be 'mm', got {d.get('units')!r}")

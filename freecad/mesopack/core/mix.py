@@ -426,7 +426,7 @@ class Mix:
 
     @property
     def box_volume(self):
-        return float(np.prod(self.size))
+        return math.prod(float(x) for x in self.size)  # (1e308 mm: inf, without numpy's overflow warning)
 
     def class_bounds(self):
         """[(D_i, upper_i)] with upper_i the next larger class sieve (dmax for the largest class)."""
