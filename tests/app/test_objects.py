@@ -336,8 +336,8 @@ def _output_state(meso):
     ("WallGap", -0.5, "packing.wall_gap"),
     ("Length", -10.0, "specimen.size"),
     ("VolumeFraction", float("inf"), "packing.volume_fraction"),
-    ("Grading", "[" * 100000 + "]" * 100000, "Grading"),  # found by tools/hostile.py: RecursionError
-    ("Shapes", "[" * 100000 + "]" * 100000, "Shapes"),
+    pytest.param("Grading", "[" * 100000 + "]" * 100000, "Grading", id="Grading-nested"),  # tools/hostile.py
+    pytest.param("Shapes", "[" * 100000 + "]" * 100000, "Shapes", id="Shapes-nested"),       # (RecursionError)
 ])
 def test_bad_property_value_is_refused_not_clamped(doc, examples, prop, value, key):
     """Issue 10: VolumeFraction = 2 re-packed at 0.77 (clamped by the constraint; unbounded time on a real box),
