@@ -412,7 +412,7 @@ class Mix:
             proto.where = pw
             if proto.le > NON_CUBIC_LE + 1e-12:
                 warnings.warn(f"{pw}: L/E = {proto.le:.3g} is above 3 (non-cubic per EN 933-4); the ellipsoidal "
-                              "idealisation is meant for 1 <= L/E <= 3", ShapeWarning, stacklevel=3)
+                              "idealisation is meant for 1 <= L/E <= 3", ShapeWarning, stacklevel=4)
             protos.append(proto)
         total = sum(p.share for p in protos)
         if abs(total - 1.0) > _TOL_SHARE:
