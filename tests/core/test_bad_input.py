@@ -405,3 +405,22 @@ def test_box_volume_overflow_gives_no_numpy_warning():
         warnings.simplefilter("error")
         with pytest.raises(MixError, match="box volume is not a finite number"):
             mix_from_dict(d)
+
+
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_signal_while_the_modules_load(tmp_path, sig, code, word):
+    """A signal before cli.main runs (FreeCAD 1.0 run, load 11: SIGTERM 0.3 s after the start killed the CLI
+    without a word, exit -15; a SIGINT was lost and the packing ran on past 60 s): the entry point's early handler
+    answers with one line and 130/143. Loading is held here after freecad.mesopack.__main__ has been imported."""
+    code_txt = ("import sys, time; sys.argv = ['mesopack', 'pack', 'm.toml']; "
+                "import freecad.mesopack.__main__; print('ready', flush=True); time.sleep(30)")
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    p = subprocess.Popen([sys.executable, "-c", code_txt], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=env, preexec_fn=_default_sigint, cwd=tmp_path)
+    assert p.stdout.readline().strip() == "ready"
+    t = time.monotonic()
+    p.send_signal(sig)
+    _out, err = p.communicate(timeout=TIMEOUT)
+    assert time.monotonic() - t < 10
+    assert p.returncode == code, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and word in err, err
