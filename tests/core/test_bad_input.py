@@ -417,7 +417,9 @@ def test_signal_while_the_modules_load(tmp_path, sig, code, word):
     env = dict(os.environ, PYTHONPATH=ROOT)
     p = subprocess.Popen([sys.executable, "-c", code_txt], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                          text=True, env=env, preexec_fn=_default_sigint, cwd=tmp_path)
-    assert p.stdout.readline().strip() == "ready"
+    for line in p.stdout:  # (FreeCAD 1.0's own freecad package may print a line first)
+        if line.strip() == "ready":
+            break
     t = time.monotonic()
     p.send_signal(sig)
     _out, err = p.communicate(timeout=TIMEOUT)
