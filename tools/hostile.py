@@ -405,14 +405,26 @@ def sweep_cli(limit=60.0, verbose=False):
                     findings.append(Finding(f"cli {cmd}", name, what))
                 if verbose:
                     print(f"  {cmd} {name}: exit {code} {dt:.1f} s: {what or 'ok'}")
-        # signals at two moments of a normal pack: one line, 130/143, the old output intact
+        n_sig, f_sig = sweep_signals(limit, verbose)
+        n += n_sig
+        findings += f_sig
+    return n, findings
+
+
+def sweep_signals(limit=60.0, verbose=False):
+    """SIGINT and SIGTERM at four moments of a pack that takes some seconds (a 90 mm box at 0.6): one line,
+    130/143, the old output intact, no temporary file (exit 0 when it finished first). Returns (probe count,
+    [Finding])."""
+    findings, n = [], 0
+    with tempfile.TemporaryDirectory(prefix="mesopack-hostile-") as tmp:
         for sig, code_want in ((signal.SIGINT, 130), (signal.SIGTERM, 143)):
-            for delay in (0.3, 1.5):
+            for delay in (0.05, 0.3, 1.5, 3.0):
                 n += 1
                 folder = tempfile.mkdtemp(dir=tmp)
                 mix, out = os.path.join(folder, "m.toml"), os.path.join(folder, "o.json")
                 with open(mix, "w") as f:
-                    f.write(toml_text(set_path(BASE, "specimen.size", [60.0, 60.0, 60.0])))
+                    f.write(toml_text(set_path(set_path(BASE, "specimen.size", [90.0, 90.0, 90.0]),
+                                                 "packing.volume_fraction", 0.6)))
                 with open(out, "w") as f:
                     f.write("OLD")
                 code, _o, err, dt = cli(["pack", mix, "-o", out, "-q"], limit, signal_after=delay, sig=sig)
