@@ -370,3 +370,59 @@ def test_strict_077_without_time_budget_terminates(tmp_path):
     assert time.monotonic() - t < 400
     assert "not reached" in r.stderr and "Traceback" not in r.stderr
     no_files(tmp_path, out)
+
+
+# ---------------------------------------------------------------------------------------------- the sweep
+def test_version_true_is_not_version_1():
+    """Found by tools/hostile.py: "version": true was read as version 1 (True == 1)."""
+    with pytest.raises(MesostructureError, match="unsupported mesostructure version True"):
+        Mesostructure.from_dict(edit(("version",), True))
+    assert len(Mesostructure.from_dict(edit(("version",), 1))) == 2
+
+
+def test_hostile_sweep_of_the_readers_finds_nothing():
+    """tools/hostile.py --quick: every mix and mesostructure probe (strings, booleans, NaN/inf, huge integers,
+    nesting, empty and zero inclusions, absurd sizes) is refused with one line or accepted where it may be, each
+    within 10 s."""
+    sys.path.insert(0, os.path.join(ROOT, "tools"))
+    try:
+        import hostile
+    finally:
+        sys.path.remove(os.path.join(ROOT, "tools"))
+    n, findings = hostile.sweep_readers(limit=10.0)
+    assert n > 400
+    assert [str(f) for f in findings] == []
+
+
+def test_box_volume_overflow_gives_no_numpy_warning():
+    """Found by tools/hostile.py (--freecad, Length = 1e308): numpy's "overflow encountered in reduce" was printed
+    before the one-line refusal."""
+    import tomllib
+    import warnings
+    d = tomllib.loads(SMALL)
+    d["specimen"]["size"] = [1e308, 1e308, 50.0]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(MixError, match="box volume is not a finite number"):
+            mix_from_dict(d)
+
+
+@pytest.mark.parametrize("sig,code,word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")])
+def test_signal_while_the_modules_load(tmp_path, sig, code, word):
+    """A signal before cli.main runs (FreeCAD 1.0 run, load 11: SIGTERM 0.3 s after the start killed the CLI
+    without a word, exit -15; a SIGINT was lost and the packing ran on past 60 s): the entry point's early handler
+    answers with one line and 130/143. Loading is held here after freecad.mesopack.__main__ has been imported."""
+    code_txt = ("import sys, time; sys.argv = ['mesopack', 'pack', 'm.toml']; "
+                "import freecad.mesopack.__main__; print('ready', flush=True); time.sleep(30)")
+    env = dict(os.environ, PYTHONPATH=ROOT)
+    p = subprocess.Popen([sys.executable, "-c", code_txt], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                         text=True, env=env, preexec_fn=_default_sigint, cwd=tmp_path)
+    for line in p.stdout:  # (FreeCAD 1.0's own freecad package may print a line first)
+        if line.strip() == "ready":
+            break
+    t = time.monotonic()
+    p.send_signal(sig)
+    _out, err = p.communicate(timeout=TIMEOUT)
+    assert time.monotonic() - t < 10
+    assert p.returncode == code, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1 and word in err, err

@@ -17,7 +17,7 @@ rm -f "$OUT/gui_results.json" "$OUT/gui_macro.py" "$OUT/gui_replay_ok" "$OUT"/sc
 status=0
 
 echo "== GUI model tests (pytest, no FreeCAD)"
-"$PYTHON" -m pytest -q -p no:cacheprovider "$HERE/test_model.py" || status=1
+"$PYTHON" -m pytest -q -p no:cacheprovider "$HERE"/test_model*.py || status=1
 
 # A private HOME: clean FreeCAD settings, and the addon linked into its Mod folders (0.20 and 1.x paths).
 FCHOME="$(mktemp -d /tmp/mesopack-gui-home.XXXXXX)"
