@@ -15,8 +15,6 @@ from freecad.mesopack.core import overlap
 
 PUBLIC = sorted({(n, getattr(core, n)) for n in core.__all__} | {(n, getattr(overlap, n)) for n in overlap.__all__},
                 key=lambda t: t[0])
-#: public names whose documentation is being written (the modules are being split in other branches)
-PENDING = {"Mix", "Prototype", "load_mix", "mix_from_dict"}
 
 
 def _sections(doc):
@@ -34,8 +32,6 @@ def _documented(doc, name):
 
 @pytest.mark.parametrize("name,obj", [(n, o) for n, o in PUBLIC if inspect.isfunction(o)], ids=lambda x: str(x))
 def test_public_function_is_documented_and_typed(name, obj):
-    if name in PENDING:
-        pytest.skip(f"{name}: documentation pending")
     doc = inspect.getdoc(obj) or ""
     secs = _sections(doc)
     params = _params(obj)
@@ -52,8 +48,6 @@ def test_public_function_is_documented_and_typed(name, obj):
 @pytest.mark.parametrize("name,obj", [(n, o) for n, o in PUBLIC if inspect.isclass(o)
                                       and not issubclass(o, (Exception, Warning))], ids=lambda x: str(x))
 def test_public_class_is_documented_and_typed(name, obj):
-    if name in PENDING:
-        pytest.skip(f"{name}: documentation pending")
     doc = inspect.getdoc(obj) or ""
     secs = _sections(doc)
     params = _params(obj.__init__) if obj.__init__ is not object.__init__ else []

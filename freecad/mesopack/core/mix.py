@@ -13,6 +13,7 @@ from __future__ import annotations
 import copy
 import math
 import warnings
+from typing import Sequence
 
 import numpy as np
 
@@ -59,9 +60,24 @@ class ShapeWarning(UserWarning):
 
 
 class Prototype:
-    """An inclusion prototype of a class: axis ratios L:I:E (each >= 1, E the smallest) and its volume share."""
+    """An inclusion prototype of a class: axis ratios L:I:E and its share of the class volume.
 
-    def __init__(self, ratios, share):
+    Parameters
+    ----------
+    ratios : sequence of 3 float
+        Axis lengths relative to the smallest (any order; sorted to L >= I >= E). Only the proportions matter:
+        the longest axis is the class diameter D_i (2 l_x = D_i, as in the paper).
+    share : float
+        The prototype's share gamma of the class volume (the shares of a class sum to 1).
+
+    Examples
+    --------
+    >>> p = Prototype([1.0, 2.0, 1.5], 1.0)
+    >>> p.ratios, p.semi_axes(10.0).tolist()
+    ((2.0, 1.5, 1.0), [5.0, 3.75, 2.5])
+    """
+
+    def __init__(self, ratios: Sequence[float], share: float):
         self.ratios = tuple(float(x) for x in sorted(ratios, reverse=True))
         self.share = float(share)
 
@@ -189,9 +205,37 @@ class Mix:
 
     The dict is read in four steps, each checking its own table: :meth:`_parse_specimen`,
     :meth:`_parse_packing`, :meth:`_parse_grading` (curve, simulated size range, classes) and
-    :meth:`_parse_shapes`."""
+    :meth:`_parse_shapes`.
 
-    def __init__(self, d):
+    Parameters
+    ----------
+    d : dict
+        The mix as TOML gives it: tables ``specimen``, ``packing``, ``grading`` and the array ``shapes`` (keys in
+        the README's "Mix file" table).
+
+    Attributes
+    ----------
+    size, origin : (3,) float
+        Box edges and corner, mm.
+    boundary : {"inside", "periodic"}
+    volume_fraction, min_gap, wall_gap, n_max, seed, max_time, dislocation, densify
+        The ``[packing]`` values (mm for the gaps, s for ``max_time``).
+    grading : Grading
+        The curve (:mod:`.grading`); ``interpolation`` how a table is read.
+    dmin, dmax : float
+        The simulated size range, mm.
+    classes : list of float
+        Nominal class diameters D_i, largest first, mm.
+    shapes : dict
+        ``{D_i: [Prototype, ...]}``.
+
+    Raises
+    ------
+    MixError
+        The first problem, one line, with ``err.key`` the mix key it is about.
+    """
+
+    def __init__(self, d: dict):
         if not isinstance(d, dict):
             raise MixError("a mix must be a table of tables ([specimen], [packing], [grading], [[shapes]])", key="")
         _unknown("", d, set(_SCHEMA))
@@ -563,15 +607,54 @@ class Mix:
         return mix_from_dict(d)
 
 
-def mix_from_dict(d):
-    """Validate a mix dict (as TOML gives it) and return a :class:`Mix`. Raises :class:`MixError`."""
+def mix_from_dict(d: dict) -> Mix:
+    """Validate a mix dict and check that it can be packed.
+
+    Parameters
+    ----------
+    d : dict
+        The mix as TOML gives it (see :class:`Mix`).
+
+    Returns
+    -------
+    Mix
+
+    Raises
+    ------
+    MixError
+        One line naming the problem (``err.key``: the mix key), also for a box or population that cannot be
+        packed (refused before anything is allocated).
+
+    Examples
+    --------
+    >>> m = mix_from_dict({"specimen": {"size": 40.0}, "packing": {"volume_fraction": 0.3},
+    ...                    "grading": {"type": "fuller", "dmax": 16.0, "classes": [8.0, 4.0]},
+    ...                    "shapes": [{"prototypes": [{"ratios": [1, 1, 1], "share": 1.0}]}]})
+    >>> m.classes, m.dmax
+    ([8.0, 4.0], 16.0)
+    """
     m = Mix(d)
     m.check_box()
     return m
 
 
-def load_mix(path):
-    """Read and validate a TOML mix file. Raises :class:`MixError` (also for unreadable or non-TOML files)."""
+def load_mix(path: str) -> Mix:
+    """Read and validate a TOML mix file (as :func:`mix_from_dict`).
+
+    Parameters
+    ----------
+    path : str
+        A mix file such as ``examples/paper_5_1.toml``.
+
+    Returns
+    -------
+    Mix
+
+    Raises
+    ------
+    MixError
+        One line naming the problem, also for a missing, unreadable or non-TOML file.
+    """
     try:
         import tomllib
     except ImportError:  # Python < 3.11 (some FreeCAD 1.x bundles)
