@@ -189,6 +189,20 @@ def _default_sigint():
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
+def _wait_for_handler(p, sig, timeout=TIMEOUT):
+    """Wait until process ``p`` has a handler for ``sig`` (Linux: the SigCgt mask in /proc/PID/status), or ends."""
+    t0 = time.monotonic()
+    while p.poll() is None and time.monotonic() - t0 < timeout:
+        try:
+            with open(f"/proc/{p.pid}/status") as f:
+                caught = next((int(ln.split()[1], 16) for ln in f if ln.startswith("SigCgt:")), 0)
+        except OSError:
+            return
+        if caught >> (int(sig) - 1) & 1:
+            return
+        time.sleep(0.01)
+
+
 def _start(args, tmp_path):
     env = dict(os.environ, PYTHONPATH=ROOT)
     return subprocess.Popen([sys.executable, "-m", "freecad.mesopack", *args], stdout=subprocess.PIPE,
@@ -203,9 +217,17 @@ def test_signal_one_line_old_output_intact(tmp_path, sig, code, word, delay):
     out = tmp_path / "o.json"
     out.write_text("OLD")
     p = _start(["pack", str(mix), "-o", str(out), "-q"], tmp_path)
+    # the delay counts from when MesoPack's code runs: before that the interpreter (and on FreeCAD 1.0 its own
+    # 'freecad' package) is still starting, and Python's defaults apply (a loaded machine took more than 0.3 s)
+    _wait_for_handler(p, signal.SIGTERM)
     time.sleep(delay)
     p.send_signal(sig)
-    _out, err = p.communicate(timeout=TIMEOUT)
+    try:
+        _out, err = p.communicate(timeout=TIMEOUT)
+    except subprocess.TimeoutExpired:
+        p.kill()
+        p.communicate()
+        raise
     if p.returncode == 0:  # finished before the signal: nothing to check
         pytest.skip("the packing finished before the signal")
     assert p.returncode == code, err
