@@ -17,12 +17,13 @@ scroll horizontally inside themselves. The fields are locked while a run uses th
 back during a run; after a run one line in the Report view gives the fraction reached against the target, the
 inclusions and the time. The widgets themselves are in ``panel_widgets``.
 
-Document changes go through ``Gui.doCommand`` so that they are recorded as a macro that replays in
-``freecadcmd``: ``make_mesostructure(...)``, ``obj.Proxy.set_mix(obj, mix)``, ``obj.Proxy.run(obj)``.
-While the recorded ``obj.Proxy.run(obj)`` runs, the proxy's ``run`` is wrapped (on the instance, for that call
-only) to pass the panel's progress and cancel callbacks; the callbacks keep the GUI alive with
-``processEvents``. Cancel or an error restores the document as it was before Run (a new object is removed, an
-edited object gets its previous mix back).
+Document changes are recorded through ``Gui.doCommand`` as a macro that replays in ``freecadcmd``:
+``make_mesostructure(...)``, ``obj.Proxy.set_mix(obj, mix)``, ``obj.Proxy.run(obj)``. A run itself goes through
+:func:`.runner.run_recorded`: it calls ``obj.Proxy.run(obj, progress=..., cancel=..., mix=...)`` directly with the
+panel's callbacks (which keep the GUI alive with ``processEvents``), in one transaction, and records the
+``set_mix``/``run`` lines only after it succeeded (with those methods made no-ops while ``Gui.doCommand`` echoes
+them, so nothing runs twice). Cancel or an error leaves the document as it was before Run (a new object is
+removed, an edited object keeps its previous mix and packing).
 """
 
 import os
