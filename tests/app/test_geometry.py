@@ -1,14 +1,15 @@
 """Geometry layer: inclusion solids, matrix, conforming FEM compound, trimming at the box faces."""
 
 import math
+import os
 
 import numpy as np
 import pytest
 
-import FreeCAD  # noqa: F401
+import FreeCAD
 import Part
 
-from lattice import lattice
+from lattice import ROOT, lattice
 
 from freecad.mesopack.geometry import build_geometry, make_inclusion, shared_face_count, unit_sphere
 from freecad.mesopack.geometry.solids import _InclusionFactory
@@ -162,3 +163,31 @@ def test_one_pass_assembly_matches_make_solid(monkeypatch):
     for a, b in zip(fast.aggregates, slow.aggregates):
         assert a.Volume == pytest.approx(b.Volume, rel=1e-12)
     _check_conforming(m, slow, check_valid=False)
+
+
+def test_plain_python_with_only_freecads_lib_folder(tmp_path):
+    """A fresh Python that imports FreeCAD from its lib folder alone (no Mod folders on sys.path, as a user's
+    script outside freecadcmd does) builds a mesostructure's solids. FreeCAD 1.0 then ends the process without a
+    word (exit 1) in the first ``Part.makeCompound``, which needs Mod/Part's modules: the geometry layer puts
+    FreeCAD's Mod/Part on sys.path itself."""
+    import subprocess
+    import sys
+
+    lib = os.path.dirname(FreeCAD.__file__)
+    script = tmp_path / "plain.py"
+    script.write_text(
+        "import sys\n"
+        f"sys.path[:0] = [{ROOT!r}]\nsys.path.append({lib!r})\n"
+        "sys.path = [p for p in sys.path if not p.rstrip('/').endswith('/Mod/Part')]\n"
+        "import FreeCAD\n"
+        "from freecad.mesopack.geometry import make_box, unit_sphere\n"
+        "from freecad.mesopack.core import mix_from_dict, pack\n"
+        "from freecad.mesopack.geometry import build_geometry\n"
+        "mix = mix_from_dict({'specimen': {'size': 20.0}, 'packing': {'volume_fraction': 0.1, 'seed': 1},\n"
+        "                     'grading': {'type': 'fuller', 'dmax': 8.0, 'classes': [6.0, 4.0]},\n"
+        "                     'shapes': [{'prototypes': [{'ratios': [2, 1.5, 1], 'share': 1.0}]}]})\n"
+        "geo = build_geometry(pack(mix).meso)\n"
+        "print('SOLIDS', len(geo.fem.Solids), flush=True)\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, env=env)
+    assert r.returncode == 0 and "SOLIDS" in r.stdout, (r.returncode, r.stdout[-500:], r.stderr[-2000:])

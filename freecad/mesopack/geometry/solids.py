@@ -27,7 +27,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import FreeCAD
-import Part
+
+
+def _part_modules_on_path():
+    """FreeCAD's Mod/Part on ``sys.path``. freecadcmd and the GUI put it there; a plain Python that imports FreeCAD
+    from its lib folder does not, and FreeCAD 1.0 then ends the process without a word (exit 1) in the first
+    ``Part.makeCompound``, which needs Mod/Part's Python modules (0.20 does not mind)."""
+    import os
+    import sys
+    try:
+        d = os.path.join(FreeCAD.getResourceDir(), "Mod", "Part")
+    except Exception:  # noqa: BLE001 - a FreeCAD without the call: nothing to add
+        return
+    if os.path.isdir(d) and d not in sys.path and os.path.realpath(d) not in map(os.path.realpath, sys.path):
+        sys.path.append(d)
+
+
+_part_modules_on_path()
+
+import Part  # noqa: E402 - after Mod/Part is on sys.path
 
 __all__ = [
     "GeometryError", "MesoGeometry", "build_geometry", "unit_sphere", "inclusion_matrix", "make_inclusion",
