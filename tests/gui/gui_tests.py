@@ -1938,6 +1938,144 @@ def test_panel_fits_default_dock():
     pump()
 
 
+
+# ------------------------------------------------------------------------------------------------------------
+# Issue 8, display: a display that scales, single-aggregate picks through the transparent matrix, the legend
+
+def scene_triangles():
+    """Triangles drawn by the active 3D view (Coin's primitive count; hidden objects are not traversed)."""
+    from pivy import coin
+    act = coin.SoGetPrimitiveCountAction()
+    act.apply(Gui.ActiveDocument.ActiveView.getSceneGraph())
+    return int(act.getTriangleCount())
+
+
+def _viewport():
+    """The OpenGL viewport widget of the active 3D view (mouse events go there)."""
+    area = main_window().findChild(QtWidgets.QMdiArea)
+    KEEP.append(area)
+    sub = area.activeSubWindow() or area.subWindowList()[0]
+    KEEP.append(sub)
+    w = sub.widget()
+    KEEP.append(w)
+    best = None
+    for c in w.findChildren(QtWidgets.QWidget):
+        KEEP.append(c)
+        name = c.metaObject().className()
+        if "GL" in name or name in ("QWidget",) and c.width() > 200:
+            if best is None or c.width() * c.height() >= best.width() * best.height():
+                best = c
+    return best
+
+
+def click_3d(x_fc, y_fc):
+    """A left click at view coordinates (x, y) of FreeCAD (origin at the bottom left, as getPointOnScreen)."""
+    vp = _viewport()
+    check(vp is not None, "no OpenGL viewport")
+    h = vp.height()
+    pos = QtCore.QPoint(int(round(x_fc)), int(round(h - 1 - y_fc)))
+    for kind in (QtCore.QEvent.MouseButtonPress, QtCore.QEvent.MouseButtonRelease):
+        ev = QtGui.QMouseEvent(kind, QtCore.QPointF(pos), QtCore.Qt.LeftButton,
+                               QtCore.Qt.LeftButton if kind == QtCore.QEvent.MouseButtonPress else QtCore.Qt.NoButton,
+                               QtCore.Qt.NoModifier)
+        QtWidgets.QApplication.sendEvent(vp, ev)
+        pump(3)
+    pump(5)
+
+
+def test_display_scales_and_picks_one_aggregate():
+    """Issue 8 items 5 and 6: the display settings cut the triangles (Coin's count against FreeCAD's default
+    settings on the same shapes), no edges on the aggregates, the matrix not selectable; a click through the
+    transparent matrix on the front aggregate selects that aggregate alone (all its faces) and the status bar and
+    the Report view give its class, size and shape (checked against the packing file read independently); the
+    tree icon of each class is a disc of its colour and the Report view has the legend line."""
+    import numpy as np
+    from freecad.mesopack import api
+    from freecad.mesopack.gui import selection, view
+    from freecad.mesopack.objects.mesostructure import outputs
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_display.json"), n=3, size=60.0, seed=5)
+    with open(path) as f:
+        raw = json.load(f)["inclusions"]
+    n_report = len(report_text())
+    doc = FreeCAD.newDocument("GuiDisplay")
+    meso = api.build(doc, path)
+    pump(10)
+    out = outputs(meso)
+    m = out["matrix"].ViewObject
+    check(m.Selectable is False and m.DisplayMode == "Shaded", f"matrix {m.Selectable} {m.DisplayMode}")
+    for d, o in out["aggregates"].items():
+        vo = o.ViewObject
+        check(vo.DisplayMode == "Shaded", f"{o.Name} DisplayMode {vo.DisplayMode}")
+        want = view.deviation_for(o.Shape, 0.5 * d)
+        check(abs(vo.Deviation - want) < 1e-6 * want, f"{o.Name} Deviation {vo.Deviation} != {want}")
+    # legend: the Report view line and the tree icons
+    rep = _report_since(n_report)
+    check("colours by class" in rep, f"no legend line in the Report view: {rep[-300:]!r}")
+    colors = view.class_colors(out["aggregates"])
+    for d, o in out["aggregates"].items():
+        icon = o.ViewObject.Proxy.getIcon()
+        pix = QtGui.QPixmap()
+        check(pix.loadFromData(icon.encode(), "XPM"), f"{o.Name}: icon is not an XPM")
+        c = pix.toImage().pixelColor(8, 8)
+        want = tuple(int(round(255 * x)) for x in colors[d])
+        check(max(abs(c.red() - want[0]), abs(c.green() - want[1]), abs(c.blue() - want[2])) <= 1,
+              f"{o.Name}: icon colour {c.name()} != {want}")
+        check(f"D={d:g} mm #" in rep, f"legend lacks D={d:g}")
+    v = Gui.ActiveDocument.ActiveView
+    v.viewIsometric()
+    v.fitAll()
+    pump(10)
+    styled = scene_triangles()
+    # FreeCAD's default display of the same shapes (finer: the shapes are tessellated again)
+    saved = {}
+    for o in [out["matrix"]] + list(out["aggregates"].values()):
+        vo = o.ViewObject
+        saved[o.Name] = (vo.DisplayMode, float(vo.Deviation), float(getattr(vo.AngularDeflection, "Value", vo.AngularDeflection)))
+        vo.DisplayMode, vo.AngularDeflection, vo.Deviation = "Flat Lines", 28.5, 0.5
+    pump(10)
+    default = scene_triangles()
+    log(f"triangles: styled {styled:,}, FreeCAD's defaults {default:,} ({len(raw)} aggregates)")
+    check(0 < styled < 0.6 * default, f"triangles {styled:,} not well below the default display's {default:,}")
+    for o in [out["matrix"]] + list(out["aggregates"].values()):
+        vo = o.ViewObject
+        vo.DisplayMode, vo.Deviation, vo.AngularDeflection = saved[o.Name][0], saved[o.Name][1], saved[o.Name][2]
+    pump(10)
+    # a click on the front aggregate's centre: the ray meets the transparent matrix's box face first
+    d = v.getViewDirection()
+    dirv = np.array([d.x, d.y, d.z])
+    centers = np.array([r["center"] for r in raw])
+    front = int(np.argmin(centers @ dirv))
+    x, y = v.getPointOnScreen(FreeCAD.Vector(*centers[front]))
+    Gui.Selection.clearSelection()
+    selection.LAST.clear()
+    n_report = len(report_text())
+    log(f"front aggregate {front} at ({x:.0f}, {y:.0f})")
+    click_3d(x, y)
+    sel = Gui.Selection.getSelectionEx()
+    names = [s.ObjectName for s in sel]
+    check(names and all(nm != out["matrix"].Name for nm in names), f"the click picked {names} (matrix?)")
+    check(len(sel) == 1 and getattr(sel[0].Object, "Role", "") == "aggregate", f"selection {names}")
+    check(selection.LAST.get("index") == front, f"picked inclusion {selection.LAST.get('index')}, front is {front}")
+    subs = list(sel[0].SubElementNames)
+    check(sorted(subs) == sorted(selection.LAST["faces"]) and len(subs) >= 8,
+          f"selected faces {subs} != the aggregate's {selection.LAST['faces']}")
+    sa = sorted(raw[front]["semi_axes"], reverse=True)
+    got = selection.LAST["size"]
+    check(max(abs(g - 2 * a) for g, a in zip(got, sa)) < 1e-9, f"size {got} != 2 x {sa}")
+    check(abs(selection.LAST["sieve"] - raw[front]["sieve"]) < 1e-12, "class")
+    check(abs(selection.LAST["ratios"][0] - sa[0] / sa[2]) < 1e-9, "ratios")
+    status = main_window().statusBar().currentMessage()
+    check(f"class D = {raw[front]['sieve']:g} mm" in status and "L : I : E" in status, f"status bar {status!r}")
+    rep = _report_since(n_report)
+    check(f"size {2 * sa[0]:.2f} x {2 * sa[1]:.2f} x {2 * sa[2]:.2f} mm" in rep, f"report {rep[-300:]!r}")
+    grab_window(os.path.join(SHOTS, "display_pick_window.png"))
+    shot_3d("display_pick")
+    Gui.Selection.clearSelection()
+    FreeCAD.closeDocument(doc.Name)
+    pump()
+
+
 TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock, test_fuller_run,
          test_grading_report_dialog,
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
@@ -1946,7 +2084,7 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_defaul
          test_failed_run_message_and_restore, test_property_recompute_keeps_events_flowing,
          test_broken_json_keeps_mix, test_undo_after_run_restores_mix_and_packing,
          test_save_reopen_double_click, test_old_document_view_provider,
-         test_view_provider_colours, test_mesh_command, test_mesh_cancel,
+         test_view_provider_colours, test_display_scales_and_picks_one_aggregate, test_mesh_command, test_mesh_cancel,
          test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 
 

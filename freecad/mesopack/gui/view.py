@@ -1,18 +1,38 @@
-"""3D view styling after a run: aggregates coloured by class, the matrix transparent.
+"""3D view styling after a run: aggregates coloured by class, the matrix transparent, a display that scales.
 
 :func:`style_mesostructure` is called by the Mesostructure's view provider (:mod:`.view_providers`) when a build
-sets its outputs, and by the task panel and the commands after their runs; never by the document objects."""
+sets its outputs, and by the task panel and the commands after their runs; never by the document objects.
+
+What it sets, so that Example 5.1 (2,394 aggregates) stays interactive (``bench/bench_gui.py``):
+
+* aggregates: their class colour, ``DisplayMode`` "Shaded" (no edges: the eight patches of every ellipsoid
+  would draw twelve seam edges each), and a tessellation scaled to the class: ``Deviation`` such that the chord
+  error is :data:`AGGREGATE_DEFLECTION` of the class radius D_i / 2 (FreeCAD's deflection is ``Deviation`` % of
+  the sum of the object's bounding-box edges / 3, i.e. relative to the whole class compound, not to one
+  aggregate), ``AngularDeflection`` :data:`AGGREGATE_ANGLE`;
+* the matrix: transparent, "Shaded", not selectable (a click goes through it to the aggregate under the cursor)
+  and tessellated as coarsely as FreeCAD allows (its voids coincide with the aggregates' surfaces; their chords
+  lie inside the aggregates and are hidden by them).
+"""
 
 import FreeCAD
 
 from .qt import QtGui
 
-__all__ = ["style_mesostructure", "class_colors", "CLASS_COLORS", "MATRIX_TRANSPARENCY"]
+__all__ = ["style_mesostructure", "display_output", "deviation_for", "disc_icon", "legend", "legend_text", "class_colors", "CLASS_COLORS",
+           "MATRIX_TRANSPARENCY"]
 
 CLASS_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
                 "#bcbd22", "#17becf", "#393b79", "#ad494a", "#637939", "#843c39", "#7b4173", "#3182bd"]
 MATRIX_COLOR = (0.80, 0.80, 0.78)
 MATRIX_TRANSPARENCY = 85
+#: chord error of an aggregate's tessellation, relative to its class radius D_i / 2
+AGGREGATE_DEFLECTION = 0.07
+#: angular deflection of the aggregates' tessellation, degrees (FreeCAD's default: 28.5)
+AGGREGATE_ANGLE = 60.0
+#: the matrix: FreeCAD's coarsest tessellation (Deviation at most 100 %, AngularDeflection at most 180 degrees)
+MATRIX_DEVIATION = 100.0
+MATRIX_ANGLE = 90.0
 
 
 def class_colors(classes):
@@ -91,10 +111,12 @@ def style_mesostructure(obj):
             best = min(colors, key=lambda x: abs(x - c))
             vo.ShapeColor = colors[best]
             vo.Transparency = 0
+            display_output(o, radius=0.5 * c)
             done["classes"] += 1
         elif role == "matrix":
             vo.ShapeColor = MATRIX_COLOR
             vo.Transparency = MATRIX_TRANSPARENCY
+            display_output(o)
             done["matrix"] += 1
         elif role == "aggregate" and meso is not None:
             done["faces"] += _colour_solids(o, meso, colors)
@@ -102,7 +124,99 @@ def style_mesostructure(obj):
     vo = getattr(obj, "ViewObject", None)
     if done["classes"] == 0 and done["faces"] == 0 and vo is not None and meso is not None:
         done["faces"] += _colour_solids(obj, meso, colors)
+    if done["classes"] and meso is not None:
+        FreeCAD.Console.PrintMessage(f"MesoPack: {legend_text(obj.Label, meso, colors)}\n")
     return done
+
+
+def legend(meso, colors=None):
+    """The colour legend of a packing: [(D_i, "#rrggbb", count)] by descending class."""
+    import numpy as np
+    classes = sorted({float(c) for c in meso.sieve}, reverse=True)
+    colors = class_colors(classes) if colors is None else colors
+    out = []
+    for d in classes:
+        best = min(colors, key=lambda x: abs(x - d))
+        r, g, b = [int(round(255 * x)) for x in colors[best]]
+        out.append((d, f"#{r:02x}{g:02x}{b:02x}", int(np.count_nonzero(np.asarray(meso.sieve, float) == d))))
+    return out
+
+
+def legend_text(label, meso, colors=None):
+    """One line: the colour of each class and its count (printed in the Report view after a build)."""
+    from .qt import translate
+    items = ", ".join(f"D={d:g} mm {hexc} ({n})" for d, hexc, n in legend(meso, colors))
+    return translate("{label}: colours by class: {items}").format(label=label, items=items)
+
+
+def _set(vo, prop, value):
+    """Set a view property if it exists and differs (each change of Deviation re-tessellates the shape)."""
+    if prop not in vo.PropertiesList:
+        return False
+    try:
+        old = getattr(vo, prop)
+        old = getattr(old, "Value", old)
+        if isinstance(value, float) and isinstance(old, (int, float)) and abs(float(old) - value) <= 1e-9 * max(1.0, abs(value)):
+            return False
+        if old == value:
+            return False
+        setattr(vo, prop, value)
+        return True
+    except Exception as e:  # noqa: BLE001 - a display setting must never break a run
+        FreeCAD.Console.PrintLog(f"MesoPack: {prop} not set: {e}\n")
+        return False
+
+
+def deviation_for(shape, radius, ratio=None):
+    """FreeCAD's ``Deviation`` (%) that gives ``shape`` a chord error of ``ratio`` x ``radius`` (mm): FreeCAD
+    tessellates with deflection = Deviation x (sum of the bounding-box edges) / 300. Clamped to its range."""
+    ratio = AGGREGATE_DEFLECTION if ratio is None else ratio
+    try:
+        bb = shape.BoundBox
+        span = bb.XLength + bb.YLength + bb.ZLength
+    except Exception:  # noqa: BLE001
+        return None
+    if not span > 0 or not radius > 0:
+        return None
+    return float(min(100.0, max(0.001, 300.0 * ratio * radius / span)))
+
+
+def display_output(o, radius=None):
+    """The display of an output that keeps a large structure interactive (see the module's docstring): the
+    matrix "Shaded", not selectable, coarse; a class of aggregates (``radius``: D_i / 2, default from its
+    ``Sieve``) "Shaded" with a tessellation scaled to its size. Only what differs is set."""
+    vo = getattr(o, "ViewObject", None)
+    if vo is None:
+        return
+    role = _role(o)
+    if role == "matrix":
+        _set(vo, "DisplayMode", "Shaded")
+        _set(vo, "Selectable", False)
+        _set(vo, "AngularDeflection", MATRIX_ANGLE)
+        _set(vo, "Deviation", MATRIX_DEVIATION)
+    elif role == "aggregate":
+        if radius is None:
+            c = _class_of(o)
+            radius = 0.5 * c if c else None
+        _set(vo, "DisplayMode", "Shaded")
+        _set(vo, "AngularDeflection", AGGREGATE_ANGLE)
+        shape = getattr(o, "Shape", None)
+        if radius and shape is not None and not shape.isNull():
+            dev = deviation_for(shape, radius)
+            if dev is not None:
+                _set(vo, "Deviation", dev)
+
+
+def disc_icon(color, size=16):
+    """An XPM icon (text) of a disc of ``color`` ((r, g, b) in [0, 1]): the tree's legend of a class."""
+    r, g, b = [max(0, min(255, int(round(255 * float(x))))) for x in tuple(color)[:3]]
+    rows = []
+    c = (size - 1) / 2.0
+    for y in range(size):
+        rows.append("".join("x" if (x - c) ** 2 + (y - c) ** 2 <= (c - 0.5) ** 2 else
+                            ("o" if (x - c) ** 2 + (y - c) ** 2 <= (c + 0.3) ** 2 else ".") for x in range(size)))
+    head = [f"{size} {size} 3 1", ". c None", "o c #404040", f"x c #{r:02x}{g:02x}{b:02x}"]
+    return "/* XPM */\nstatic char *disc[] = {\n" + ",\n".join(f'"{t}"' for t in head + rows) + "};\n"
 
 
 def _colour_solids(o, meso, colors):

@@ -105,6 +105,12 @@ class ViewProviderMesostructure(_ViewProviderBase):
 
 
 class ViewProviderOutput(_ViewProviderBase):
+    """The outputs. Their display is set before their first shape is drawn (FreeCAD keeps a face's finest
+    tessellation in the shape, and the matrix shares its void faces with the aggregates: a finer one drawn first
+    would stay): the matrix not selectable and coarse, the aggregates without edges and with a tessellation
+    scaled to their class (:func:`.view.display_output`, again on every new shape). The tree icon of a class of
+    aggregates is a disc of its colour (the legend in the tree)."""
+
     def __init__(self, vobj=None):
         super().__init__(vobj)
         if vobj is not None and getattr(vobj.Object, "Role", "") == "fem":
@@ -112,9 +118,74 @@ class ViewProviderOutput(_ViewProviderBase):
                 vobj.Visibility = False  # the FEM compound coincides with the matrix and the aggregates
             except Exception:  # noqa: BLE001
                 pass
+        if vobj is not None:
+            self._display(vobj.Object)
+
+    def attach(self, vobj):
+        super().attach(vobj)
+        _pick_through(vobj)
+
+    @staticmethod
+    def _display(obj):
+        doc = getattr(obj, "Document", None)
+        if doc is None or getattr(doc, "Restoring", False) or getattr(doc, "Transacting", False):
+            return
+        try:
+            from . import view
+            view.display_output(obj)
+        except Exception as e:  # noqa: BLE001 - display settings must never break a run
+            FreeCAD.Console.PrintLog(f"MesoPack: display settings skipped: {e}\n")
+
+    def updateData(self, obj, prop):  # noqa: N802
+        if prop == "Shape":
+            self._display(obj)
+        if prop in ("Shape", "Role") and getattr(obj, "ViewObject", None) is not None:
+            _pick_through(obj.ViewObject)
+
+    def onChanged(self, vobj, prop):  # noqa: N802
+        if prop == "Selectable":
+            _pick_through(vobj)
+        if prop == "ShapeColor" and getattr(vobj.Object, "Role", "") == "aggregate":
+            try:
+                vobj.signalChangeIcon()
+            except Exception:  # noqa: BLE001 - (an old FreeCAD without it: the icon follows on the next redraw)
+                pass
 
     def getIcon(self):  # noqa: N802
+        obj = getattr(self, "Object", None)
+        if obj is not None and getattr(obj, "Role", "") == "aggregate":
+            try:
+                from . import view
+                return view.disc_icon(obj.ViewObject.ShapeColor)
+            except Exception:  # noqa: BLE001
+                return ""
         return ""
+
+
+_UNPICKABLE = "MesoPackUnpickable"
+
+
+def _pick_through(vobj):
+    """The matrix, when it is not selectable, is also not hit by picks (a Coin ``SoPickStyle`` UNPICKABLE first
+    in its root node): a click goes through the transparent matrix to the aggregate under the cursor (FreeCAD's
+    ``Selectable`` alone only refuses the pick, so the matrix in front swallowed 3 clicks of 4). The node is not
+    saved; it is put back when the view provider is attached again (a reopened document)."""
+    try:
+        role = getattr(vobj.Object, "Role", "")
+        root = vobj.RootNode
+        first = root.getChild(0) if root.getNumChildren() else None
+        has = first is not None and first.getName().getString() == _UNPICKABLE
+        want = role == "matrix" and "Selectable" in vobj.PropertiesList and not vobj.Selectable
+        if want and not has:
+            from pivy import coin
+            node = coin.SoPickStyle()
+            node.style = coin.SoPickStyle.UNPICKABLE
+            node.setName(_UNPICKABLE)
+            root.insertChild(node, 0)
+        elif has and not want:
+            root.removeChild(0)
+    except Exception as e:  # noqa: BLE001 - never break the display
+        FreeCAD.Console.PrintLog(f"MesoPack: pick style not set: {e}\n")
 
 
 def _on_recompute(kind, obj, info):
@@ -130,6 +201,12 @@ def register():
     _objects.register_view_provider(_objects.OUTPUT_TYPE, ViewProviderOutput)
     if hasattr(_objects, "register_gui_handler"):
         _objects.register_gui_handler(_on_recompute)
+    if FreeCAD.GuiUp:  # a picked face of a class compound -> its aggregate (class, size, shape): .selection
+        try:
+            from . import selection
+            selection.install()
+        except Exception as e:  # noqa: BLE001 - never break the start-up
+            FreeCAD.Console.PrintLog(f"MesoPack: no aggregate picker: {e}\n")
 
 
 register()
