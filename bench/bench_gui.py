@@ -85,7 +85,7 @@ def _inside():
         Gui.updateGui()
         pump(2)
         t1 = time.monotonic()
-        p = os.path.join(out, f"bench_gui_{name}.png")
+        p = os.path.join(out, f"bench_gui_{name.replace(' ', '_')}.png")
         v.saveImage(p, 800, 600, "White")
         t2 = time.monotonic()
         results["phases"][name] = dict(time=t1 - t0, gap=gap(t0, t1), save_image=t2 - t1, triangles=triangles())
@@ -96,15 +96,32 @@ def _inside():
         from freecad.mesopack.gui import commands, runner
         dlg, state, progress, cancel = commands._progress_dialog("bench", "MesoPack", commands.run_with_progress)
         marks = {}
+        steps = []
 
         def prog(done, msg=""):
+            now = time.monotonic()
             if str(msg).startswith("writing the document objects") and "write" not in marks:
-                marks["write"] = time.monotonic()
+                marks["write"] = now
+            steps.append((now, str(msg)))
             progress(done, msg)
         views = runner.FrozenViews()
+        prof = None
+        if cfg.get("profile"):
+            import cProfile
+            prof = cProfile.Profile()
         t0 = time.monotonic()
         try:
+            if prof is not None:
+                prof.enable()
             obj.Proxy.run(obj, progress=views.wrap(prog), cancel=cancel, meso=meso)
+            if prof is not None:
+                prof.disable()
+                import io
+                import pstats
+                buf = io.StringIO()
+                pstats.Stats(prof, stream=buf).sort_stats("cumulative").print_stats(40)
+                with open(os.path.join(out, f"bench_gui_profile_{name.replace(' ', '_')}.txt"), "w") as f:
+                    f.write(buf.getvalue())
             t1 = time.monotonic()
         finally:
             views.thaw()
@@ -115,6 +132,10 @@ def _inside():
         tw = marks.get("write", t0)
         phase(f"{name}: build solids", t0, tw)
         phase(f"{name}: write objects", tw, t1)
+        # the slowest steps of the write phase: time from one progress message to the next, named by the first
+        ws = [(t, m) for t, m in steps if t >= tw] + [(t1, "end")]
+        slow = sorted(((b[0] - a[0], a[1]) for a, b in zip(ws, ws[1:])), reverse=True)[:3]
+        results["phases"][f"{name}: write objects"]["slowest"] = [f"{d:.2f} s after '{m}'" for d, m in slow]
         phase(f"{name}: first frame", t1, t2, triangles=triangles())
 
     try:
@@ -186,6 +207,7 @@ def main(argv):
     ap.add_argument("--mix", default=os.path.join(ROOT, "examples", "paper_5_1.toml"))
     ap.add_argument("--out", default=os.path.join(ROOT, "out", "bench"))
     ap.add_argument("--no-step", action="store_true", help="skip the STEP export (about 2 min on Example 5.1)")
+    ap.add_argument("--profile", action="store_true", help="cProfile of each write (bench_gui_profile_*.txt)")
     ap.add_argument("--freecad", default=os.environ.get("FREECAD", "freecad"))
     ap.add_argument("--timeout", type=int, default=1200)
     a = ap.parse_args(argv)
@@ -209,7 +231,8 @@ def main(argv):
         os.remove(res_path)
     env = dict(os.environ, HOME=home, PYTHONDONTWRITEBYTECODE="1", MESOPACK_BENCH_DIR=HERE,
                QTWEBENGINE_CHROMIUM_FLAGS=os.environ.get("QTWEBENGINE_CHROMIUM_FLAGS", "--no-sandbox"),
-               MESOPACK_BENCH_CFG=json.dumps({"out": out, "packings": packings, "step": not a.no_step}))
+               MESOPACK_BENCH_CFG=json.dumps({"out": out, "packings": packings, "step": not a.no_step,
+                                                    "profile": a.profile}))
     t0 = time.time()
     with open(os.path.join(out, "bench_gui_stdout.txt"), "w") as log:
         rc = subprocess.call(["timeout", str(a.timeout), "xvfb-run", "-a", "-s", "-screen 0 1600x1100x24",
@@ -221,6 +244,9 @@ def main(argv):
     with open(res_path) as f:
         res = json.load(f)
     print(_table(res))
+    for name, p in res["phases"].items():
+        if p.get("slowest"):
+            print(f"  {name}, slowest steps: " + "; ".join(p["slowest"]))
     for e in res["errors"]:
         print("error:", e)
     print(f"results: {res_path}, frames: {out}/bench_gui_*.png")

@@ -152,3 +152,22 @@ def test_one_pass_assembly_matches_make_solid(monkeypatch):
     for a, b in zip(fast.aggregates, slow.aggregates):
         assert a.Volume == pytest.approx(b.Volume, rel=1e-12)
     _check_conforming(m, slow, check_valid=False)
+
+
+@pytest.mark.parametrize("boundary,shift", [("inside", 0.0), ("periodic", 0.5)])
+def test_boundary_names_fast_path_matches_every_face(boundary, shift):
+    """Naming the box faces and corners by the FEM compound's structure gives what testing every face gives."""
+    from freecad.mesopack.geometry import boundary_names
+    m = lattice(2, boundary=boundary, shift=shift, seed=4)
+    g = build_geometry(m)
+    fast = boundary_names(g.fem, m.origin, m.size)
+    slow = boundary_names(g.fem, m.origin, m.size, fast=False)
+    assert fast == slow
+    assert all(fast[f"{ax}{s}"] for ax in "xyz" for s in "01")
+    assert sorted(k for k in fast if k.startswith("c")) == sorted(f"c{i}{j}{k}" for i in "01" for j in "01"
+                                                                   for k in "01")
+    if boundary == "periodic":
+        assert max(len(fast[f"{ax}{s}"]) for ax in "xyz" for s in "01") > 1  # the cut faces of trimmed ones
+    # a shape that is not such a compound: every face is tested
+    box = Part.makeBox(*m.size)
+    assert boundary_names(box, m.origin, m.size) == boundary_names(box, m.origin, m.size, fast=False)

@@ -2007,8 +2007,11 @@ def test_display_scales_and_picks_one_aggregate():
     for d, o in out["aggregates"].items():
         vo = o.ViewObject
         check(vo.DisplayMode == "Shaded", f"{o.Name} DisplayMode {vo.DisplayMode}")
-        want = view.deviation_for(o.Shape, 0.5 * d)
-        check(abs(vo.Deviation - want) < 1e-6 * want, f"{o.Name} Deviation {vo.Deviation} != {want}")
+        # FreeCAD's chord deflection: Deviation x (sum of the bounding-box edges) / 300; within 2x of the target
+        bb = o.Shape.BoundBox
+        chord = vo.Deviation * (bb.XLength + bb.YLength + bb.ZLength) / 300.0
+        want = view.AGGREGATE_DEFLECTION * 0.5 * d
+        check(0.5 * want <= chord <= 2.0 * want, f"{o.Name}: chord deflection {chord:.3f} mm, want {want:.3f}")
     # legend: the Report view line and the tree icons
     rep = _report_since(n_report)
     check("colours by class" in rep, f"no legend line in the Report view: {rep[-300:]!r}")

@@ -187,7 +187,24 @@ class MesoGeometry:
         return sorted({float(s) for s in self.sieve}, reverse=True)
 
     def class_compound(self, sieve):
-        return Part.makeCompound([a for a, s in zip(self.aggregates, self.sieve) if float(s) == float(sieve)])
+        """The compound of the aggregates of class ``sieve`` (made once: the same shape on every call, so that an
+        output that already holds it is seen to, by ``isSame``)."""
+        cache = self.__dict__.setdefault("_class_compounds", {})
+        key = float(sieve)
+        c = cache.get(key)
+        if c is None:
+            c = Part.makeCompound([a for a, s in zip(self.aggregates, self.sieve) if float(s) == key])
+            cache[key] = c
+        return c
+
+    def count(self, role, sieve=None):
+        """Solids of an output without making them Python objects: "matrix" 1, "fem" 1 + aggregates,
+        "aggregate" those of class ``sieve``."""
+        if role == "matrix":
+            return 1
+        if role == "fem":
+            return 1 + len(self.aggregates)
+        return int(sum(1 for s in self.sieve if float(s) == float(sieve)))
 
     def aggregates_compound(self):
         return Part.makeCompound(self.aggregates)
@@ -381,17 +398,29 @@ def shared_face_count(a, b):
     return count
 
 
-def boundary_names(shape, origin, size, tol=None):
+def boundary_names(shape, origin, size, tol=None, fast=True):
     """Names of the box faces and corners in ``shape`` (the FEM compound): {"x0": ["Face3", ...], ...,
     "z1": [...], "c000": "Vertex5", ..., "c111": ...}. A face belongs to side x0 when it is planar and all its
     vertices lie on the plane x = origin_x (within ``tol``, default 1e-7 of the largest edge); periodic
     structures have several faces per side (the trimmed aggregates' cut faces too). Corners c<ijk> are the
-    vertices at origin + (i, j, k) * size."""
+    vertices at origin + (i, j, k) * size.
+
+    ``fast``: on MesoPack's FEM compound (matrix first) only the faces that can lie on the box are tested: the
+    matrix's outer shell (the compound's first faces) and the faces that no matrix shell holds (the cut faces of
+    trimmed aggregates, numbered after the matrix's); the corners among the outer shell's vertices (the first
+    ones). Example 5.1: 0.03 s instead of 1.2 s (a bounding box per B-spline face). Any other shape, or a
+    corner not found there, falls back to testing every face / vertex (``fast=False`` always does)."""
     origin = np.asarray(origin, dtype=float)
     size = np.asarray(size, dtype=float)
     tol = 1e-7 * float(size.max()) if tol is None else tol
     out = {f"{ax}{s}": [] for ax in "xyz" for s in "01"}
-    for k, face in enumerate(shape.Faces, start=1):
+    faces = shape.Faces
+    cand = _candidates(shape, faces) if fast else None
+    if cand is None:
+        cand = (range(len(faces)), None)
+    face_idx, n_outer_vertices = cand
+    for k in face_idx:
+        face = faces[k]
         bb = face.BoundBox
         lo = np.array([bb.XMin, bb.YMin, bb.ZMin])
         hi = np.array([bb.XMax, bb.YMax, bb.ZMax])
@@ -400,13 +429,58 @@ def boundary_names(shape, origin, size, tol=None):
                 continue
             for s, plane in (("0", origin[a]), ("1", origin[a] + size[a])):
                 if abs(lo[a] - plane) <= tol and abs(hi[a] - plane) <= tol:
-                    out[f"{ax}{s}"].append(f"Face{k}")
+                    out[f"{ax}{s}"].append(f"Face{k + 1}")
+    for key in out:
+        out[key].sort(key=lambda name: int(name[4:]))
     corners = {}
     for i, j, l in itertools.product((0, 1), repeat=3):
         corners[(i, j, l)] = origin + np.array([i, j, l]) * size
-    for k, v in enumerate(shape.Vertexes, start=1):
-        p = np.array([v.X, v.Y, v.Z])
-        for key, c in corners.items():
-            if np.abs(p - c).max() <= tol:
-                out["c%d%d%d" % key] = f"Vertex{k}"
+
+    def find(vertexes, found):
+        for k, v in enumerate(vertexes, start=1):
+            p = np.array([v.X, v.Y, v.Z])
+            for key, c in corners.items():
+                if np.abs(p - c).max() <= tol:
+                    found["c%d%d%d" % key] = f"Vertex{k}"
+        return found
+    vertexes = shape.Vertexes
+    found = {}
+    if n_outer_vertices is not None:
+        found = find(vertexes[:n_outer_vertices], {})
+    if len(found) < 8:
+        found = find(vertexes, {})
+    out.update(found)
     return out
+
+
+def _candidates(shape, faces):
+    """(indices of the faces that can lie on the box, number of leading vertices that hold the corners) for a
+    compound whose first child is the matrix solid (outer shell first), else None. The compound's faces and
+    vertices are numbered depth first: the matrix's outer shell, its other shells, then the faces of the
+    aggregates that the matrix does not share (cut faces of trimmed aggregates)."""
+    try:
+        if shape.ShapeType != "Compound":
+            return None
+        kids = shape.childShapes(False, False)
+        if not kids or kids[0].ShapeType != "Solid":
+            return None
+        matrix = kids[0]
+        shells = matrix.Shells
+        if not shells:
+            return None
+        outer = shells[0]
+        of = outer.Faces
+        n_matrix = len(matrix.Faces)
+        if len(of) > len(faces) or n_matrix > len(faces):
+            return None
+        if not all(faces[i].isSame(of[i]) for i in range(len(of))):
+            return None
+        if n_matrix and not faces[n_matrix - 1].isSame(matrix.Faces[-1]):
+            return None
+        ov = outer.Vertexes
+        vs = shape.Vertexes
+        if len(ov) > len(vs) or not all(vs[i].isSame(ov[i]) for i in (0, len(ov) - 1)):
+            return None
+        return list(range(len(of))) + list(range(n_matrix, len(faces))), len(ov)
+    except Exception:  # noqa: BLE001 - any surprise: test every face
+        return None

@@ -201,10 +201,34 @@ def display_output(o, radius=None):
         _set(vo, "DisplayMode", "Shaded")
         _set(vo, "AngularDeflection", AGGREGATE_ANGLE)
         shape = getattr(o, "Shape", None)
-        if radius and shape is not None and not shape.isNull():
+        if not radius:
+            return
+        if shape is not None and not shape.isNull():
             dev = deviation_for(shape, radius)
-            if dev is not None:
-                _set(vo, "Deviation", dev)
+        else:  # not built yet: from the specimen (the class compound spans about the box), so that its first
+            dev = _deviation_from_specimen(o, radius)  # tessellation is already the right one
+        if dev is None:
+            return
+        # every change of Deviation tessellates the whole compound again (~0.1-1 s): only when off by 2x
+        old = float(getattr(vo, "Deviation", 0.0) or 0.0)
+        if not old > 0 or not 0.5 <= old / dev <= 2.0:
+            _set(vo, "Deviation", dev)
+
+
+def _deviation_from_specimen(o, radius):
+    """Deviation for a class compound not built yet, from the size of its Mesostructure's specimen (found by the
+    output's name ``<Name>_D<d>``: the output is not in its Group yet when its view provider is made)."""
+    doc = getattr(o, "Document", None)
+    name = str(getattr(o, "Name", ""))
+    if doc is None or "_" not in name:
+        return None
+    src = doc.getObject(name.rsplit("_", 1)[0])
+    if src is None or not all(hasattr(src, p) for p in ("Length", "Width", "Height")):
+        return None
+    span = sum(float(getattr(getattr(src, p), "Value", getattr(src, p))) for p in ("Length", "Width", "Height"))
+    if not span > 0:
+        return None
+    return float(min(100.0, max(0.001, 300.0 * AGGREGATE_DEFLECTION * radius / span)))
 
 
 def disc_icon(color, size=16):

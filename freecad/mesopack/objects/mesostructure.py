@@ -340,6 +340,17 @@ class MesostructureProxy:
                  + MIX_PROPERTIES + ("MixJSON",) if p in obj.PropertiesList}
         saved_group = list(obj.Group)
         saved_shapes = {o.Name: o.Shape for o in saved_group if hasattr(o, "Shape")}  # handles, not copies
+        try:
+            # the new shapes of existing outputs go in before the transaction: it then records no copy of the old
+            # ones (FreeCAD 0.20 copies every replaced shape in full for the undo: 2.9-8 s on Example 5.1);
+            # the undo step gives back their PackingId, and OutputProxy.onChanged the shape of that packing
+            _replace_shapes_outside_undo(obj, geo, packing_id(obj, text), progress)
+        except BaseException:
+            for o in saved_group:
+                if o.Name in saved_shapes and not o.Shape.isSame(saved_shapes[o.Name]):
+                    o.Shape = saved_shapes[o.Name]
+                    o.purgeTouched()
+            raise
         doc.openTransaction("MesoPack: pack and build")
         try:
             if progress:
@@ -584,6 +595,32 @@ class OutputProxy:
         self.Type = OUTPUT_TYPE
         _add(obj, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
 
+    def onChanged(self, obj, prop):  # noqa: N802 - FreeCAD API
+        """Undo/redo gave back ``PackingId``: give back the shape of that packing when it was replaced outside the
+        transaction (:func:`_replace_shapes_outside_undo`). When that shape is no longer kept, the shape is
+        emptied, so that the next recompute rebuilds it from the packing."""
+        if prop != "PackingId":
+            return
+        doc = getattr(obj, "Document", None)
+        if doc is None or not getattr(doc, "Transacting", False) or getattr(doc, "Restoring", False):
+            return
+        kept = _SHAPES.get((doc.Name, obj.Name))
+        if not kept:
+            return  # (never replaced outside a transaction: the undo step holds the shape itself)
+        shape = kept.get(obj.PackingId)
+        try:
+            if shape is not None:
+                if obj.Shape.isNull() or not obj.Shape.isSame(shape):
+                    obj.Shape = shape
+            elif any(obj.Shape.isSame(s) for s in kept.values()):
+                import Part
+                obj.Shape = Part.Shape()  # (outputs_current is then False: a recompute rebuilds it)
+                src = source_of(obj)
+                if src is not None:
+                    src.touch()
+        except Exception as e:  # noqa: BLE001 - never break an undo
+            FreeCAD.Console.PrintWarning(f"MesoPack: {obj.Label}: shape not restored ({e}); recompute it\n")
+
 
 def source_of(output):
     """The Mesostructure an output object belongs to (None if it has none)."""
@@ -663,10 +700,13 @@ def _update_outputs(obj, geo, create=True, progress=None, meso=None):
             changed = not o.Shape.isSame(shape)
         else:
             changed = old_id != new_id
+        # (already set before the transaction by _replace_shapes_outside_undo: not again, the transaction would
+        # copy it)
+        assign = changed and (o.Shape.isNull() or not o.Shape.isSame(shape))
         detached = []
-        if changed and role == "fem" and old_id:
+        if assign and role == "fem" and old_id:
             detached = detach_role_references(o)
-        if changed:
+        if assign:
             try:
                 o.Shape = shape
             except BaseException:
@@ -677,7 +717,7 @@ def _update_outputs(obj, geo, create=True, progress=None, meso=None):
             if progress is not None:
                 progress((k + 0.5) / len(wanted), "writing the document objects: naming the box faces")
             _set_boundaries(obj, o, meso)
-        o.Count = len(shape.Solids) if changed else len(o.Shape.Solids)
+        o.Count = geo.count(role, sieve) if hasattr(geo, "count") else len(o.Shape.Solids)
         if "PackingId" not in o.PropertiesList:
             _add(o, "App::PropertyString", "PackingId", "Base", "Identifies the packing the shape was built from", 1)
         o.PackingId = new_id
@@ -715,10 +755,54 @@ def boundary_elements(fem_obj, name):
     return tuple(e for e in text.split(",") if e)
 
 
-def packing_id(obj):
-    """A short identifier of the Mesostructure's stored packing (sha1 of ``Packing``)."""
+def packing_id(obj, text=None):
+    """A short identifier of the Mesostructure's stored packing (sha1 of ``Packing``, or of ``text``)."""
     import hashlib
-    return hashlib.sha1((obj.Packing or "").encode()).hexdigest()[:16]
+    return hashlib.sha1(((obj.Packing if text is None else text) or "").encode()).hexdigest()[:16]
+
+
+#: {(document name, output name): {packing id: shape}}: the shapes of the last packings of each output whose shape
+#: was replaced outside the undo transaction (handles, not copies), for OutputProxy.onChanged on undo/redo
+_SHAPES = {}
+_SHAPES_KEEP = 3
+
+
+def _remember_shape(o, pid, shape):
+    d = _SHAPES.setdefault((o.Document.Name, o.Name), {})
+    d.pop(pid, None)
+    d[pid] = shape
+    while len(d) > _SHAPES_KEEP:
+        d.pop(next(iter(d)))
+
+
+def _replace_shapes_outside_undo(obj, geo, new_id, progress=None):
+    """Before the run's transaction: give the existing outputs whose packing changes their new shape, so that the
+    transaction records no copy of the old one (FreeCAD 0.20's undo copies a replaced shape in full; Example
+    5.1: 2.9 s unloaded, 8 s loaded). Both shapes are kept (:data:`_SHAPES`, handles): an undo brings back the
+    output's ``PackingId`` (in the transaction), and :meth:`OutputProxy.onChanged` the shape of that packing.
+    The FEM compound is left to the transaction when other objects refer to it (their references are taken off
+    and set again inside it). Returns the outputs whose shapes were set."""
+    have = outputs(obj)
+    wanted = [("matrix", None)] + [("aggregate", c) for c in geo.classes()] + [("fem", None)]
+    done = []
+    for k, (role, sieve) in enumerate(wanted):
+        o = have["aggregates"].get(float(sieve)) if role == "aggregate" else have[role]
+        if o is None or o.Shape.isNull():
+            continue
+        old_id = getattr(o, "PackingId", "")
+        if not old_id or old_id == new_id:
+            continue
+        if role == "fem" and any(x.Name != obj.Name for x in o.InList):
+            continue
+        if progress is not None:
+            what = {"matrix": "the matrix", "fem": "the FEM compound"}.get(role) or f"aggregates D={sieve:g} mm"
+            progress(0.96 + 0.035 * k / len(wanted), f"writing the document objects: {what}")
+        shape = _output_shape(geo, role, sieve)
+        _remember_shape(o, old_id, o.Shape)
+        o.Shape = shape
+        _remember_shape(o, new_id, shape)
+        done.append(o)
+    return done
 
 
 def _ref_names(role, n_solids):
