@@ -2079,6 +2079,122 @@ def test_display_scales_and_picks_one_aggregate():
     pump()
 
 
+
+def _preferences_dialog_pages(found):
+    """(QTimer callback while Edit > Preferences is open) find MesoPack's page, screenshot it, close the dialog."""
+    dlg = QtWidgets.QApplication.activeModalWidget()
+    try:
+        if dlg is None:
+            found["error"] = "no modal dialog"
+            return
+        KEEP.append(dlg)
+        found["dialog"] = dlg.metaObject().className()
+        # the group list on the left: select MesoPack so that its page is shown
+        for lw in dlg.findChildren(QtWidgets.QListWidget) + dlg.findChildren(QtWidgets.QListView):
+            KEEP.append(lw)
+            if isinstance(lw, QtWidgets.QListWidget):
+                items = lw.findItems("MesoPack", QtCore.Qt.MatchExactly)
+                if items:
+                    lw.setCurrentItem(items[0])
+                    found["group"] = True
+            else:
+                model = lw.model()
+                for r in range(model.rowCount()):
+                    if model.index(r, 0).data() == "MesoPack":
+                        lw.setCurrentIndex(model.index(r, 0))
+                        found["group"] = True
+        pump(10)
+        pages = [w for w in dlg.findChildren(QtWidgets.QWidget) if w.objectName() == "MesoPackPreferences"]
+        KEEP.extend(pages)
+        found["pages"] = len(pages)
+        if pages:
+            spins = [w for w in pages[0].findChildren(QtWidgets.QDoubleSpinBox)]
+            found["values"] = [round(w.value(), 3) for w in spins]
+        dlg.grab().save(os.path.join(SHOTS, "preferences_dialog.png"))
+    finally:
+        if dlg is not None:
+            dlg.reject()
+
+
+def test_preference_page():
+    """Edit > Preferences has a MesoPack page showing the stored values; the page's values, once saved, are the
+    defaults the GUI uses: class colours of a new build, the materials and mesh size that Create FEM analysis
+    records (the analysis' cards say so); an invalid colour list keeps the colours and the other values."""
+    from freecad.mesopack import api
+    from freecad.mesopack.gui import preferences, view
+    from freecad.mesopack.objects.mesostructure import outputs
+    close_dialog()
+    preferences.reset()
+    try:
+        b = preferences.builtin_defaults()
+        check(preferences.defaults() == b, f"defaults without preferences {preferences.defaults()} != {b}")
+        page = preferences.PreferencePage()
+        KEEP.append(page.form)
+        page.loadSettings()
+        check(page.values()["matrix"] == b["matrix"] and page.values()["mesh_size"] == "default", "page load")
+        page.matrix_e.setValue(31000.0)
+        page.agg_nu.setValue(0.21)
+        page.mesh_size.setCurrentIndex(0)  # coarse
+        page.min_gap.setValue(0.25)
+        page.colors.setText("#ff0000, #00ff00, blue")
+        page.saveSettings()
+        d = preferences.defaults()
+        check(d["matrix"]["E"] == 31000.0 and d["aggregate"]["nu"] == 0.21 and d["mesh_size"] == "coarse" and
+              d["min_gap"] == 0.25 and d["class_colors"] == ["#ff0000", "#00ff00", "#0000ff"], f"saved {d}")
+        p = FreeCAD.ParamGet(preferences.PARAMS)
+        check(p.GetFloat("MatrixE") == 31000.0 and p.GetString("MeshSize") == "coarse", "not in user.cfg")
+        # an invalid colour list: the colours stay, the rest is stored
+        page.colors.setText("#ff0000, nocolour")
+        check(page.message.text(), "no message for an invalid colour list")
+        page.matrix_e.setValue(32000.0)
+        page.saveSettings()
+        d = preferences.defaults()
+        check(d["class_colors"] == ["#ff0000", "#00ff00", "#0000ff"] and d["matrix"]["E"] == 32000.0, f"{d}")
+        # a value stored by hand that is invalid: its built-in value
+        p.SetFloat("AggregateNu", 0.7)
+        check(preferences.defaults()["aggregate"]["nu"] == b["aggregate"]["nu"], "invalid nu used")
+        p.SetFloat("AggregateNu", 0.21)
+        # the dialog: Edit > Preferences shows the page with these values
+        found = {}
+        QtCore.QTimer.singleShot(1500, lambda: _preferences_dialog_pages(found))
+        Gui.runCommand("Std_DlgPreferences", 0)
+        pump(5)
+        log(f"preferences dialog: {found}")
+        check(found.get("pages") == 1, f"MesoPack page in Edit > Preferences: {found}")
+        check(32000.0 in found.get("values", []), f"the page does not show the stored E: {found}")
+        # the defaults at work: colours of a build, the FEM analysis' materials and mesh size
+        path = lattice_packing(os.path.join(OUT, "gui_prefs.json"), n=2, size=40.0, seed=3)
+        doc = FreeCAD.newDocument("GuiPrefs")
+        meso = api.build(doc, path)
+        pump(5)
+        aggs = outputs(meso)["aggregates"]
+        for k, dd in enumerate(sorted(aggs, reverse=True)):
+            want = QtGui.QColor(["#ff0000", "#00ff00", "#0000ff"][k % 3])
+            got = tuple(round(x, 3) for x in aggs[dd].ViewObject.ShapeColor[:3])
+            check(got == (round(want.redF(), 3), round(want.greenF(), 3), round(want.blueF(), 3)),
+                  f"class {dd}: colour {got}, preference {want.name()}")
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(meso)
+        n_console = len(console_text())
+        Gui.runCommand("MesoPack_FemAnalysis")
+        pump(10)
+        mats = [o for o in doc.Objects if o.isDerivedFrom("App::MaterialObjectPython")]
+        cards = {getattr(o, "MesoPackRole", ""): dict(o.Material) for o in mats}
+        log(f"FEM materials from the preferences: {cards}")
+        check(cards.get("matrix", {}).get("YoungsModulus") == "32000 MPa", f"matrix card {cards.get('matrix')}")
+        check(cards.get("aggregates", {}).get("PoissonRatio") == "0.21", f"aggregate card {cards.get('aggregates')}")
+        meshes = [o for o in doc.Objects if o.isDerivedFrom("Fem::FemMeshObject")]
+        check(meshes and str(getattr(meshes[0], "MesoPackSize", "")) == "coarse",
+              f"mesh size {[str(getattr(m, 'MesoPackSize', '')) for m in meshes]}, preference coarse")
+        check("size='coarse'" in console_text()[n_console:], "the recorded line lacks the mesh size")
+        Gui.Selection.clearSelection()
+        FreeCAD.closeDocument(doc.Name)
+        pump()
+    finally:
+        preferences.reset()
+    check(view.class_colors([10.0])[10.0] == tuple(QtGui.QColor(view.CLASS_COLORS[0]).getRgbF()[:3]), "reset")
+
+
 TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock, test_fuller_run,
          test_grading_report_dialog,
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
@@ -2087,7 +2203,8 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_defaul
          test_failed_run_message_and_restore, test_property_recompute_keeps_events_flowing,
          test_broken_json_keeps_mix, test_undo_after_run_restores_mix_and_packing,
          test_save_reopen_double_click, test_old_document_view_provider,
-         test_view_provider_colours, test_display_scales_and_picks_one_aggregate, test_mesh_command, test_mesh_cancel,
+         test_view_provider_colours, test_display_scales_and_picks_one_aggregate, test_preference_page,
+         test_mesh_command, test_mesh_cancel,
          test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 
 

@@ -219,7 +219,9 @@ class CreateFemAnalysis(_Command):
             Gui.doCommand("import FreeCAD")
             Gui.doCommand("from freecad.mesopack import api")
             Gui.doCommand(f"obj = FreeCAD.getDocument({obj.Document.Name!r}).getObject({obj.Name!r})")
-            Gui.doCommand("analysis = api.make_fem_analysis(obj)")
+            from .preferences import fem_analysis_kwargs  # (Edit > Preferences > MesoPack; recorded with them)
+            kw = ", ".join(f"{k}={v!r}" for k, v in fem_analysis_kwargs().items())
+            Gui.doCommand(f"analysis = api.make_fem_analysis(obj, {kw})")
             Gui.doCommand(f"FreeCAD.getDocument({obj.Document.Name!r}).recompute()")
         except Exception as e:  # noqa: BLE001
             QtWidgets.QApplication.restoreOverrideCursor()

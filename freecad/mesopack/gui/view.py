@@ -36,10 +36,16 @@ MATRIX_ANGLE = 90.0
 
 
 def class_colors(classes):
-    """{D_i: (r, g, b)} for the classes (descending diameters get the colours in order)."""
+    """{D_i: (r, g, b)} for the classes (descending diameters get the colours in order): the palette of the
+    preferences (Edit > Preferences > MesoPack, :func:`.preferences.defaults`), else :data:`CLASS_COLORS`."""
+    try:
+        from .preferences import defaults
+        palette = defaults()["class_colors"] or CLASS_COLORS
+    except Exception:  # noqa: BLE001 - never lose the colours over a preference
+        palette = CLASS_COLORS
     out = {}
     for k, c in enumerate(sorted(classes, reverse=True)):
-        q = QtGui.QColor(CLASS_COLORS[k % len(CLASS_COLORS)])
+        q = QtGui.QColor(palette[k % len(palette)])
         out[float(c)] = (q.redF(), q.greenF(), q.blueF())
     return out
 

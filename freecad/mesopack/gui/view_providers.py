@@ -207,6 +207,11 @@ def register():
             selection.install()
         except Exception as e:  # noqa: BLE001 - never break the start-up
             FreeCAD.Console.PrintLog(f"MesoPack: no aggregate picker: {e}\n")
+        try:  # Edit > Preferences > MesoPack, there before the workbench is first activated
+            from . import preferences
+            preferences.register()
+        except Exception as e:  # noqa: BLE001
+            FreeCAD.Console.PrintLog(f"MesoPack: no preference page: {e}\n")
 
 
 register()
