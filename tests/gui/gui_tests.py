@@ -2057,6 +2057,16 @@ def test_display_scales_and_picks_one_aggregate():
     click_3d(x, y)
     sel = Gui.Selection.getSelectionEx()
     names = [s.ObjectName for s in sel]
+    if not names:  # say why: does a click pick anything with the matrix hidden?
+        root = out["matrix"].ViewObject.RootNode
+        first = root.getChild(0).getName().getString() if root.getNumChildren() else ""
+        out["matrix"].ViewObject.Visibility = False
+        pump(5)
+        click_3d(x, y)
+        hidden = [s.ObjectName for s in Gui.Selection.getSelectionEx()]
+        out["matrix"].ViewObject.Visibility = True
+        check(False, f"the click picked nothing; with the matrix hidden {hidden}; matrix root's first node "
+                     f"{first!r}; viewport {_viewport().metaObject().className()} {_viewport().size()}")
     check(names and all(nm != out["matrix"].Name for nm in names), f"the click picked {names} (matrix?)")
     check(len(sel) == 1 and getattr(sel[0].Object, "Role", "") == "aggregate", f"selection {names}")
     check(selection.LAST.get("index") == front, f"picked inclusion {selection.LAST.get('index')}, front is {front}")

@@ -171,13 +171,13 @@ def _pick_through(vobj):
     ``Selectable`` alone only refuses the pick, so the matrix in front swallowed 3 clicks of 4). The node is not
     saved; it is put back when the view provider is attached again (a reopened document)."""
     try:
+        from pivy import coin  # (first: FreeCAD 1.x hands out RootNode only once pivy is loaded)
         role = getattr(vobj.Object, "Role", "")
         root = vobj.RootNode
         first = root.getChild(0) if root.getNumChildren() else None
         has = first is not None and first.getName().getString() == _UNPICKABLE
         want = role == "matrix" and "Selectable" in vobj.PropertiesList and not vobj.Selectable
         if want and not has:
-            from pivy import coin
             node = coin.SoPickStyle()
             node.style = coin.SoPickStyle.UNPICKABLE
             node.setName(_UNPICKABLE)
