@@ -27,7 +27,8 @@ import sys
 import tempfile
 import time
 
-HERE = os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals() else os.environ.get("MESOPACK_BENCH_DIR", "")
+HERE = (os.path.dirname(os.path.abspath(__file__)) if "__file__" in globals()
+        else os.environ.get("MESOPACK_BENCH_DIR", ""))
 ROOT = os.path.dirname(HERE)
 
 

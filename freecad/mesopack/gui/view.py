@@ -19,8 +19,8 @@ import FreeCAD
 
 from .qt import QtGui
 
-__all__ = ["style_mesostructure", "display_output", "deviation_for", "disc_icon", "legend", "legend_text", "class_colors", "CLASS_COLORS",
-           "MATRIX_TRANSPARENCY"]
+__all__ = ["style_mesostructure", "display_output", "deviation_for", "disc_icon", "legend", "legend_text",
+           "class_colors", "CLASS_COLORS", "MATRIX_TRANSPARENCY"]
 
 CLASS_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
                 "#bcbd22", "#17becf", "#393b79", "#ad494a", "#637939", "#843c39", "#7b4173", "#3182bd"]
@@ -162,7 +162,8 @@ def _set(vo, prop, value):
     try:
         old = getattr(vo, prop)
         old = getattr(old, "Value", old)
-        if isinstance(value, float) and isinstance(old, (int, float)) and abs(float(old) - value) <= 1e-9 * max(1.0, abs(value)):
+        if isinstance(value, float) and isinstance(old, (int, float)) and \
+                abs(float(old) - value) <= 1e-9 * max(1.0, abs(value)):
             return False
         if old == value:
             return False

@@ -168,7 +168,7 @@ _UNPICKABLE = "MesoPackUnpickable"
 def _pick_through(vobj):
     """The matrix, when it is not selectable, is also not hit by picks (a Coin ``SoPickStyle`` UNPICKABLE first
     in its root node): a click goes through the transparent matrix to the aggregate under the cursor (FreeCAD's
-    ``Selectable`` alone only refuses the pick, so the matrix in front swallowed 3 clicks of 4). The node is not
+    ``Selectable`` alone only refuses the pick: issue 8 measured 3 clicks of 4 taken by the matrix). The node is not
     saved; it is put back when the view provider is attached again (a reopened document)."""
     try:
         from pivy import coin  # (first: FreeCAD 1.x hands out RootNode only once pivy is loaded)
