@@ -2137,6 +2137,10 @@ def test_preference_page():
     try:
         b = preferences.builtin_defaults()
         check(preferences.defaults() == b, f"defaults without preferences {preferences.defaults()} != {b}")
+        from freecad.mesopack.fem.analysis import DEFAULT_AGGREGATE, DEFAULT_MORTAR
+        for card, m in ((DEFAULT_MORTAR, b["matrix"]), (DEFAULT_AGGREGATE, b["aggregate"])):
+            check(float(card["YoungsModulus"].split()[0]) == m["E"] and float(card["PoissonRatio"]) == m["nu"],
+                  f"built-in material {m} is not the FEM layer's card {card}")
         page = preferences.PreferencePage()
         KEEP.append(page.form)
         page.loadSettings()

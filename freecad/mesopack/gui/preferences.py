@@ -22,26 +22,31 @@ import FreeCAD
 from .qt import QT_TRANSLATE_NOOP, QtGui, QtWidgets, translate
 
 __all__ = ["PARAMS", "defaults", "builtin_defaults", "save", "reset", "PreferencePage", "register",
-           "fem_analysis_kwargs"]
+           "fem_analysis_kwargs", "class_colors", "MATRIX_DEFAULT", "AGGREGATE_DEFAULT"]
 
 PARAMS = "User parameter:BaseApp/Preferences/Mod/MesoPack"
 MESH_SIZES = ("coarse", "default", "fine")
 GROUP = QT_TRANSLATE_NOOP("QObject", "MesoPack")
 
 
-def _mpa(text):
-    return float(str(text).split()[0])
+#: the FEM layer's material cards (``fem.analysis.DEFAULT_MORTAR`` / ``DEFAULT_AGGREGATE``; a GUI test checks they
+#: agree), here so that reading a preference never imports the FEM workbench (1-2 s, inside a run's write phase)
+MATRIX_DEFAULT = {"E": 25000.0, "nu": 0.2}
+AGGREGATE_DEFAULT = {"E": 60000.0, "nu": 0.25}
 
 
 def builtin_defaults():
     """The values without any preference set (the FEM layer's material cards, view.CLASS_COLORS, ...)."""
-    from ..fem.analysis import DEFAULT_AGGREGATE, DEFAULT_MORTAR
     from . import runner, view
-    return {"matrix": {"E": _mpa(DEFAULT_MORTAR["YoungsModulus"]), "nu": float(DEFAULT_MORTAR["PoissonRatio"])},
-            "aggregate": {"E": _mpa(DEFAULT_AGGREGATE["YoungsModulus"]),
-                          "nu": float(DEFAULT_AGGREGATE["PoissonRatio"])},
+    return {"matrix": dict(MATRIX_DEFAULT), "aggregate": dict(AGGREGATE_DEFAULT),
             "mesh_size": "default", "min_gap": 0.1, "class_colors": list(view.CLASS_COLORS),
             "auto_repack": int(runner.AUTO_REPACK_DEFAULT)}
+
+
+def class_colors():
+    """The class colours alone (what the view reads after every build: nothing else is read or imported)."""
+    from . import view
+    return _parse_colors(FreeCAD.ParamGet(PARAMS).GetString("ClassColors", "")) or list(view.CLASS_COLORS)
 
 
 def _valid_material(e, nu):

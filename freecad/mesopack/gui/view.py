@@ -39,8 +39,8 @@ def class_colors(classes):
     """{D_i: (r, g, b)} for the classes (descending diameters get the colours in order): the palette of the
     preferences (Edit > Preferences > MesoPack, :func:`.preferences.defaults`), else :data:`CLASS_COLORS`."""
     try:
-        from .preferences import defaults
-        palette = defaults()["class_colors"] or CLASS_COLORS
+        from .preferences import class_colors as _palette
+        palette = _palette() or CLASS_COLORS
     except Exception:  # noqa: BLE001 - never lose the colours over a preference
         palette = CLASS_COLORS
     out = {}
