@@ -408,7 +408,8 @@ def boundary_names(shape, origin, size, tol=None, fast=True):
     ``fast``: on MesoPack's FEM compound (matrix first) only the faces that can lie on the box are tested: the
     matrix's outer shell (the compound's first faces) and the faces that no matrix shell holds (the cut faces of
     trimmed aggregates, numbered after the matrix's); the corners among the outer shell's vertices (the first
-    ones). Example 5.1: 0.03 s instead of 1.2 s (a bounding box per B-spline face). Any other shape, or a
+    ones). Example 5.1 on 0.20: 0.25 s instead of 1.2 s (a bounding box per B-spline face; on 1.0 listing the
+    sub-shapes dominates: 216 aggregates 1.6 s against 1.8-2.5 s). Any other shape, or a
     corner not found there, falls back to testing every face / vertex (``fast=False`` always does)."""
     origin = np.asarray(origin, dtype=float)
     size = np.asarray(size, dtype=float)
