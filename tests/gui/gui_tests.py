@@ -2130,7 +2130,6 @@ def test_preference_page():
     """Edit > Preferences has a MesoPack page showing the stored values; the page's values, once saved, are the
     defaults the GUI uses: class colours of a new build, the materials and mesh size that Create FEM analysis
     records (the analysis' cards say so); an invalid colour list keeps the colours and the other values."""
-    from freecad.mesopack import api
     from freecad.mesopack.gui import preferences, view
     from freecad.mesopack.objects.mesostructure import outputs
     close_dialog()
@@ -2178,8 +2177,11 @@ def test_preference_page():
         check(32000.0 in found.get("values", []), f"the page does not show the stored E: {found}")
         # the defaults at work: colours of a build, the FEM analysis' materials and mesh size
         path = lattice_packing(os.path.join(OUT, "gui_prefs.json"), n=2, size=40.0, seed=3)
-        doc = FreeCAD.newDocument("GuiPrefs")
-        meso = api.build(doc, path)
+        # (recorded: the macro replays the FEM command's line on this document)
+        Gui.doCommand("FreeCAD.newDocument('GuiPrefs')")
+        Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument('GuiPrefs'), {path!r})")
+        doc = FreeCAD.getDocument("GuiPrefs")
+        meso = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
         pump(5)
         aggs = outputs(meso)["aggregates"]
         for k, dd in enumerate(sorted(aggs, reverse=True)):
