@@ -191,3 +191,22 @@ def test_plain_python_with_only_freecads_lib_folder(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     r = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300, env=env)
     assert r.returncode == 0 and "SOLIDS" in r.stdout, (r.returncode, r.stdout[-500:], r.stderr[-2000:])
+
+
+@pytest.mark.parametrize("boundary,shift", [("inside", 0.0), ("periodic", 0.5)])
+def test_boundary_names_fast_path_matches_every_face(boundary, shift):
+    """Naming the box faces and corners by the FEM compound's structure gives what testing every face gives."""
+    from freecad.mesopack.geometry import boundary_names
+    m = lattice(2, boundary=boundary, shift=shift, seed=4)
+    g = build_geometry(m)
+    fast = boundary_names(g.fem, m.origin, m.size)
+    slow = boundary_names(g.fem, m.origin, m.size, fast=False)
+    assert fast == slow
+    assert all(fast[f"{ax}{s}"] for ax in "xyz" for s in "01")
+    assert sorted(k for k in fast if k.startswith("c")) == sorted(f"c{i}{j}{k}" for i in "01" for j in "01"
+                                                                   for k in "01")
+    if boundary == "periodic":
+        assert max(len(fast[f"{ax}{s}"]) for ax in "xyz" for s in "01") > 1  # the cut faces of trimmed ones
+    # a shape that is not such a compound: every face is tested
+    box = Part.makeBox(*m.size)
+    assert boundary_names(box, m.origin, m.size) == boundary_names(box, m.origin, m.size, fast=False)

@@ -2387,6 +2387,279 @@ def test_cancel_leaves_document_unmodified():
     pump()
 
 
+# ------------------------------------------------------------------------------------------------------------
+# Issue 8, display: a display that scales, single-aggregate picks through the transparent matrix, the legend
+
+def scene_triangles():
+    """Triangles drawn by the active 3D view (Coin's primitive count; hidden objects are not traversed)."""
+    from pivy import coin
+    act = coin.SoGetPrimitiveCountAction()
+    act.apply(Gui.ActiveDocument.ActiveView.getSceneGraph())
+    return int(act.getTriangleCount())
+
+
+def _viewport():
+    """The OpenGL viewport widget of the active 3D view (mouse events go there)."""
+    area = main_window().findChild(QtWidgets.QMdiArea)
+    KEEP.append(area)
+    sub = area.activeSubWindow() or area.subWindowList()[0]
+    KEEP.append(sub)
+    w = sub.widget()
+    KEEP.append(w)
+    best = None
+    for c in w.findChildren(QtWidgets.QWidget):
+        KEEP.append(c)
+        name = c.metaObject().className()
+        if "GL" in name or name in ("QWidget",) and c.width() > 200:
+            if best is None or c.width() * c.height() >= best.width() * best.height():
+                best = c
+    return best
+
+
+def click_3d(x_fc, y_fc):
+    """A left click at view coordinates (x, y) of FreeCAD (origin at the bottom left, as getPointOnScreen)."""
+    vp = _viewport()
+    check(vp is not None, "no OpenGL viewport")
+    h = vp.height()
+    pos = QtCore.QPoint(int(round(x_fc)), int(round(h - 1 - y_fc)))
+    for kind in (QtCore.QEvent.MouseButtonPress, QtCore.QEvent.MouseButtonRelease):
+        ev = QtGui.QMouseEvent(kind, QtCore.QPointF(pos), QtCore.Qt.LeftButton,
+                               QtCore.Qt.LeftButton if kind == QtCore.QEvent.MouseButtonPress else QtCore.Qt.NoButton,
+                               QtCore.Qt.NoModifier)
+        QtWidgets.QApplication.sendEvent(vp, ev)
+        pump(3)
+    pump(5)
+
+
+def test_display_scales_and_picks_one_aggregate():
+    """Issue 8 items 5 and 6: the display settings cut the triangles (Coin's count against FreeCAD's default
+    settings on the same shapes), no edges on the aggregates, the matrix not selectable; a click through the
+    transparent matrix on the front aggregate selects that aggregate alone (all its faces) and the status bar and
+    the Report view give its class, size and shape (checked against the packing file read independently); the
+    tree icon of each class is a disc of its colour and the Report view has the legend line."""
+    import numpy as np
+    from freecad.mesopack import api
+    from freecad.mesopack.gui import selection, view
+    from freecad.mesopack.objects.mesostructure import outputs
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_display.json"), n=3, size=60.0, seed=5)
+    with open(path) as f:
+        raw = json.load(f)["inclusions"]
+    n_report = len(report_text())
+    doc = FreeCAD.newDocument("GuiDisplay")
+    meso = api.build(doc, path)
+    pump(10)
+    out = outputs(meso)
+    m = out["matrix"].ViewObject
+    check(m.Selectable is False and m.DisplayMode == "Shaded", f"matrix {m.Selectable} {m.DisplayMode}")
+    for d, o in out["aggregates"].items():
+        vo = o.ViewObject
+        check(vo.DisplayMode == "Shaded", f"{o.Name} DisplayMode {vo.DisplayMode}")
+        # FreeCAD's chord deflection: Deviation x (sum of the bounding-box edges) / 300; within 2x of the target
+        bb = o.Shape.BoundBox
+        chord = vo.Deviation * (bb.XLength + bb.YLength + bb.ZLength) / 300.0
+        want = view.AGGREGATE_DEFLECTION * 0.5 * d
+        check(0.5 * want <= chord <= 2.0 * want, f"{o.Name}: chord deflection {chord:.3f} mm, want {want:.3f}")
+    # legend: the Report view line and the tree icons
+    rep = _report_since(n_report)
+    check("colours by class" in rep, f"no legend line in the Report view: {rep[-300:]!r}")
+    colors = view.class_colors(out["aggregates"])
+    for d, o in out["aggregates"].items():
+        icon = o.ViewObject.Proxy.getIcon()
+        pix = QtGui.QPixmap()
+        check(pix.loadFromData(icon.encode(), "XPM"), f"{o.Name}: icon is not an XPM")
+        c = pix.toImage().pixelColor(8, 8)
+        want = tuple(int(round(255 * x)) for x in colors[d])
+        check(max(abs(c.red() - want[0]), abs(c.green() - want[1]), abs(c.blue() - want[2])) <= 1,
+              f"{o.Name}: icon colour {c.name()} != {want}")
+        check(f"D={d:g} mm #" in rep, f"legend lacks D={d:g}")
+    v = Gui.ActiveDocument.ActiveView
+    v.viewIsometric()
+    v.fitAll()
+    pump(10)
+    styled = scene_triangles()
+    # FreeCAD's default display of the same shapes (finer: the shapes are tessellated again)
+    saved = {}
+    for o in [out["matrix"]] + list(out["aggregates"].values()):
+        vo = o.ViewObject
+        saved[o.Name] = (vo.DisplayMode, float(vo.Deviation),
+                         float(getattr(vo.AngularDeflection, "Value", vo.AngularDeflection)))
+        vo.DisplayMode, vo.AngularDeflection, vo.Deviation = "Flat Lines", 28.5, 0.5
+    pump(10)
+    default = scene_triangles()
+    log(f"triangles: styled {styled:,}, FreeCAD's defaults {default:,} ({len(raw)} aggregates)")
+    check(0 < styled < 0.6 * default, f"triangles {styled:,} not well below the default display's {default:,}")
+    for o in [out["matrix"]] + list(out["aggregates"].values()):
+        vo = o.ViewObject
+        vo.DisplayMode, vo.Deviation, vo.AngularDeflection = saved[o.Name][0], saved[o.Name][1], saved[o.Name][2]
+    pump(10)
+    # a click on the front aggregate's centre: the ray meets the transparent matrix's box face first
+    d = v.getViewDirection()
+    dirv = np.array([d.x, d.y, d.z])
+    centers = np.array([r["center"] for r in raw])
+    front = int(np.argmin(centers @ dirv))
+    x, y = v.getPointOnScreen(FreeCAD.Vector(*centers[front]))
+    Gui.Selection.clearSelection()
+    selection.LAST.clear()
+    n_report = len(report_text())
+    log(f"front aggregate {front} at ({x:.0f}, {y:.0f})")
+    click_3d(x, y)
+    sel = Gui.Selection.getSelectionEx()
+    names = [s.ObjectName for s in sel]
+    if not names:  # say why: does a click pick anything with the matrix hidden?
+        root = out["matrix"].ViewObject.RootNode
+        first = root.getChild(0).getName().getString() if root.getNumChildren() else ""
+        out["matrix"].ViewObject.Visibility = False
+        pump(5)
+        click_3d(x, y)
+        hidden = [s.ObjectName for s in Gui.Selection.getSelectionEx()]
+        out["matrix"].ViewObject.Visibility = True
+        check(False, f"the click picked nothing; with the matrix hidden {hidden}; matrix root's first node "
+                     f"{first!r}; viewport {_viewport().metaObject().className()} {_viewport().size()}")
+    check(names and all(nm != out["matrix"].Name for nm in names), f"the click picked {names} (matrix?)")
+    check(len(sel) == 1 and getattr(sel[0].Object, "Role", "") == "aggregate", f"selection {names}")
+    check(selection.LAST.get("index") == front, f"picked inclusion {selection.LAST.get('index')}, front is {front}")
+    subs = list(sel[0].SubElementNames)
+    check(sorted(subs) == sorted(selection.LAST["faces"]) and len(subs) >= 8,
+          f"selected faces {subs} != the aggregate's {selection.LAST['faces']}")
+    sa = sorted(raw[front]["semi_axes"], reverse=True)
+    got = selection.LAST["size"]
+    check(max(abs(g - 2 * a) for g, a in zip(got, sa)) < 1e-9, f"size {got} != 2 x {sa}")
+    check(abs(selection.LAST["sieve"] - raw[front]["sieve"]) < 1e-12, "class")
+    check(abs(selection.LAST["ratios"][0] - sa[0] / sa[2]) < 1e-9, "ratios")
+    status = main_window().statusBar().currentMessage()
+    check(f"class D = {raw[front]['sieve']:g} mm" in status and "L : I : E" in status, f"status bar {status!r}")
+    rep = _report_since(n_report)
+    check(f"size {2 * sa[0]:.2f} x {2 * sa[1]:.2f} x {2 * sa[2]:.2f} mm" in rep, f"report {rep[-300:]!r}")
+    grab_window(os.path.join(SHOTS, "display_pick_window.png"))
+    shot_3d("display_pick")
+    Gui.Selection.clearSelection()
+    FreeCAD.closeDocument(doc.Name)
+    pump()
+
+
+
+def _preferences_dialog_pages(found):
+    """(QTimer callback while Edit > Preferences is open) find MesoPack's page, screenshot it, close the dialog."""
+    dlg = QtWidgets.QApplication.activeModalWidget()
+    try:
+        if dlg is None:
+            found["error"] = "no modal dialog"
+            return
+        KEEP.append(dlg)
+        found["dialog"] = dlg.metaObject().className()
+        # the group list on the left: select MesoPack so that its page is shown
+        for lw in dlg.findChildren(QtWidgets.QListWidget) + dlg.findChildren(QtWidgets.QListView):
+            KEEP.append(lw)
+            if isinstance(lw, QtWidgets.QListWidget):
+                items = lw.findItems("MesoPack", QtCore.Qt.MatchExactly)
+                if items:
+                    lw.setCurrentItem(items[0])
+                    found["group"] = True
+            else:
+                model = lw.model()
+                for r in range(model.rowCount()):
+                    if model.index(r, 0).data() == "MesoPack":
+                        lw.setCurrentIndex(model.index(r, 0))
+                        found["group"] = True
+        pump(10)
+        pages = [w for w in dlg.findChildren(QtWidgets.QWidget) if w.objectName() == "MesoPackPreferences"]
+        KEEP.extend(pages)
+        found["pages"] = len(pages)
+        if pages:
+            spins = [w for w in pages[0].findChildren(QtWidgets.QDoubleSpinBox)]
+            found["values"] = [round(w.value(), 3) for w in spins]
+        dlg.grab().save(os.path.join(SHOTS, "preferences_dialog.png"))
+    finally:
+        if dlg is not None:
+            dlg.reject()
+
+
+def test_preference_page():
+    """Edit > Preferences has a MesoPack page showing the stored values; the page's values, once saved, are the
+    defaults the GUI uses: class colours of a new build, the materials and mesh size that Create FEM analysis
+    records (the analysis' cards say so); an invalid colour list keeps the colours and the other values."""
+    from freecad.mesopack.gui import preferences, view
+    from freecad.mesopack.objects.mesostructure import outputs
+    close_dialog()
+    preferences.reset()
+    try:
+        b = preferences.builtin_defaults()
+        check(preferences.defaults() == b, f"defaults without preferences {preferences.defaults()} != {b}")
+        from freecad.mesopack.fem.analysis import DEFAULT_AGGREGATE, DEFAULT_MORTAR
+        for card, m in ((DEFAULT_MORTAR, b["matrix"]), (DEFAULT_AGGREGATE, b["aggregate"])):
+            check(float(card["YoungsModulus"].split()[0]) == m["E"] and float(card["PoissonRatio"]) == m["nu"],
+                  f"built-in material {m} is not the FEM layer's card {card}")
+        page = preferences.PreferencePage()
+        KEEP.append(page.form)
+        page.loadSettings()
+        check(page.values()["matrix"] == b["matrix"] and page.values()["mesh_size"] == "default", "page load")
+        page.matrix_e.setValue(31000.0)
+        page.agg_nu.setValue(0.21)
+        page.mesh_size.setCurrentIndex(0)  # coarse
+        page.min_gap.setValue(0.25)
+        page.colors.setText("#ff0000, #00ff00, blue")
+        page.saveSettings()
+        d = preferences.defaults()
+        check(d["matrix"]["E"] == 31000.0 and d["aggregate"]["nu"] == 0.21 and d["mesh_size"] == "coarse" and
+              d["min_gap"] == 0.25 and d["class_colors"] == ["#ff0000", "#00ff00", "#0000ff"], f"saved {d}")
+        p = FreeCAD.ParamGet(preferences.PARAMS)
+        check(p.GetFloat("MatrixE") == 31000.0 and p.GetString("MeshSize") == "coarse", "not in user.cfg")
+        # an invalid colour list: the colours stay, the rest is stored
+        page.colors.setText("#ff0000, nocolour")
+        check(page.message.text(), "no message for an invalid colour list")
+        page.matrix_e.setValue(32000.0)
+        page.saveSettings()
+        d = preferences.defaults()
+        check(d["class_colors"] == ["#ff0000", "#00ff00", "#0000ff"] and d["matrix"]["E"] == 32000.0, f"{d}")
+        # a value stored by hand that is invalid: its built-in value
+        p.SetFloat("AggregateNu", 0.7)
+        check(preferences.defaults()["aggregate"]["nu"] == b["aggregate"]["nu"], "invalid nu used")
+        p.SetFloat("AggregateNu", 0.21)
+        # the dialog: Edit > Preferences shows the page with these values
+        found = {}
+        QtCore.QTimer.singleShot(1500, lambda: _preferences_dialog_pages(found))
+        Gui.runCommand("Std_DlgPreferences", 0)
+        pump(5)
+        log(f"preferences dialog: {found}")
+        check(found.get("pages") == 1, f"MesoPack page in Edit > Preferences: {found}")
+        check(32000.0 in found.get("values", []), f"the page does not show the stored E: {found}")
+        # the defaults at work: colours of a build, the FEM analysis' materials and mesh size
+        path = lattice_packing(os.path.join(OUT, "gui_prefs.json"), n=2, size=40.0, seed=3)
+        # (recorded: the macro replays the FEM command's line on this document)
+        Gui.doCommand("FreeCAD.newDocument('GuiPrefs')")
+        Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument('GuiPrefs'), {path!r})")
+        doc = FreeCAD.getDocument("GuiPrefs")
+        meso = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
+        pump(5)
+        aggs = outputs(meso)["aggregates"]
+        for k, dd in enumerate(sorted(aggs, reverse=True)):
+            want = QtGui.QColor(["#ff0000", "#00ff00", "#0000ff"][k % 3])
+            got = tuple(round(x, 3) for x in aggs[dd].ViewObject.ShapeColor[:3])
+            check(got == (round(want.redF(), 3), round(want.greenF(), 3), round(want.blueF(), 3)),
+                  f"class {dd}: colour {got}, preference {want.name()}")
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(meso)
+        n_console = len(console_text())
+        Gui.runCommand("MesoPack_FemAnalysis")
+        pump(10)
+        mats = [o for o in doc.Objects if o.isDerivedFrom("App::MaterialObjectPython")]
+        cards = {getattr(o, "MesoPackRole", ""): dict(o.Material) for o in mats}
+        log(f"FEM materials from the preferences: {cards}")
+        check(cards.get("matrix", {}).get("YoungsModulus") == "32000 MPa", f"matrix card {cards.get('matrix')}")
+        check(cards.get("aggregates", {}).get("PoissonRatio") == "0.21", f"aggregate card {cards.get('aggregates')}")
+        meshes = [o for o in doc.Objects if o.isDerivedFrom("Fem::FemMeshObject")]
+        check(meshes and str(getattr(meshes[0], "MesoPackSize", "")) == "coarse",
+              f"mesh size {[str(getattr(m, 'MesoPackSize', '')) for m in meshes]}, preference coarse")
+        check("size='coarse'" in console_text()[n_console:], "the recorded line lacks the mesh size")
+        Gui.Selection.clearSelection()
+        FreeCAD.closeDocument(doc.Name)
+        pump()
+    finally:
+        preferences.reset()
+    check(view.class_colors([10.0])[10.0] == tuple(QtGui.QColor(view.CLASS_COLORS[0]).getRgbF()[:3]), "reset")
+
+
 TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock,
          test_panel_widgets_reachable, test_panel_mix_files, test_panel_small_things,
          test_run_progress_summary_and_lock, test_cancel_leaves_document_unmodified, test_fuller_run,
@@ -2397,7 +2670,8 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_defaul
          test_failed_run_message_and_restore, test_property_recompute_keeps_events_flowing,
          test_broken_json_keeps_mix, test_undo_after_run_restores_mix_and_packing,
          test_save_reopen_double_click, test_old_document_view_provider,
-         test_view_provider_colours, test_mesh_command, test_mesh_cancel,
+         test_view_provider_colours, test_display_scales_and_picks_one_aggregate, test_preference_page,
+         test_mesh_command, test_mesh_cancel,
          test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 
 
