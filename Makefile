@@ -50,9 +50,11 @@ lint:
 	@[ -x $(RUFF) ] || $(PYTHON) -m pip install -q --disable-pip-version-check --target $(RUFF_DIR) ruff==$(RUFF_VERSION)
 	$(RUFF) check .
 
-# the core tests and the examples in the core's docstrings
+# the core tests, then the examples in the core's docstrings (a run of their own: --doctest-modules would import
+# every file under tests/ as a module, the two conftest.py and the scripts too)
 test-core:
-	$(PYTHON) -m pytest -q --doctest-modules freecad/mesopack/core tests/core
+	$(PYTHON) -m pytest -q tests/core
+	$(PYTHON) -m pytest -q -p no:cacheprovider --doctest-modules freecad/mesopack/core
 
 test-app: install
 	@if [ -d tests/app ]; then $(PYTHON) -m pytest -q tests/app; fi
@@ -66,9 +68,10 @@ test-fc1:
 	@if [ -n "$(SKIP_FC1)" ]; then echo "FreeCAD 1.0 tests skipped (SKIP_FC1)"; else \
 	  bash tools/fc1root.sh $(FC1ROOT) && \
 	  echo "== FreeCAD 1.0 (Debian 13 root $(FC1ROOT)): core and app tests" && \
+	  tools/fc1run.sh $(FC1ROOT) env PYTHONDONTWRITEBYTECODE=1 \
+	    python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning tests/core tests/app && \
 	  tools/fc1run.sh $(FC1ROOT) env PYTHONDONTWRITEBYTECODE=1 PATH_TO_FREECAD_LIBDIR=/usr/lib/freecad-python3/lib \
-	    python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning --doctest-modules freecad/mesopack/core \
-	    tests/core tests/app && \
+	    python3 -m pytest -q -p no:cacheprovider --doctest-modules freecad/mesopack/core && \
 	  if [ -x $(FC1ROOT)/usr/bin/freecad ] && [ -x $(FC1ROOT)/usr/bin/xvfb-run ]; then \
 	    echo "== FreeCAD 1.0: GUI tests (FreeCAD window under Xvfb, in the same root)" && \
 	    tools/fc1run.sh $(FC1ROOT) env MESOPACK_OUT=$(CURDIR)/$(OUT)/fc1 tests/gui/run.sh; \
