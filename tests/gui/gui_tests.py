@@ -2181,6 +2181,8 @@ def test_panel_small_things():
     log(f"{len(inputs)} input widgets, without a tooltip: {without}")
     check(len(inputs) >= 30, f"only {len(inputs)} input widgets found")
     check(not without, f"input widgets without a tooltip: {without}")
+    no_help = [_name(w) for w in inputs if not w.whatsThis().strip()]
+    check(not no_help, f"input widgets without a What's This text: {no_help}")
     panel.set_values(grading_type="fuller")
 
     # the red mark on a spin box: the text field turns red, the arrows (outside the line edit) stay as they were

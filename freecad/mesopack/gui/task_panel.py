@@ -474,6 +474,12 @@ class MesostructureTaskPanel:
         self.results.table.setToolTip(tr("Per class: the expected and packed number of inclusions and volume"))
         self._tips = {k: w.toolTip() for k, w in self.fields.items()}
         self._save_tip = self.btn_save_mix.toolTip()
+        # What's This (Help > What's This?, Shift+F1): the help text of every widget with a tooltip. It stays when
+        # an error replaces a field's tooltip for a while
+        for form in self.form:
+            for w in [form] + form.findChildren(QtWidgets.QWidget):
+                if w.toolTip() and not w.whatsThis():
+                    w.setWhatsThis(w.toolTip())
 
     def _connect_signals(self):
         """Every edit revalidates; the buttons."""
