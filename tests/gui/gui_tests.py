@@ -2607,6 +2607,12 @@ def test_preference_page():
               d["min_gap"] == 0.25 and d["class_colors"] == ["#ff0000", "#00ff00", "#0000ff"], f"saved {d}")
         p = FreeCAD.ParamGet(preferences.PARAMS)
         check(p.GetFloat("MatrixE") == 31000.0 and p.GetString("MeshSize") == "coarse", "not in user.cfg")
+        # a new mix in the task panel offers the preferred minimum gap
+        from freecad.mesopack.gui.task_panel import MesostructureTaskPanel
+        fresh = MesostructureTaskPanel(doc=FreeCAD.newDocument("GuiPrefsGap"))
+        check(fresh.model.values["min_gap"] == 0.25 and fresh.model.to_mix_dict()["packing"]["min_gap"] == 0.25,
+              f"new mix min_gap {fresh.model.values['min_gap']}")
+        FreeCAD.closeDocument("GuiPrefsGap")
         # an invalid colour list: the colours stay, the rest is stored
         page.colors.setText("#ff0000, nocolour")
         check(page.message.text(), "no message for an invalid colour list")

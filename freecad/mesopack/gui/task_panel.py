@@ -85,6 +85,18 @@ def _plain(x):
         return str(x)
 
 
+def _new_model():
+    """The panel model of a new mix: the built-in mix with the minimum gap of the preferences
+    (Edit > Preferences > MesoPack)."""
+    m = PanelModel()
+    try:
+        from . import preferences
+        m.values["min_gap"] = float(preferences.defaults()["min_gap"])
+    except Exception as e:  # noqa: BLE001 - the built-in value then
+        FreeCAD.Console.PrintLog(f"MesoPack: preferences not read: {e}\n")
+    return m
+
+
 class MesostructureTaskPanel:
     """Create (``obj=None``) or edit a Mesostructure. ``self.form`` is the list of task boxes."""
 
@@ -99,7 +111,7 @@ class MesostructureTaskPanel:
         if self.doc is None:
             Gui.doCommand("FreeCAD.newDocument()")
             self.doc = FreeCAD.ActiveDocument
-        self.model = PanelModel()
+        self.model = _new_model()
         #: why the panel does not show the object's properties (they are not a valid mix), "" when it does
         self.invalid_note = ""
         if obj is not None:
@@ -134,14 +146,14 @@ class MesostructureTaskPanel:
                                            label=obj.Label, reason=err)
             FreeCAD.Console.PrintWarning(f"MesoPack: {self.invalid_note}\n")
             if last is None:
-                return PanelModel()
+                return _new_model()
         try:
             return PanelModel.from_mix_dict(d)
         except Exception as e:  # noqa: BLE001 - show the panel with defaults and say why
             self.invalid_note = tr("Cannot show the mix of {label} ({reason}): the panel starts from the default "
                                    "mix.").format(label=obj.Label, reason=_one_line(e))
             FreeCAD.Console.PrintWarning(f"MesoPack: {self.invalid_note}\n")
-            return PanelModel()
+            return _new_model()
 
     # ------------------------------------------------------------------ building the widgets
     def _build(self):
