@@ -45,8 +45,6 @@ class PackCancelled(Exception):
     """The caller's cancel hook asked the packer to stop; nothing is returned."""
 
 
-
-
 #: the share of the progress bar for take-and-place and dislocation (compaction and the check have the rest)
 PLACE_SHARE = 0.6
 

@@ -286,11 +286,6 @@ def mesh_target():
     return _only_mesostructure()
 
 
-def _is_cancel(e):
-    from .runner import is_cancel
-    return is_cancel(e)
-
-
 def _mesh_summary(label, res):
     def num(key, fmt="{:,}"):
         v = res.get(key)
@@ -393,7 +388,8 @@ def _dialog_call(doc, dlg, state, call, cancelled_text, failed_text):
     try:
         res = call()
     except BaseException as e:
-        cancelled = _is_cancel(e) or state["cancel"]  # before close(): QProgressDialog emits canceled() then
+        from .runner import is_cancel
+        cancelled = is_cancel(e) or state["cancel"]  # before close(): QProgressDialog emits canceled() then
         dlg.close()
         dlg.deleteLater()
         _roll_back(doc, before, undo_before)

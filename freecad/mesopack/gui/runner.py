@@ -157,7 +157,6 @@ class FrozenViews:
 BUSY = set()
 _PENDING = set()
 
-PARAMS = "User parameter:BaseApp/Preferences/Mod/MesoPack"
 #: a changed mix estimated to hold at most this many inclusions is re-packed right after the recompute, through
 #: the same run as the Re-pack command (progress, Cancel, one undo step); a larger one waits for Re-pack.
 #: (Measured: the 60 mm Fuller test mix, about 250, re-packs in 2.7 s; Example 5.1, about 2,400, in 117 s.)
@@ -165,8 +164,10 @@ AUTO_REPACK_DEFAULT = 300
 
 
 def auto_repack_limit():
-    """The preference ``AutoRepackMaxInclusions`` (default :data:`AUTO_REPACK_DEFAULT`; 0: never)."""
-    return int(FreeCAD.ParamGet(PARAMS).GetInt("AutoRepackMaxInclusions", AUTO_REPACK_DEFAULT))
+    """The preference ``AutoRepackMaxInclusions`` (default :data:`AUTO_REPACK_DEFAULT`; 0: never), read and
+    checked by :func:`.preferences.defaults` like every other MesoPack preference."""
+    from .preferences import defaults
+    return int(defaults()["auto_repack"])
 
 
 def _key(obj):

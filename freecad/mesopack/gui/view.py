@@ -183,6 +183,12 @@ def deviation_for(shape, radius, ratio=None):
         span = bb.XLength + bb.YLength + bb.ZLength
     except Exception:  # noqa: BLE001
         return None
+    return _deviation(span, radius, ratio)
+
+
+def _deviation(span, radius, ratio=AGGREGATE_DEFLECTION):
+    """Deviation (%) for a chord error of ``ratio`` x ``radius`` on a shape whose bounding-box edges sum to
+    ``span`` (FreeCAD: deflection = Deviation x span / 300), clamped to FreeCAD's range; None without a size."""
     if not span > 0 or not radius > 0:
         return None
     return float(min(100.0, max(0.001, 300.0 * ratio * radius / span)))
@@ -233,9 +239,7 @@ def _deviation_from_specimen(o, radius):
     if src is None or not all(hasattr(src, p) for p in ("Length", "Width", "Height")):
         return None
     span = sum(float(getattr(getattr(src, p), "Value", getattr(src, p))) for p in ("Length", "Width", "Height"))
-    if not span > 0:
-        return None
-    return float(min(100.0, max(0.001, 300.0 * AGGREGATE_DEFLECTION * radius / span)))
+    return _deviation(span, radius)
 
 
 def disc_icon(color, size=16):
