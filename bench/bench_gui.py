@@ -12,7 +12,8 @@ folders) with this same file as the macro. Inside FreeCAD it
 * measures one frame (``view.redraw()`` + ``Gui.updateGui()``) and one ``saveImage``, and counts the triangles
   drawn (Coin's ``SoGetPrimitiveCountAction`` on the scene graph; hidden objects are not traversed);
 * saves, closes and reopens the document (``FreeCAD.openDocument``) and measures its first frame;
-* exports the FEM compound to STEP (``api.export``; ``--no-step`` skips it: about 2 minutes on Example 5.1).
+* exports the FEM compound to STEP twice: ``api.export`` (one blocking OCCT call) and the Export command (the
+  writer in a child ``freecadcmd``, progress and Cancel); ``--no-step`` skips both.
 
 A ``QTimer`` heartbeat (10 ms) runs all the time: the largest gap between two beats inside a phase is how long the
 event loop stood still there. It prints a table and writes ``bench_gui.json`` into the out folder (default
@@ -178,7 +179,14 @@ def _inside():
         if cfg.get("step", True):
             t0 = time.monotonic()
             api.export(obj, os.path.join(out, "bench_gui.step"))
-            phase("STEP export", t0, time.monotonic())
+            phase("STEP export (api.export)", t0, time.monotonic())
+            # the Export command: OCCT's STEP writer in a child freecadcmd, progress and Cancel
+            from freecad.mesopack.gui import commands
+            Gui.Selection.clearSelection()
+            Gui.Selection.addSelection(obj)
+            t0 = time.monotonic()
+            commands.ExportMesostructure().Activated(path=os.path.join(out, "bench_gui_command.step"))
+            phase("STEP export (Export command)", t0, time.monotonic())
         results["inclusions"] = len(m1)
         results["aggregates"] = int(obj.NumberOfAggregates)
     except Exception:  # noqa: BLE001

@@ -2668,6 +2668,68 @@ def test_preference_page():
     check(view.class_colors([10.0])[10.0] == tuple(QtGui.QColor(view.CLASS_COLORS[0]).getRgbF()[:3]), "reset")
 
 
+def test_step_export_progress_and_cancel():
+    """Export > STEP runs OCCT's writer in a child freecadcmd: the event loop keeps running (a timer fires
+    throughout), the file is a STEP file whose solids add up to the box (read back with Part, independently of
+    MesoPack), the api.export line is recorded; Cancel kills the writer, writes nothing and records nothing."""
+    import Part
+    from freecad.mesopack.gui import commands, export
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_step.json"), n=4, size=40.0, seed=7)
+    # (recorded: the macro replays the export line on this document)
+    Gui.doCommand("FreeCAD.newDocument('GuiStep')")
+    Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument('GuiStep'), {path!r})")
+    doc = FreeCAD.getDocument("GuiStep")
+    meso = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
+    pump(5)
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(meso)
+    step = os.path.join(OUT, "gui_export.step")
+    for p in (step, step + ".part"):
+        if os.path.exists(p):
+            os.remove(p)
+    n_console = len(console_text())
+    gaps = EventGaps(50).start()
+    t0 = time.monotonic()
+    commands.ExportMesostructure().Activated(path=step)
+    took = time.monotonic() - t0
+    gaps.stop()
+    log(f"STEP export in a child process: {took:.1f} s, largest event-loop gap {gaps.largest():.2f} s")
+    check(os.path.isfile(step) and not os.path.exists(step + ".part"), "no STEP file (or a .part left)")
+    with open(step) as f:
+        check(f.readline().startswith("ISO-10303-21"), "not a STEP file")
+    back = Part.read(step)
+    vol = sum(s.Volume for s in back.Solids)
+    check(len(back.Solids) == 1 + 64, f"{len(back.Solids)} solids read back")
+    check(abs(vol - 40.0 ** 3) < 1e-4 * 40.0 ** 3, f"solids add up to {vol:.3f}, the box is {40.0 ** 3}")
+    check(gaps.largest() < 1.0, f"the event loop stood still {gaps.largest():.2f} s during the export")
+    rec = console_text()[n_console:]
+    check(f"api.export(FreeCAD.getDocument('GuiStep').getObject('{meso.Name}'), {step!r})" in rec,
+          f"the export was not recorded: {rec[-300:]!r}")
+    # Cancel at the first poll of the child: nothing written, nothing recorded
+    os.remove(step)
+    n_console, n_report = len(console_text()), len(report_text())
+    seen = []
+
+    def hook(done, msg, state):
+        seen.append(msg)
+        if "STEP writer" in str(msg):
+            state["cancel"] = True
+    export.step_with_progress.hook = hook
+    try:
+        commands.ExportMesostructure().Activated(path=step)
+    finally:
+        export.step_with_progress.hook = None
+    pump(5)
+    check(any("STEP writer" in m for m in seen), f"no progress from the STEP writer: {seen}")
+    check(not os.path.exists(step) and not os.path.exists(step + ".part"), "a cancelled export left a file")
+    check("api.export(" not in console_text()[n_console:], "a cancelled export was recorded")
+    check("cancelled" in _report_since(n_report), "no message for the cancel")
+    Gui.Selection.clearSelection()
+    FreeCAD.closeDocument(doc.Name)
+    pump()
+
+
 TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock,
          test_panel_widgets_reachable, test_panel_mix_files, test_panel_small_things,
          test_run_progress_summary_and_lock, test_cancel_leaves_document_unmodified, test_fuller_run,
@@ -2679,6 +2741,7 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_defaul
          test_broken_json_keeps_mix, test_undo_after_run_restores_mix_and_packing,
          test_save_reopen_double_click, test_old_document_view_provider,
          test_view_provider_colours, test_display_scales_and_picks_one_aggregate, test_preference_page,
+         test_step_export_progress_and_cancel,
          test_mesh_command, test_mesh_cancel,
          test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 

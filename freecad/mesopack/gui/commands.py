@@ -609,6 +609,10 @@ class ExportMesostructure(_Command):
             _message(tr("MesoPack"), tr("Export failed:") + " " + tr("cannot export") + f" {ext or path}: " +
                      tr("use") + " " + ", ".join(EXPORT_EXTENSIONS))
             return
+        if ext in (".step", ".stp"):  # OCCT's STEP writer in a child process: progress and Cancel
+            from .export import step_with_progress
+            step_with_progress(obj, path)
+            return
         try:
             Gui.doCommand("import FreeCAD")
             Gui.doCommand("from freecad.mesopack import api")

@@ -1,0 +1,162 @@
+"""STEP export from the GUI with progress and Cancel: OCCT's STEP writer runs in a child ``freecadcmd``.
+
+``api.export(obj, "x.step")`` is one blocking OCCT call (Example 5.1: 12.7 s with the GUI frozen, quiet machine).
+Here the GUI writes the FEM compound as BREP (a fraction of a second: OCCT's own text format), a child ``freecadcmd``
+reads it and writes the STEP file next to the target (``<path>.part``, renamed when complete), and the GUI polls
+it with a progress dialog (elapsed time against an estimate from the face count) and Cancel (the child's process
+group is killed, nothing is left). On success the ``api.export(obj, path)`` line is recorded (with
+``api.export`` shadowed meanwhile), so a macro replays it headless; on cancel or failure nothing is recorded and
+the target is untouched.
+"""
+
+import os
+import shutil
+import signal
+import subprocess
+import tempfile
+import time
+
+import FreeCAD
+
+__all__ = ["step_with_progress", "freecadcmd", "SECONDS_PER_FACE"]
+
+#: the STEP writer's time per face, for the progress bar: Example 5.1 (19,158 faces) took 12.3 s in the child on a
+#: quiet machine (bench/bench_gui.py), 22 s on 2 loaded cores
+SECONDS_PER_FACE = 0.8e-3
+
+# the paths are written into the script: freecadcmd opens every further argument as a document to import (the
+# finished STEP file included, which took minutes to read back)
+_CHILD = r'''
+import os, traceback
+src, part, out, done = {paths!r}
+try:
+    import Part
+    s = Part.Shape()
+    s.read(src)
+    s.exportStep(part)
+    os.replace(part, out)
+    open(done, "w").write("ok\n")
+except Exception:
+    open(done + ".err", "w").write(traceback.format_exc())
+'''
+
+
+def freecadcmd():
+    """The ``freecadcmd`` of this FreeCAD (next to its binary), else the first on PATH."""
+    home = FreeCAD.getHomePath()
+    for name in ("freecadcmd", "FreeCADCmd", "freecadcmd-daily"):
+        p = os.path.join(home, "bin", name)
+        if os.path.isfile(p) and os.access(p, os.X_OK):
+            return p
+    for name in ("freecadcmd", "FreeCADCmd"):
+        p = shutil.which(name)
+        if p:
+            return p
+    return None
+
+
+def step_with_progress(obj, path):
+    """Export the FEM compound of the Mesostructure ``obj`` to ``path`` (.step/.stp) with progress and Cancel.
+
+    Returns True when written (and recorded), False on cancel or failure (one line in the Report view; the
+    target is as it was)."""
+    from freecad.mesopack import api
+
+    from . import commands, runner
+    from .qt import QtWidgets
+    tr = commands.tr
+    exe = freecadcmd()
+    if exe is None:  # no child to run it in: the blocking call, as before
+        FreeCAD.Console.PrintWarning("MesoPack: no freecadcmd found: the STEP export blocks the window\n")
+        runner.record("import FreeCAD")
+        runner.record("from freecad.mesopack import api")
+        runner.record(f"api.export({runner.obj_ref(obj)}, {path!r})")
+        return True
+    t_start = time.monotonic()
+    shape = api.shapes(obj)["fem"]
+    n_faces = len(shape.Faces)
+    estimate = max(1.0, SECONDS_PER_FACE * n_faces)
+    head = tr("Exporting {label} to STEP ({faces} faces)").format(label=obj.Label, faces=f"{n_faces:,}")
+    dlg, state, progress, cancel = commands._progress_dialog(head, tr("MesoPack: Export"), step_with_progress,
+                                                             prefix=head + "\n")
+    dlg.setObjectName("MesoPackExportProgress")
+    dlg.show()
+    QtWidgets.QApplication.processEvents()
+    tmp = tempfile.mkdtemp(prefix="mesopack-step-")
+    target = os.path.abspath(path)
+    os.makedirs(os.path.dirname(target), exist_ok=True)
+    part = target + ".part"
+    done = os.path.join(tmp, "done")
+    proc = None
+    try:
+        progress(0.01, tr("writing the solids (BREP) for the STEP writer"))
+        src = os.path.join(tmp, "fem.brep")
+        shape.exportBrep(src)
+        script = os.path.join(tmp, "step.py")
+        with open(script, "w") as f:
+            f.write(_CHILD.format(paths=(src, part, target, done)))
+        with open(os.path.join(tmp, "freecadcmd.log"), "w") as log:
+            proc = subprocess.Popen([exe, script], stdout=log, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, start_new_session=True, cwd=tmp)
+        t0 = time.monotonic()
+        while proc.poll() is None:
+            el = time.monotonic() - t0
+            progress(0.02 + 0.96 * min(0.99, el / (estimate + 3.0)),
+                     tr("STEP writer: {elapsed} s of about {estimate} s").format(elapsed=f"{el:.0f}",
+                                                                                  estimate=f"{estimate + 3.0:.0f}"))
+            if cancel():
+                _kill(proc)
+                FreeCAD.Console.PrintMessage("MesoPack: " + tr("STEP export cancelled; nothing was written.") + "\n")
+                return False
+            time.sleep(0.05)
+        if not os.path.exists(done) or not os.path.isfile(target):
+            err = ""
+            for p in (done + ".err", os.path.join(tmp, "freecadcmd.log")):
+                if os.path.exists(p):
+                    with open(p) as f:
+                        lines = [ln for ln in f.read().splitlines() if ln.strip()]
+                    if lines:
+                        err = lines[-1]
+                        break
+            commands._message(tr("MesoPack"), tr("Export failed: {reason}").format(
+                reason=err or tr("freecadcmd exited with {code}").format(code=proc.returncode)))
+            return False
+    except BaseException as e:
+        if proc is not None and proc.poll() is None:
+            _kill(proc)
+        commands._message(tr("MesoPack"), tr("Export failed: {reason}").format(reason=commands._one_line(e)))
+        if isinstance(e, (KeyboardInterrupt, SystemExit)):
+            raise
+        return False
+    finally:
+        dlg.close()
+        dlg.deleteLater()
+        if os.path.exists(part):
+            try:
+                os.remove(part)
+            except OSError:
+                pass
+        shutil.rmtree(tmp, ignore_errors=True)
+    commands._record_done(api, "export", f"api.export({runner.obj_ref(obj)}, {path!r})", path)
+    FreeCAD.Console.PrintMessage("MesoPack: " + tr("{label}: STEP written in {seconds} s: {path}").format(
+        label=obj.Label, seconds=f"{time.monotonic() - t_start:.1f}", path=path) + "\n")
+    return True
+
+
+step_with_progress.hook = None  # tests: called from the progress callback with (done, message, state)
+
+
+def _kill(proc):
+    try:
+        os.killpg(proc.pid, signal.SIGTERM)
+    except (ProcessLookupError, PermissionError, OSError):
+        pass
+    try:
+        proc.wait(5)
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except OSError:
+            pass
+        proc.wait()
+
