@@ -2668,6 +2668,67 @@ def test_preference_page():
     check(view.class_colors([10.0])[10.0] == tuple(QtGui.QColor(view.CLASS_COLORS[0]).getRgbF()[:3]), "reset")
 
 
+def test_std_delete_and_undo():
+    """Edit > Delete (``Std_Delete``) of the selected Mesostructure, as a user deletes it: its outputs go with it
+    (the tree is empty; a question FreeCAD asks is answered Yes and logged), no traceback in the Report view;
+    Edit > Undo once brings back the Mesostructure and every output with its solid (volumes as before), packed
+    (no re-pack on the next recompute); Edit > Redo deletes them all again."""
+    from freecad.mesopack import api
+    close_dialog()
+    path = lattice_packing(os.path.join(OUT, "gui_delete.json"), n=2, size=40.0, seed=3)
+    doc = FreeCAD.newDocument("GuiDelete")
+    meso = api.build(doc, path)
+    doc.recompute()
+    pump(5)
+    before = {o.Name: (o.Shape.Volume if hasattr(o, "Shape") and not o.Shape.isNull() else None)
+              for o in doc.Objects}
+    check(len(before) >= 4, f"outputs {sorted(before)}")
+    packing = meso.Packing
+    questions = []
+
+    def answer():
+        w = QtWidgets.QApplication.activeModalWidget()
+        if isinstance(w, QtWidgets.QMessageBox):
+            questions.append(w.text())
+            yes = w.button(QtWidgets.QMessageBox.Yes)
+            (yes.click() if yes is not None else w.accept())
+    timer = QtCore.QTimer()
+    timer.timeout.connect(answer)
+    timer.start(100)
+    n_report = len(report_text())
+    try:
+        Gui.Selection.clearSelection()
+        Gui.Selection.addSelection(meso)
+        pump(3)
+        Gui.runCommand("Std_Delete", 0)
+        pump(10)
+        log(f"Std_Delete: questions asked {questions!r}, left {[o.Name for o in doc.Objects]}")
+        check(list(doc.Objects) == [], f"left after Delete: {[o.Name for o in doc.Objects]}")
+        Gui.runCommand("Std_Undo", 0)
+        pump(10)
+        after = {o.Name: (o.Shape.Volume if hasattr(o, "Shape") and not o.Shape.isNull() else None)
+                 for o in doc.Objects}
+        check(sorted(after) == sorted(before), f"after Undo: {sorted(after)}, before {sorted(before)}")
+        for name, v in before.items():
+            check((v is None) == (after[name] is None) and (v is None or abs(after[name] - v) <= 1e-9 * max(v, 1.0)),
+                  f"{name}: volume {after[name]} after Undo, {v} before")
+        meso = doc.getObject(meso.Name)
+        check(meso.Packing == packing and not meso.Proxy.is_stale(meso), "Undo lost the packing")
+        doc.recompute()
+        pump(3)
+        check(meso.Packing == packing, "a recompute after Undo re-packed")
+        Gui.runCommand("Std_Redo", 0)
+        pump(10)
+        check(list(doc.Objects) == [], f"left after Redo: {[o.Name for o in doc.Objects]}")
+        rep = _report_since(n_report)
+        check("Traceback" not in rep and "Error" not in rep, f"Report view: {rep[-400:]!r}")
+    finally:
+        timer.stop()
+        Gui.Selection.clearSelection()
+        FreeCAD.closeDocument(doc.Name)
+        pump()
+
+
 def test_step_export_progress_and_cancel():
     """Export > STEP runs OCCT's writer in a child freecadcmd: the event loop keeps running (a timer fires
     throughout), the file is a STEP file whose solids add up to the box (read back with Part, independently of
@@ -2741,7 +2802,7 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_defaul
          test_broken_json_keeps_mix, test_undo_after_run_restores_mix_and_packing,
          test_save_reopen_double_click, test_old_document_view_provider,
          test_view_provider_colours, test_display_scales_and_picks_one_aggregate, test_preference_page,
-         test_step_export_progress_and_cancel,
+         test_std_delete_and_undo, test_step_export_progress_and_cancel,
          test_mesh_command, test_mesh_cancel,
          test_elastic_command, test_fem_gmsh_panel, test_save_macro, test_no_traceback_in_report_view]
 
