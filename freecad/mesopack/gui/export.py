@@ -27,7 +27,7 @@ SECONDS_PER_FACE = 0.8e-3
 # the paths are written into the script: freecadcmd opens every further argument as a document to import (the
 # finished STEP file included, which took minutes to read back)
 _CHILD = r'''
-import os, traceback
+import os, sys, traceback
 src, part, out, done = {paths!r}
 try:
     import Part
@@ -38,6 +38,10 @@ try:
     open(done, "w").write("ok\n")
 except Exception:
     open(done + ".err", "w").write(traceback.format_exc())
+# out at once: freecadcmd's own shutdown would free the shapes and write user.cfg over the GUI's parameters
+sys.stdout.flush()
+sys.stderr.flush()
+os._exit(0)
 '''
 
 
