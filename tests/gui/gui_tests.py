@@ -232,6 +232,62 @@ def test_workbench_toolbar():
     grab_window(os.path.join(SHOTS, "workbench_window.png"))
 
 
+def test_translation_loads():
+    """A translation reaches the user the way FreeCAD loads one: ``MesoPack_de.qm`` (tests/gui/fixtures, three
+    texts) in a folder given to ``Gui.addLanguagePath`` (as the workbench does with resources/translations), then
+    the language set to German: the command's menu and toolbar text and the task panel's buttons are German;
+    back to English, they are English again. The fixture's texts must be in the current template
+    (resources/translations/MesoPack.ts), in the same contexts, so the test follows the code."""
+    import shutil
+    import xml.etree.ElementTree as ET
+    fixture = os.path.join(HERE, "fixtures", "MesoPack_de.ts")
+    template = os.path.join(os.path.dirname(os.path.dirname(HERE)), "resources", "translations", "MesoPack.ts")
+
+    def messages(path):
+        return {(c.findtext("name"), m.findtext("source"), m.findtext("translation"))
+                for c in ET.parse(path).getroot().iter("context") for m in c.iter("message")}
+    wanted = messages(fixture)
+    have = {(c, src) for c, src, _t in messages(template)}
+    check(all((c, src) in have for c, src, _t in wanted), f"fixture texts not in the template: {wanted}")
+    folder = os.path.join(OUT, "translations_de")
+    os.makedirs(folder, exist_ok=True)
+    shutil.copy(os.path.join(HERE, "fixtures", "MesoPack_de.qm"), folder)
+    close_dialog()
+    doc = FreeCAD.newDocument("GuiTranslate")
+    before = Gui.getLocale()
+
+    def action_texts():
+        return {a.text().replace("&", "") for a in main_window().findChildren(QtWidgets.QAction)}
+
+    def panel_buttons():
+        Gui.runCommand("MesoPack_New")
+        pump(5)
+        panel = active_panel()
+        check(panel is not None, "New did not open the panel")
+        texts = (panel.btn_run.text(), panel.btn_cancel.text())
+        close_dialog()
+        return texts
+    try:
+        check("New mesostructure" in action_texts(), "no 'New mesostructure' action before")
+        Gui.addLanguagePath(folder)
+        Gui.setLocale("German")
+        pump(10)
+        log(f"locale {before!r} -> {Gui.getLocale()!r}")
+        texts = action_texts()
+        check("Neue Mesostruktur" in texts and "New mesostructure" not in texts,
+              f"the command is not German: {sorted(t for t in texts if 'ostru' in t)}")
+        run, cancel = panel_buttons()
+        check((run, cancel) == ("Ausführen", "Lauf abbrechen"), f"panel buttons {run!r}, {cancel!r}")
+        grab_window(os.path.join(SHOTS, "translation_de.png"))
+    finally:
+        Gui.setLocale(before if before and before != "C" else "English")
+        pump(10)
+        FreeCAD.closeDocument(doc.Name)
+        pump()
+    check("New mesostructure" in action_texts(), "the command's text did not come back in English")
+    check(panel_buttons() == ("Run", "Cancel run"), "the panel's buttons did not come back in English")
+
+
 def test_fuller_run():
     Gui.doCommand(MARK)
     Gui.doCommand("FreeCAD.newDocument('GuiFuller')")
@@ -2791,7 +2847,7 @@ def test_step_export_progress_and_cancel():
     pump()
 
 
-TESTS = [test_commands_and_icons, test_workbench_toolbar, test_panel_fits_default_dock,
+TESTS = [test_commands_and_icons, test_workbench_toolbar, test_translation_loads, test_panel_fits_default_dock,
          test_panel_widgets_reachable, test_panel_mix_files, test_panel_small_things,
          test_run_progress_summary_and_lock, test_cancel_leaves_document_unmodified, test_fuller_run,
          test_grading_report_dialog,

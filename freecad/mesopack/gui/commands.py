@@ -312,13 +312,14 @@ def mesh_with_progress(target, size=None):
     doc = target.Document
     meso = target if is_mesostructure(target) else mesostructure_of_analysis(target)
     label = (meso or target).Label
-    head = tr("Meshing") + f" {label} " + tr("with Gmsh")
+    head = tr("Meshing {label} with Gmsh").format(label=label)
     if hasattr(api, "estimate_mesh"):
         try:
             est = api.estimate_mesh(target, size=size)
             n = est.get("elements") if isinstance(est, dict) else None
             if isinstance(n, (int, float)):
-                head += ": " + tr("about") + f" {int(n):,} " + tr("tetrahedra (estimate)")
+                head = tr("Meshing {label} with Gmsh: about {n} tetrahedra (estimate)").format(label=label,
+                                                                                            n=f"{int(n):,}")
         except Exception as e:  # noqa: BLE001
             FreeCAD.Console.PrintLog(f"MesoPack: no mesh estimate: {_one_line(e)}\n")
     dlg, state, progress, cancel = _progress_dialog(head + "\n" + tr("starting..."), tr("MesoPack: Mesh"),
@@ -349,7 +350,8 @@ def mesh_with_progress(target, size=None):
             if not isinstance(ph, dict):
                 continue
             n, vol = ph.get("elements"), ph.get("volume")
-            text = f"{name}: " + (f"{n:,} " + tr("elements") if isinstance(n, int) else "")
+            text = (tr("{phase}: {n} elements").format(phase=name, n=f"{n:,}") if isinstance(n, int)
+                    else f"{name}: ")
             if isinstance(vol, (int, float)):
                 text += f", {vol:,.1f} mm³"
             lines.append(text)
@@ -502,7 +504,7 @@ def elastic_with_progress(target, bc=None):
                 return None
             bc = ELASTIC_BCS[items.index(text)][0]
     doc = meso.Document
-    head = tr("Elastic analysis of") + f" {meso.Label} ({bc})"
+    head = tr("Elastic analysis of {label} ({bc})").format(label=meso.Label, bc=bc)
     dlg, state, progress, cancel = _progress_dialog(head + "\n" + tr("starting..."), tr("MesoPack: Elastic"),
                                                     elastic_with_progress, prefix=head + "\n")
     dlg.setObjectName("MesoPackElasticProgress")
@@ -518,7 +520,7 @@ def elastic_with_progress(target, bc=None):
         lines.append(tr("Stiffness C (MPa, Voigt order xx yy zz yz xz xy):"))
         lines += ["  " + " ".join(f"{v:10.0f}" for v in row) for row in res["C"]]
     lines += res.get("warnings", [])
-    lines.append(tr("Result file:") + f" {res.get('json', '')}")
+    lines.append(tr("Result file: {path}").format(path=res.get("json", "")))
     FreeCAD.Console.PrintMessage("MesoPack: " + "\n".join(lines) + "\n")
     ElasticAnalysis.last_result = res
     from .results import show_results
@@ -606,8 +608,8 @@ class ExportMesostructure(_Command):
         ext = os.path.splitext(path)[1].lower()
         if ext not in EXPORT_EXTENSIONS:
             # refused before anything is recorded: a macro must not hold a line that fails on replay
-            _message(tr("MesoPack"), tr("Export failed:") + " " + tr("cannot export") + f" {ext or path}: " +
-                     tr("use") + " " + ", ".join(EXPORT_EXTENSIONS))
+            _message(tr("MesoPack"), tr("Export failed: cannot export {what}: use {extensions}").format(
+                what=ext or path, extensions=", ".join(EXPORT_EXTENSIONS)))
             return
         if ext in (".step", ".stp"):  # OCCT's STEP writer in a child process: progress and Cancel
             from .export import step_with_progress
@@ -657,7 +659,7 @@ def grading_report_dialog(obj):
         return None
     dlg = QtWidgets.QDialog(Gui.getMainWindow())
     dlg.setObjectName("MesoPackGradingReport")
-    dlg.setWindowTitle(tr("Grading report") + f" - {obj.Label}")
+    dlg.setWindowTitle(tr("Grading report - {label}").format(label=obj.Label))
     lay = QtWidgets.QVBoxLayout(dlg)
     w = ResultsWidget()
     w.show_result(mix, meso)

@@ -25,7 +25,8 @@ __all__ = ["PARAMS", "defaults", "builtin_defaults", "save", "reset", "Preferenc
            "fem_analysis_kwargs", "class_colors", "MATRIX_DEFAULT", "AGGREGATE_DEFAULT"]
 
 PARAMS = "User parameter:BaseApp/Preferences/Mod/MesoPack"
-MESH_SIZES = ("coarse", "default", "fine")
+MESH_SIZES = (QT_TRANSLATE_NOOP("MesoPack", "coarse"), QT_TRANSLATE_NOOP("MesoPack", "default"),
+              QT_TRANSLATE_NOOP("MesoPack", "fine"))
 GROUP = QT_TRANSLATE_NOOP("QObject", "MesoPack")
 
 
@@ -95,7 +96,8 @@ def save(values):
     naming the first invalid value (nothing is stored then)."""
     p = FreeCAD.ParamGet(PARAMS)
     todo = []
-    for key, prefix in (("matrix", "Matrix"), ("aggregate", "Aggregate")):
+    for key, prefix in ((QT_TRANSLATE_NOOP("MesoPack", "matrix"), "Matrix"),
+                        (QT_TRANSLATE_NOOP("MesoPack", "aggregate"), "Aggregate")):
         if key in values:
             e, nu = float(values[key]["E"]), float(values[key]["nu"])
             if not _valid_material(e, nu):

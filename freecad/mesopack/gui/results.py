@@ -203,7 +203,8 @@ class ElasticResultsDialog(QtWidgets.QDialog):
         self.res = res
         self.setObjectName("MesoPackElasticResults")
         self.setAttribute(QtCore.Qt.WA_DeleteOnClose, True)
-        self.setWindowTitle(tr("MesoPack: Elastic results") + (f" - {label}" if label else ""))
+        self.setWindowTitle(tr("MesoPack: Elastic results - {label}").format(label=label) if label
+                            else tr("MesoPack: Elastic results"))
         lay = QtWidgets.QVBoxLayout(self)
         self.summary = QtWidgets.QLabel(self._summary(label))
         self.summary.setObjectName("summary")
@@ -249,8 +250,8 @@ class ElasticResultsDialog(QtWidgets.QDialog):
                 "pbc": tr("effective (PBC)")}.get(r.get("bc"), r.get("bc", ""))
         text = (f"<b>{label or r.get('mesostructure', '')}</b>, {head}: <b>E = {r['E']:,.0f} MPa</b>, "
                 f"<b>&nu; = {r['nu']:.4f}</b><br>")
-        text += (tr("aggregate fraction of the mesh") + f" {r.get('fraction', float('nan')):.4f}, "
-                 f"{r.get('elements', 0):,} " + tr("elements"))
+        text += tr("aggregate fraction of the mesh {fraction}, {n} elements").format(
+            fraction=f"{r.get('fraction', float('nan')):.4f}", n=f"{r.get('elements', 0):,}")
         curves = bound_curves(r)
         if curves is not None and r.get("fraction") is not None:
             from ..core.micromech import bulk_shear, hashin_shtrikman, mori_tanaka
@@ -260,8 +261,9 @@ class ElasticResultsDialog(QtWidgets.QDialog):
             hs = hashin_shtrikman(km, gm, ka, ga, r["fraction"])
             mt = mori_tanaka(m["matrix"]["E"], m["matrix"]["nu"], m["aggregates"]["E"], m["aggregates"]["nu"],
                              r["fraction"])["E"]
-            text += ("<br>" + tr("Hashin-Shtrikman bounds") + f" {hs['E_lower']:,.0f} - {hs['E_upper']:,.0f} MPa, "
-                     + tr("Mori-Tanaka (spheres)") + f" {mt:,.0f} MPa ({(r['E'] / mt - 1) * 100:+.2f} %)")
+            text += "<br>" + tr("Hashin-Shtrikman bounds {lower} - {upper} MPa, Mori-Tanaka (spheres) {mt} MPa "
+                                "({deviation} %)").format(lower=f"{hs['E_lower']:,.0f}", upper=f"{hs['E_upper']:,.0f}",
+                                                          mt=f"{mt:,.0f}", deviation=f"{(r['E'] / mt - 1) * 100:+.2f}")
         t = r.get("times") or {}
         if t:
             text += "<br>" + tr("times") + ": " + ", ".join(f"{k} {v:.1f} s" for k, v in t.items())
@@ -290,9 +292,10 @@ class ElasticResultsDialog(QtWidgets.QDialog):
         v = QtWidgets.QVBoxLayout(w)
         v.setContentsMargins(0, 0, 0, 0)
         v.addWidget(t)
-        lab = QtWidgets.QLabel(tr("Isotropic fit") + f": E = {fit['E']:,.0f} MPa, nu = {fit['nu']:.4f}, "
-                               f"K = {fit['K']:,.0f} MPa, G = {fit['G']:,.0f} MPa, "
-                               + tr("anisotropy") + f" {fit.get('anisotropy', float('nan')):.4f}")
+        lab = QtWidgets.QLabel(tr("Isotropic fit: E = {E} MPa, nu = {nu}, K = {K} MPa, G = {G} MPa, anisotropy "
+                                  "{anisotropy}").format(E=f"{fit['E']:,.0f}", nu=f"{fit['nu']:.4f}",
+                                                         K=f"{fit['K']:,.0f}", G=f"{fit['G']:,.0f}",
+                                                         anisotropy=f"{fit.get('anisotropy', float('nan')):.4f}"))
         lab.setObjectName("fit")
         lab.setWordWrap(True)
         v.addWidget(lab)
@@ -315,7 +318,7 @@ class ElasticResultsDialog(QtWidgets.QDialog):
         if n > 1:
             case = QtWidgets.QComboBox()
             case.setObjectName("case")
-            case.addItems([tr("load case") + f" {c}" for c in CASES[:n]])
+            case.addItems([tr("load case {case}").format(case=c) for c in CASES[:n]])
             case.setToolTip(tr("The load case whose averages the table shows"))
             case.currentIndexChanged.connect(lambda k: self._fill_phases(t, phases, k))
         self._fill_phases(t, phases, 0)
