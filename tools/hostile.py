@@ -269,56 +269,15 @@ def sweep_readers(limit=10.0, verbose=False):
 
 # ---------------------------------------------------------------------------------------------- CLI
 def toml_text(d):
-    """TOML for a mix dict (None when TOML cannot hold it: a huge integer, a table where a number goes, ...)."""
-    def val(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, int):
-            return str(v) if abs(v) < 2 ** 63 else None
-        if isinstance(v, float):
-            return "nan" if math.isnan(v) else ("inf" if v == math.inf else "-inf" if v == -math.inf else repr(v))
-        if isinstance(v, str):
-            return json.dumps(v)
-        if isinstance(v, list):
-            items = [val(x) for x in v]
-            return None if any(x is None for x in items) else "[" + ", ".join(items) + "]"
-        if isinstance(v, dict):
-            items = [f"{k} = {val(x)}" for k, x in v.items()]
-            return None if any(val(x) is None for x in v.values()) else "{" + ", ".join(items) + "}"
-        return None
-
+    """TOML for a mix dict, by the writer the panel uses (``core.mix_to_toml``); None when TOML cannot hold it (a
+    huge integer, None, not a dict)."""
+    from freecad.mesopack.core import mix_to_toml
     if not isinstance(d, dict):
         return None
-    lines = []
-    for table, body in d.items():
-        if table == "shapes":
-            if not isinstance(body, list) or not all(isinstance(s, dict) for s in body):
-                t = val(body)
-                if t is None:
-                    return None
-                lines.append(f"shapes = {t}")
-                continue
-            for s in body:
-                lines.append("[[shapes]]")
-                for k, v in s.items():
-                    t = val(v)
-                    if t is None:
-                        return None
-                    lines.append(f"{k} = {t}")
-            continue
-        if not isinstance(body, dict):
-            t = val(body)
-            if t is None:
-                return None
-            lines.append(f"{table} = {t}")
-            continue
-        lines.append(f"[{table}]")
-        for k, v in body.items():
-            t = val(v)
-            if t is None:
-                return None
-            lines.append(f"{k} = {t}")
-    return "\n".join(lines) + "\n"
+    try:
+        return mix_to_toml(d)
+    except (ValueError, TypeError, RecursionError):
+        return None
 
 
 def cli(args, timeout, env=None, signal_after=None, sig=None):

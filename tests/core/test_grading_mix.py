@@ -282,3 +282,29 @@ def test_mix_error_key_survives_pickle_and_files(tmp_path):
     with pytest.raises(MixError) as err:
         load_mix(str(p))
     assert err.value.key == ""  # the file as a whole
+
+
+def test_mix_to_toml_round_trips_the_examples_and_refuses_what_toml_cannot_hold(tmp_path):
+    import glob
+    import tomllib
+
+    from freecad.mesopack.core import load_mix, mix_to_toml, save_mix_toml
+    files = sorted(glob.glob(os.path.join(ROOT, "examples", "*.toml")))
+    assert len(files) >= 3
+    for f in files:
+        with open(f, "rb") as fh:
+            d = tomllib.load(fh)
+        assert tomllib.loads(mix_to_toml(d, header="a\nb")) == d, f
+        path = save_mix_toml(d, str(tmp_path / os.path.basename(f)))
+        assert load_mix(path).to_dict() == load_mix(f).to_dict()
+    odd = {"name": 'q"\\\n\t\x01', "packing": {"seed": 2 ** 63 - 1, "x": [1.5e-300, float("inf")]},
+           "k y": {"a b": True}}
+    assert tomllib.loads(mix_to_toml(odd)) == odd
+    for bad in ({"packing": {"seed": 2 ** 63}}, {"packing": {"seed": None}}, {"packing": {"x": object()}}):
+        with pytest.raises(ValueError):
+            mix_to_toml(bad)
+    target = tmp_path / "kept.toml"
+    target.write_text("old")
+    with pytest.raises(ValueError):
+        save_mix_toml({"packing": {"seed": None}}, str(target))
+    assert target.read_text() == "old" and not os.path.exists(str(target) + ".part")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import warnings
 from typing import Sequence
 
@@ -19,7 +20,8 @@ import numpy as np
 
 from .grading import Bolomey, Fuller, GradingError, SieveTable
 
-__all__ = ["MixError", "Mix", "Prototype", "load_mix", "mix_from_dict", "MAX_FRACTION", "ShapeWarning"]
+__all__ = ["MixError", "Mix", "Prototype", "load_mix", "mix_from_dict", "mix_to_toml", "save_mix_toml", "MAX_FRACTION",
+           "ShapeWarning"]
 
 #: No random packing of these inclusions holds more: the densest known ellipsoid packings reach 0.7707
 #: (Donev et al., PRL 92, 2004); a target above this is refused as impossible rather than left to fail slowly.
@@ -674,3 +676,157 @@ def load_mix(path: str) -> Mix:
     except ValueError as e:  # e.g. an integer beyond Python's int-str limit
         raise MixError(f"{path} is not a valid TOML file: {e}", key="") from None
     return mix_from_dict(d)
+
+
+# ------------------------------------------------------------------------------------------------------------
+# writing mix files (TOML)
+
+#: the order of the tables in a written mix file (as in ``examples/*.toml``); other keys follow
+_TOML_ORDER = ("name", "description", "specimen", "packing", "grading", "shapes")
+_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
+
+
+def _toml_str(s):
+    """A TOML basic string: quotes, backslashes and control characters escaped."""
+    out = ['"']
+    for ch in str(s):
+        o = ord(ch)
+        if ch == '"':
+            out.append('\\"')
+        elif ch == "\\":
+            out.append("\\\\")
+        elif ch == "\n":
+            out.append("\\n")
+        elif ch == "\t":
+            out.append("\\t")
+        elif o < 0x20 or o == 0x7F:
+            out.append(f"\\u{o:04x}")
+        else:
+            out.append(ch)
+    out.append('"')
+    return "".join(out)
+
+
+def _toml_key(k):
+    k = str(k)
+    return k if _BARE_KEY.match(k) else _toml_str(k)
+
+
+def _toml_value(v):
+    """A TOML value: bool, int, float, str, array, inline table (None has no TOML form)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, int):
+        if not -2 ** 63 <= v < 2 ** 63:
+            raise ValueError(f"the integer {v} is beyond TOML's 64 bits")
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return repr(v)  # the shortest text that reads back as the same float ("1e-05", "0.1", "2.0")
+    if isinstance(v, str):
+        return _toml_str(v)
+    if isinstance(v, dict):
+        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
+    if v is None:
+        raise ValueError("a mix value is None: TOML has no null")
+    try:  # numpy scalars
+        return _toml_value(v.item())
+    except AttributeError:
+        raise ValueError(f"cannot write {type(v).__name__} {v!r} to TOML") from None
+
+
+def mix_to_toml(d: dict, header: str = "") -> str:
+    """A mix dict as TOML text, in the layout of ``examples/*.toml`` (what :func:`load_mix` reads).
+
+    Top-level values first, then one ``[table]`` per section and ``[[shapes]]`` per shape entry (prototypes as
+    inline tables). ``tomllib.loads(mix_to_toml(d)) == d`` for any mix dict of plain values.
+
+    Parameters
+    ----------
+    d : dict
+        A mix dict (as :func:`mix_from_dict` takes): str, bool, int, float, lists, dicts (numpy scalars too).
+    header : str
+        Lines written as ``#`` comments at the top.
+
+    Returns
+    -------
+    str
+        The TOML text, ending with a newline.
+
+    Raises
+    ------
+    ValueError
+        A value TOML cannot hold (None, an integer beyond 64 bits, an object).
+
+    Examples
+    --------
+    >>> print(mix_to_toml({"name": "a", "specimen": {"size": [10.0, 10.0, 10.0]}}), end="")
+    name = "a"
+    <BLANKLINE>
+    [specimen]
+    size = [10.0, 10.0, 10.0]
+    """
+    lines = [f"# {ln}".rstrip() for ln in str(header).splitlines()] if header else []
+    keys = [k for k in _TOML_ORDER if k in d] + [k for k in d if k not in _TOML_ORDER]
+    scalars = [k for k in keys if not isinstance(d[k], dict) and not _is_table_array(d[k])]
+    tables = [k for k in keys if isinstance(d[k], dict)]
+    arrays = [k for k in keys if _is_table_array(d[k])]
+    for k in scalars:
+        lines.append(f"{_toml_key(k)} = {_toml_value(d[k])}")
+    for k in tables:
+        lines += ["", f"[{_toml_key(k)}]"]
+        lines += [f"{_toml_key(kk)} = {_toml_value(v)}" for kk, v in d[k].items()]
+    for k in arrays:
+        for entry in d[k]:
+            lines += ["", f"[[{_toml_key(k)}]]"]
+            lines += [f"{_toml_key(kk)} = {_toml_value(v)}" for kk, v in entry.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _is_table_array(v):
+    return isinstance(v, (list, tuple)) and len(v) > 0 and all(isinstance(x, dict) for x in v)
+
+
+def save_mix_toml(d: dict, path: str, header: str = "") -> str:
+    """Write a mix dict to a TOML mix file (:func:`mix_to_toml`).
+
+    The text is written next to ``path`` first (UTF-8) and then moved into place, so a failed write leaves an
+    existing file as it was.
+
+    Parameters
+    ----------
+    d : dict
+        The mix dict.
+    path : str
+        The file to write.
+    header : str
+        Comment lines at the top.
+
+    Returns
+    -------
+    str
+        ``path``.
+
+    Raises
+    ------
+    OSError
+        The file cannot be written.
+    ValueError
+        A value TOML cannot hold (nothing is written then).
+    """
+    import os
+    text = mix_to_toml(d, header)
+    tmp = f"{path}.part"
+    try:
+        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
+            f.write(text)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return path

@@ -6,8 +6,9 @@ into a mix dict (``to_mix_dict``) and validates it with :func:`freecad.mesopack.
 why. Nothing here imports Qt or FreeCAD: the model is tested with plain pytest (``tests/gui/test_model.py``).
 
 Also here: reading pasted spreadsheet text and CSV files (``parse_table_text``), writing a mix as a TOML file
-that :func:`freecad.mesopack.core.load_mix` reads (``mix_to_toml``, ``save_mix_toml``), and the numbers shown
-after a run (``achieved_grading``: the simulated grading curve against the target, per-class counts and errors).
+that :func:`freecad.mesopack.core.load_mix` reads (``mix_to_toml``, ``save_mix_toml``, from core.mix), and the
+numbers shown after a run (``achieved_grading``: the simulated grading curve against the target, per-class counts
+and errors).
 """
 
 from __future__ import annotations
@@ -18,6 +19,8 @@ import io
 import math
 import re
 import warnings
+
+from ..core.mix import mix_to_toml, save_mix_toml
 
 __all__ = ["PanelModel", "CellError", "ValidationResult", "parse_number", "parse_table_text", "achieved_grading",
            "ALL_CLASSES", "FIELD_KEYS", "mix_to_toml", "save_mix_toml"]
@@ -460,102 +463,7 @@ class PanelModel:
 # ------------------------------------------------------------------------------------------------------------
 # mix files (TOML)
 
-#: the order of the tables in a written mix file (as in ``examples/*.toml``); other keys follow
-_TOML_ORDER = ("name", "description", "specimen", "packing", "grading", "shapes")
-_BARE_KEY = re.compile(r"^[A-Za-z0-9_-]+$")
-
-
-def _toml_str(s):
-    """A TOML basic string: quotes, backslashes and control characters escaped."""
-    out = ['"']
-    for ch in str(s):
-        o = ord(ch)
-        if ch == '"':
-            out.append('\\"')
-        elif ch == "\\":
-            out.append("\\\\")
-        elif ch == "\n":
-            out.append("\\n")
-        elif ch == "\t":
-            out.append("\\t")
-        elif o < 0x20 or o == 0x7F:
-            out.append(f"\\u{o:04x}")
-        else:
-            out.append(ch)
-    out.append('"')
-    return "".join(out)
-
-
-def _toml_key(k):
-    k = str(k)
-    return k if _BARE_KEY.match(k) else _toml_str(k)
-
-
-def _toml_value(v):
-    """A TOML value: bool, int, float, str, array, inline table (None has no TOML form)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)  # the shortest text that reads back as the same float ("1e-05", "0.1", "2.0")
-    if isinstance(v, str):
-        return _toml_str(v)
-    if isinstance(v, dict):
-        return "{" + ", ".join(f"{_toml_key(k)} = {_toml_value(x)}" for k, x in v.items()) + "}"
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(_toml_value(x) for x in v) + "]"
-    if v is None:
-        raise ValueError("a mix value is None: TOML has no null")
-    try:  # numpy scalars
-        return _toml_value(v.item())
-    except AttributeError:
-        raise ValueError(f"cannot write {type(v).__name__} {v!r} to TOML") from None
-
-
-def mix_to_toml(d, header=""):
-    """The mix dict ``d`` as TOML text in the layout of ``examples/*.toml``: top-level strings first, then one
-    ``[table]`` per section and ``[[shapes]]`` per shape entry (prototypes as inline tables). ``header`` lines
-    become comments at the top. ``tomllib.loads(mix_to_toml(d)) == d`` for any mix dict of plain values."""
-    lines = [f"# {ln}".rstrip() for ln in str(header).splitlines()] if header else []
-    keys = [k for k in _TOML_ORDER if k in d] + [k for k in d if k not in _TOML_ORDER]
-    scalars = [k for k in keys if not isinstance(d[k], dict) and not _is_table_array(d[k])]
-    tables = [k for k in keys if isinstance(d[k], dict)]
-    arrays = [k for k in keys if _is_table_array(d[k])]
-    for k in scalars:
-        lines.append(f"{_toml_key(k)} = {_toml_value(d[k])}")
-    for k in tables:
-        lines += ["", f"[{_toml_key(k)}]"]
-        lines += [f"{_toml_key(kk)} = {_toml_value(v)}" for kk, v in d[k].items()]
-    for k in arrays:
-        for entry in d[k]:
-            lines += ["", f"[[{_toml_key(k)}]]"]
-            lines += [f"{_toml_key(kk)} = {_toml_value(v)}" for kk, v in entry.items()]
-    return "\n".join(lines) + "\n"
-
-
-def _is_table_array(v):
-    return isinstance(v, (list, tuple)) and len(v) > 0 and all(isinstance(x, dict) for x in v)
-
-
-def save_mix_toml(d, path, header=""):
-    """Write the mix dict ``d`` to ``path`` as TOML (UTF-8; written next to it first, then moved into place, so a
-    failed write leaves an existing file as it was). Raises OSError or ValueError."""
-    import os
-    text = mix_to_toml(d, header)
-    tmp = f"{path}.part"
-    try:
-        with open(tmp, "w", encoding="utf-8", newline="\n") as f:
-            f.write(text)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-    return path
+# the writer is core.mix's (the CLI's tools and the panel write the same files)
 
 
 # ------------------------------------------------------------------------------------------------------------
