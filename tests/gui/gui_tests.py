@@ -253,7 +253,8 @@ def test_translation_loads():
     os.makedirs(folder, exist_ok=True)
     shutil.copy(os.path.join(HERE, "fixtures", "MesoPack_de.qm"), folder)
     close_dialog()
-    doc = FreeCAD.newDocument("GuiTranslate")
+    Gui.doCommand("FreeCAD.newDocument('GuiTranslate')")  # recorded: the macro replays New's lines on it
+    doc = FreeCAD.getDocument("GuiTranslate")
     before = Gui.getLocale()
 
     def action_texts():
@@ -2729,11 +2730,13 @@ def test_std_delete_and_undo():
     (the tree is empty; a question FreeCAD asks is answered Yes and logged), no traceback in the Report view;
     Edit > Undo once brings back the Mesostructure and every output with its solid (volumes as before), packed
     (no re-pack on the next recompute); Edit > Redo deletes them all again."""
-    from freecad.mesopack import api
     close_dialog()
     path = lattice_packing(os.path.join(OUT, "gui_delete.json"), n=2, size=40.0, seed=3)
-    doc = FreeCAD.newDocument("GuiDelete")
-    meso = api.build(doc, path)
+    # recorded, as the user's own lines would be: the macro replays the Delete on this document
+    Gui.doCommand("FreeCAD.newDocument('GuiDelete')")
+    Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument('GuiDelete'), {path!r})")
+    doc = FreeCAD.getDocument("GuiDelete")
+    meso = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
     doc.recompute()
     pump(5)
     before = {o.Name: (o.Shape.Volume if hasattr(o, "Shape") and not o.Shape.isNull() else None)
