@@ -2826,8 +2826,9 @@ def test_step_export_progress_and_cancel():
     rec = console_text()[n_console:]
     check(f"api.export(FreeCAD.getDocument('GuiStep').getObject('{meso.Name}'), {step!r})" in rec,
           f"the export was not recorded: {rec[-300:]!r}")
-    # Cancel at the first poll of the child: nothing written, nothing recorded
-    os.remove(step)
+    # Cancel at the first poll of the child: nothing written (a file already there is kept), nothing recorded
+    with open(step, "w") as f:
+        f.write("OLD")
     n_console, n_report = len(console_text()), len(report_text())
     seen = []
 
@@ -2842,7 +2843,9 @@ def test_step_export_progress_and_cancel():
         export.step_with_progress.hook = None
     pump(5)
     check(any("STEP writer" in m for m in seen), f"no progress from the STEP writer: {seen}")
-    check(not os.path.exists(step) and not os.path.exists(step + ".part"), "a cancelled export left a file")
+    with open(step) as f:
+        check(f.read() == "OLD", "a cancelled export replaced the file that was there")
+    check(not os.path.exists(step + ".part"), "a cancelled export left a file")
     check("api.export(" not in console_text()[n_console:], "a cancelled export was recorded")
     check("cancelled" in _report_since(n_report), "no message for the cancel")
     Gui.Selection.clearSelection()

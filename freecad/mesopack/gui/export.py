@@ -2,7 +2,7 @@
 
 ``api.export(obj, "x.step")`` is one blocking OCCT call (Example 5.1: 12.7 s with the GUI frozen, quiet machine).
 Here the GUI writes the FEM compound as BREP (a fraction of a second: OCCT's own text format), a child ``freecadcmd``
-reads it and writes the STEP file next to the target (``<path>.part``, renamed when complete), and the GUI polls
+reads it and writes the STEP file next to the target (``<path>.part``, which the GUI renames), and the GUI polls
 it with a progress dialog (elapsed time against an estimate from the face count) and Cancel (the child's process
 group is killed, nothing is left). On success the ``api.export(obj, path)`` line is recorded (with
 ``api.export`` shadowed meanwhile), so a macro replays it headless; on cancel or failure nothing is recorded and
@@ -28,13 +28,12 @@ SECONDS_PER_FACE = 0.8e-3
 # finished STEP file included, which took minutes to read back)
 _CHILD = r'''
 import os, sys, traceback
-src, part, out, done = {paths!r}
+src, part, done = {paths!r}
 try:
     import Part
     s = Part.Shape()
     s.read(src)
     s.exportStep(part)
-    os.replace(part, out)
     open(done, "w").write("ok\n")
 except Exception:
     open(done + ".err", "w").write(traceback.format_exc())
@@ -48,7 +47,7 @@ os._exit(0)
 def freecadcmd():
     """The ``freecadcmd`` of this FreeCAD (next to its binary), else the first on PATH."""
     home = FreeCAD.getHomePath()
-    for name in ("freecadcmd", "FreeCADCmd", "freecadcmd-daily"):
+    for name in ("freecadcmd", "FreeCADCmd", "freecadcmd-daily", "FreeCADCmd.exe", "freecadcmd.exe"):
         p = os.path.join(home, "bin", name)
         if os.path.isfile(p) and os.access(p, os.X_OK):
             return p
@@ -98,10 +97,10 @@ def step_with_progress(obj, path):
         shape.exportBrep(src)
         script = os.path.join(tmp, "step.py")
         with open(script, "w") as f:
-            f.write(_CHILD.format(paths=(src, part, target, done)))
+            f.write(_CHILD.format(paths=(src, part, done)))
         with open(os.path.join(tmp, "freecadcmd.log"), "w") as log:
-            proc = subprocess.Popen([exe, script], stdout=log, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True, cwd=tmp)
+            proc = subprocess.Popen([exe, script], stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                    start_new_session=hasattr(os, "killpg"), cwd=tmp)
         t0 = time.monotonic()
         while proc.poll() is None:
             el = time.monotonic() - t0
@@ -113,7 +112,7 @@ def step_with_progress(obj, path):
                 FreeCAD.Console.PrintMessage("MesoPack: " + tr("STEP export cancelled; nothing was written.") + "\n")
                 return False
             time.sleep(0.05)
-        if not os.path.exists(done) or not os.path.isfile(target):
+        if not os.path.exists(done) or not os.path.isfile(part):
             err = ""
             for p in (done + ".err", os.path.join(tmp, "freecadcmd.log")):
                 if os.path.exists(p):
@@ -125,6 +124,7 @@ def step_with_progress(obj, path):
             commands._message(tr("MesoPack"), tr("Export failed: {reason}").format(
                 reason=err or tr("freecadcmd exited with {code}").format(code=proc.returncode)))
             return False
+        os.replace(part, target)  # here, not in the child: a Cancel up to this point leaves the target as it was
     except BaseException as e:
         if proc is not None and proc.poll() is None:
             _kill(proc)
@@ -151,16 +151,19 @@ step_with_progress.hook = None  # tests: called from the progress callback with 
 
 
 def _kill(proc):
-    try:
-        os.killpg(proc.pid, signal.SIGTERM)
-    except (ProcessLookupError, PermissionError, OSError):
-        pass
-    try:
-        proc.wait(5)
-    except subprocess.TimeoutExpired:
+    """End the child and its process group (POSIX; on Windows, where there are no process groups, the child)."""
+    killpg = getattr(os, "killpg", None)
+    for sig in (signal.SIGTERM, getattr(signal, "SIGKILL", signal.SIGTERM)):
         try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except OSError:
+            if killpg is not None:
+                killpg(proc.pid, sig)
+            else:
+                proc.kill()
+        except OSError:  # gone already
             pass
-        proc.wait()
-
+        try:
+            proc.wait(5)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+    proc.wait()
