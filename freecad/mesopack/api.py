@@ -166,7 +166,8 @@ def shapes(meso):
     if out["fem"] is None or out["matrix"] is None:
         raise ValueError(f"{obj.Label} has not been built yet (obj.Proxy.run(obj))")
     fem = out["fem"].Shape
-    return {"matrix": out["matrix"].Shape, "aggregates": Part.makeCompound(fem.Solids[1:]), "fem": fem}
+    # Part.Compound, not makeCompound: no FreeCAD 1.x element map (0.3 s for Example 5.1)
+    return {"matrix": out["matrix"].Shape, "aggregates": Part.Compound(fem.Solids[1:]), "fem": fem}
 
 
 def make_fem_analysis(meso, **kw):

@@ -210,3 +210,19 @@ def test_boundary_names_fast_path_matches_every_face(boundary, shift):
     # a shape that is not such a compound: every face is tested
     box = Part.makeBox(*m.size)
     assert boundary_names(box, m.origin, m.size) == boundary_names(box, m.origin, m.size, fast=False)
+
+
+def test_sub_shapes_are_the_listed_ones_and_the_compounds_carry_no_element_map():
+    """``sub_shapes`` (one sub-shape by index: fast on FreeCAD 1.x, where listing them all is slow) gives the
+    sub-shapes FreeCAD lists; the compounds MesoPack makes have no 1.x element map (``Part.makeCompound``'s cost
+    0.3 s per 2,400 solids, and everything that lists sub-shapes afterwards paid again)."""
+    from freecad.mesopack.geometry import sub_shapes
+    m = lattice(2, boundary="periodic", shift=0.5, seed=4)
+    g = build_geometry(m)
+    for kind, listed in (("Face", g.fem.Faces), ("Vertex", g.fem.Vertexes)):
+        idx = [1, 2, len(listed) // 2, len(listed)]
+        assert all(a.isSame(listed[k - 1]) for a, k in zip(sub_shapes(g.fem, kind, idx), idx))
+    assert sub_shapes(g.matrix, "Shell", [1])[0].isSame(g.matrix.Shells[0])
+    assert g.fem.countElement("Solid") == len(g.fem.Solids) == 1 + len(g.aggregates)
+    for c in (g.fem, g.class_compound(g.classes()[0]), g.aggregates_compound()):
+        assert getattr(c, "ElementMapSize", 0) == 0

@@ -131,11 +131,11 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
         raise TypeError(f"{getattr(meso_obj, 'Name', meso_obj)!r} is not a MesoPack Mesostructure")
     out = outputs(meso_obj)
     fem = out["fem"]
-    if fem is None or fem.Shape.isNull() or len(fem.Shape.Solids) < 1:
+    if fem is None or fem.Shape.isNull() or fem.Shape.countElement("Solid") < 1:
         raise ValueError(f"{meso_obj.Label} has no FEM compound yet: run it first (obj.Proxy.run(obj))")
     doc = meso_obj.Document
     name = name or f"{meso_obj.Name}_Analysis"
-    n_solids = len(fem.Shape.Solids)
+    n_solids = fem.Shape.countElement("Solid")
     agg_names = tuple(f"Solid{k}" for k in range(2, n_solids + 1))
     size_kw = {"characteristic_length": characteristic_length, "min_length": min_length, "order": order,
                "curvature": curvature, "curved": curved}

@@ -49,11 +49,31 @@ import Part  # noqa: E402 - after Mod/Part is on sys.path
 
 __all__ = [
     "GeometryError", "MesoGeometry", "build_geometry", "unit_sphere", "inclusion_matrix", "make_inclusion",
-    "make_box", "periodic_copies", "shared_face_count", "boundary_names",
+    "make_box", "periodic_copies", "shared_face_count", "boundary_names", "sub_shapes",
 ]
 
 #: absolute length tolerance (mm) below which an inclusion is taken as not crossing a box face
 _CROSS_TOL = 1e-7
+
+#: FreeCAD 1.x (topological naming) hands out one sub-shape by name in microseconds, but listing them all costs
+#: (``shape.Faces`` of Example 5.1's FEM compound: 0.29 s, 0.01 s on 0.20), and ``Part.makeCompound`` builds an
+#: element map of every sub-shape (0.31 s for 2,395 solids; ``Part.Compound`` 0.0003 s). FreeCAD 0.20 lists fast
+#: but rebuilds its index map on every ``getElement`` (5 ms each). :func:`sub_shapes` picks the fast way.
+_ELEMENT_MAPS = hasattr(Part.Shape(), "ElementMapSize")
+
+
+def _compound(shapes):
+    """A compound of ``shapes``, without FreeCAD 1.x's element map (MesoPack names sub-shapes by index)."""
+    return Part.Compound(list(shapes))
+
+
+def sub_shapes(shape, kind, indices):
+    """``[<kind><k> of shape for k in indices]`` (1-based, FreeCAD's order), e.g. ``sub_shapes(s, "Face", [1, 5])``;
+    kind "Face", "Vertex", "Shell"."""
+    if _ELEMENT_MAPS:
+        return [shape.getElement(f"{kind}{k}") for k in indices]
+    every = getattr(shape, kind + ("es" if kind == "Vertex" else "s"))
+    return [every[k - 1] for k in indices]
 
 
 class GeometryError(RuntimeError):
@@ -206,7 +226,7 @@ class MesoGeometry:
         key = float(sieve)
         c = cache.get(key)
         if c is None:
-            c = Part.makeCompound([a for a, s in zip(self.aggregates, self.sieve) if float(s) == key])
+            c = _compound([a for a, s in zip(self.aggregates, self.sieve) if float(s) == key])
             cache[key] = c
         return c
 
@@ -220,7 +240,7 @@ class MesoGeometry:
         return int(sum(1 for s in self.sieve if float(s) == float(sieve)))
 
     def aggregates_compound(self):
-        return Part.makeCompound(self.aggregates)
+        return _compound(self.aggregates)
 
     def fem_solid_names(self):
         """{'matrix': ('Solid1',), 'aggregates': ('Solid2', ...)} for FEM references on :attr:`fem`."""
@@ -253,7 +273,7 @@ def _trim(box, solids):
             trimmed.append(None)
             continue
         in_any.extend(inside)
-        trimmed.append(inside[0] if len(inside) == 1 else Part.makeCompound(inside))
+        trimmed.append(inside[0] if len(inside) == 1 else _compound(inside))
     core = [b for b in box_pieces if not any(b.isSame(p) for p in in_any)]
     if len(core) != 1:
         raise GeometryError(f"trimming the crossing inclusions split the matrix into {len(core)} pieces")
@@ -340,12 +360,12 @@ def build_geometry(meso, progress=None, cancel=None):
     method = "brep"
     if fem is None:  # fall back to OCCT's solid maker (correct as well, but it classifies: ~1.5 ms per void)
         method = "makeSolid"
-        matrix = Part.makeSolid(Part.makeCompound(shells))
+        matrix = Part.makeSolid(_compound(shells))
         if matrix.ShapeType != "Solid":
             raise GeometryError(f"the matrix came out as a {matrix.ShapeType}, not a Solid")
-        if len(matrix.Shells) != len(shells):
-            raise GeometryError(f"the matrix has {len(matrix.Shells)} shells, expected {len(shells)}")
-        fem = Part.makeCompound([matrix] + aggregates)
+        if matrix.countElement("Shell") != len(shells):
+            raise GeometryError(f"the matrix has {matrix.countElement('Shell')} shells, expected {len(shells)}")
+        fem = _compound([matrix] + aggregates)
     else:
         solids = fem.Solids
         matrix, aggregates = solids[0], solids[1:]
@@ -368,7 +388,7 @@ def _assemble_brep(shells, aggregates):
     One file keeps every shared face shared. Returns None when anything does not check out (the caller then
     falls back to ``makeSolid``)."""
     try:
-        outer = Part.makeCompound([Part.makeCompound(shells)] + list(aggregates))
+        outer = _compound([_compound(shells)] + list(aggregates))
         text = outer.exportBrepToString()
         records = [m for m in _CO_RECORD.finditer(text)]
         if len(records) != 2:  # the inner compound and the outer one (written last)
@@ -382,11 +402,11 @@ def _assemble_brep(shells, aggregates):
         kids = fem.childShapes(False, False)
         if len(kids) != 1 + len(aggregates) or kids[0].ShapeType != "Solid":
             return None
-        if len(kids[0].Shells) != len(shells) or len(fem.Solids) != 1 + len(aggregates):
+        if kids[0].countElement("Shell") != len(shells) or fem.countElement("Solid") != 1 + len(aggregates):
             return None
-        if len(fem.Faces) != len(outer.Faces):
+        if fem.countElement("Face") != outer.countElement("Face"):
             return None
-        return Part.makeCompound([kids[0]] + kids[1:])
+        return _compound([kids[0]] + kids[1:])
     except Exception:  # noqa: BLE001 - any surprise: use the slow, safe path
         return None
 
@@ -417,20 +437,20 @@ def boundary_names(shape, origin, size, tol=None, fast=True):
     ``fast``: on MesoPack's FEM compound (matrix first) only the faces that can lie on the box are tested: the
     matrix's outer shell (the compound's first faces) and the faces that no matrix shell holds (the cut faces of
     trimmed aggregates, numbered after the matrix's); the corners among the outer shell's vertices (the first
-    ones). Example 5.1 on 0.20: 0.25 s instead of 1.2 s (a bounding box per B-spline face; on 1.0 listing the
-    sub-shapes dominates: 216 aggregates 1.6 s against 1.8-2.5 s). Any other shape, or a
+    ones). Example 5.1 on 0.20: 0.25 s instead of 1.2 s (a bounding box per B-spline face); on 1.0 0.14 s, where
+    listing the sub-shapes took 1.75 s (:func:`sub_shapes` makes only the tested ones). Any other shape, or a
     corner not found there, falls back to testing every face / vertex (``fast=False`` always does)."""
     origin = np.asarray(origin, dtype=float)
     size = np.asarray(size, dtype=float)
     tol = 1e-7 * float(size.max()) if tol is None else tol
     out = {f"{ax}{s}": [] for ax in "xyz" for s in "01"}
-    faces = shape.Faces
-    cand = _candidates(shape, faces) if fast else None
+    n_faces = shape.countElement("Face")
+    cand = _candidates(shape, n_faces) if fast else None
     if cand is None:
-        cand = (range(len(faces)), None)
+        cand = (range(n_faces), None)
     face_idx, n_outer_vertices = cand
-    for k in face_idx:
-        face = faces[k]
+    face_idx = list(face_idx)
+    for k, face in zip(face_idx, sub_shapes(shape, "Face", [k + 1 for k in face_idx])):
         bb = face.BoundBox
         lo = np.array([bb.XMin, bb.YMin, bb.ZMin])
         hi = np.array([bb.XMax, bb.YMax, bb.ZMax])
@@ -453,21 +473,21 @@ def boundary_names(shape, origin, size, tol=None, fast=True):
                 if np.abs(p - c).max() <= tol:
                     found["c%d%d%d" % key] = f"Vertex{k}"
         return found
-    vertexes = shape.Vertexes
     found = {}
     if n_outer_vertices is not None:
-        found = find(vertexes[:n_outer_vertices], {})
+        found = find(sub_shapes(shape, "Vertex", range(1, n_outer_vertices + 1)), {})
     if len(found) < 8:
-        found = find(vertexes, {})
+        found = find(shape.Vertexes, {})
     out.update(found)
     return out
 
 
-def _candidates(shape, faces):
+def _candidates(shape, n_faces):
     """(indices of the faces that can lie on the box, number of leading vertices that hold the corners) for a
     compound whose first child is the matrix solid (outer shell first), else None. The compound's faces and
     vertices are numbered depth first: the matrix's outer shell, its other shells, then the faces of the
-    aggregates that the matrix does not share (cut faces of trimmed aggregates)."""
+    aggregates that the matrix does not share (cut faces of trimmed aggregates). Only the few sub-shapes compared
+    are made Python objects (FreeCAD 1.x lists sub-shapes slowly)."""
     try:
         if shape.ShapeType != "Compound":
             return None
@@ -475,22 +495,25 @@ def _candidates(shape, faces):
         if not kids or kids[0].ShapeType != "Solid":
             return None
         matrix = kids[0]
-        shells = matrix.Shells
-        if not shells:
+        if matrix.countElement("Shell") < 1:
             return None
-        outer = shells[0]
-        of = outer.Faces
-        n_matrix = len(matrix.Faces)
-        if len(of) > len(faces) or n_matrix > len(faces):
+        outer = sub_shapes(matrix, "Shell", [1])[0]
+        n_outer = outer.countElement("Face")
+        n_matrix = matrix.countElement("Face")
+        if n_outer > n_faces or n_matrix > n_faces:
             return None
-        if not all(faces[i].isSame(of[i]) for i in range(len(of))):
+        first = list(range(1, n_outer + 1))
+        if not all(a.isSame(b) for a, b in zip(sub_shapes(shape, "Face", first), sub_shapes(outer, "Face", first))):
             return None
-        if n_matrix and not faces[n_matrix - 1].isSame(matrix.Faces[-1]):
+        if n_matrix and not sub_shapes(shape, "Face", [n_matrix])[0].isSame(
+                sub_shapes(matrix, "Face", [n_matrix])[0]):
             return None
-        ov = outer.Vertexes
-        vs = shape.Vertexes
-        if len(ov) > len(vs) or not all(vs[i].isSame(ov[i]) for i in (0, len(ov) - 1)):
+        n_ov = outer.countElement("Vertex")
+        if n_ov < 1 or n_ov > shape.countElement("Vertex"):
             return None
-        return list(range(len(of))) + list(range(n_matrix, len(faces))), len(ov)
+        ends = [1, n_ov]
+        if not all(a.isSame(b) for a, b in zip(sub_shapes(shape, "Vertex", ends), sub_shapes(outer, "Vertex", ends))):
+            return None
+        return list(range(n_outer)) + list(range(n_matrix, n_faces)), n_ov
     except Exception:  # noqa: BLE001 - any surprise: test every face
         return None

@@ -43,12 +43,12 @@ def _packing(meso_obj):
 def _face_starts(output):
     """Cumulative face counts of the solids of a class compound: solid k has the faces starts[k]+1..starts[k+1]."""
     shape = output.Shape
-    key = (output.Document.Name, output.Name, getattr(output, "PackingId", ""), len(shape.Faces))
+    key = (output.Document.Name, output.Name, getattr(output, "PackingId", ""), shape.countElement("Face"))
     starts = _FACES_CACHE.get(key)
     if starts is None:
         starts = [0]
         for s in shape.Solids:
-            starts.append(starts[-1] + len(s.Faces))
+            starts.append(starts[-1] + s.countElement("Face"))
         _FACES_CACHE[key] = starts
     return starts
 
@@ -60,13 +60,14 @@ def aggregate_at(output, sub):
     "index": inclusion index in the packing, "count": inclusions in the packing, "sieve": D_i (mm),
     "semi_axes": (a, b, c) (mm, a >= b >= c), "size": (2a, 2b, 2c), "ratios": (a / c, b / c, 1.0) (L : I : E),
     "center": (x, y, z), "trimmed": bool (cut by the box)}."""
-    from ..objects.mesostructure import source_of
     from ..core.locate import locate
+    from ..geometry import sub_shapes
+    from ..objects.mesostructure import source_of
     if getattr(output, "Role", "") != "aggregate":
         return None
     j = _face_index(sub)
     shape = output.Shape
-    if j is None or shape.isNull() or not 1 <= j <= len(shape.Faces):
+    if j is None or shape.isNull() or not 1 <= j <= shape.countElement("Face"):
         return None
     meso_obj = source_of(output)
     if meso_obj is None:
@@ -78,9 +79,9 @@ def aggregate_at(output, sub):
     import bisect
     k = bisect.bisect_left(starts, j) - 1
     solids = shape.Solids
-    if not 0 <= k < len(solids) or not shape.Faces[j - 1].isSame(solids[k].Faces[j - 1 - starts[k]]):
+    face = sub_shapes(shape, "Face", [j])[0]
+    if not 0 <= k < len(solids) or not face.isSame(sub_shapes(solids[k], "Face", [j - starts[k]])[0]):
         # (face order of the compound not solid by solid: search)
-        face = shape.Faces[j - 1]
         k = next((n for n, s in enumerate(solids) if any(face.isSame(f) for f in s.Faces)), -1)
         if k < 0:
             return None

@@ -274,8 +274,8 @@ def _colour_solids(o, meso, colors):
     face_colors = []
     for s, c in zip(solids, labels):
         col = MATRIX_COLOR if c is None else colors[min(colors, key=lambda x: abs(x - c))]
-        face_colors += [col] * len(s.Faces)
-    if len(face_colors) != len(o.Shape.Faces):
+        face_colors += [col] * s.countElement("Face")
+    if len(face_colors) != o.Shape.countElement("Face"):
         return 0
     o.ViewObject.DiffuseColor = face_colors
     return len(face_colors)

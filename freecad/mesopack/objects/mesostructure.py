@@ -952,7 +952,7 @@ def follow_fem_compound(fem_obj, detached=()):
     references name solids the new compound does not have.
 
     Returns {"updated": [names], "emptied": [names], "stale": [names]}."""
-    n = len(fem_obj.Shape.Solids)
+    n = fem_obj.Shape.countElement("Solid")
     out = {"updated": [], "emptied": [], "stale": []}
     detached_objs = [o for o, _refs in detached]
     for o in list(dict.fromkeys(list(fem_obj.InList) + detached_objs)):
