@@ -1,13 +1,18 @@
-"""Compaction benchmark (issue 11): today's packer (main's stage 4) against the growth compaction, same run.
+"""Compaction benchmark (issue 11): today's packer (the core of commit 911ee25) against the current one, same run.
 
 Run: /usr/bin/python3 bench/bench_compaction.py [--quick] [--legacy-cap SECONDS] [--skip-legacy]
+     [--reference COMMIT] [--reference-packer-only] [--cases needle fuller bolomey needle4]
 
-For each case it prints: inclusions (placed / target), the achieved fraction, the time of the legacy packer
-(``git show main:freecad/mesopack/core/packer.py`` loaded as a module next to the current core, so the rest of the
-core is shared, and switched to ``COMPACTION = "legacy"``) and of the current one, the ratio, and the independent
-exact check (overlaps/gap, walls), plus the grading error. The legacy packer's compaction is capped by ``max_time``
-(``--legacy-cap``); where it hits the cap the line says so and the ratio is a lower bound. Compare ratios, not
-seconds, on a shared machine (CPU time is printed beside wall time).
+For each case it prints: inclusions (placed / target), the achieved fraction, the time of the reference packer and
+of the current one, the ratio, and the independent exact check (overlaps/gap, walls), plus the grading error.
+
+The reference ("today's packer" of issue 11) is the *whole* core as of ``--reference`` (default 911ee25, the last
+commit before the growth compaction), extracted with ``git archive`` into a temporary folder and imported as its own
+package, so that speed-ups of the current core's shared modules (placement, grid, overlap) do not speed it up too.
+``--reference-packer-only`` gives the previous reference: only that commit's ``packer.py``, loaded next to the
+current core and switched to ``COMPACTION = "legacy"`` where it has the switch. The reference's compaction is
+capped by ``max_time`` (``--legacy-cap``); where it hits the cap the line says so and the ratio is a lower bound.
+Compare ratios, not seconds, on a shared machine (CPU time is printed beside wall time).
 """
 
 import argparse
@@ -23,31 +28,78 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
-from freecad.mesopack.core import packer  # noqa: E402
+from freecad.mesopack.core import Mesostructure, mix_from_dict, packer  # noqa: E402
 from freecad.mesopack.core.verify import check_mesostructure  # noqa: E402
 from compaction_mixes import bolomey, fuller, needle_plate  # noqa: E402
 
 
-def legacy_module():
-    """main's packer.py as module ``freecad.mesopack.core._packer_main`` (its relative imports resolve in core)."""
+#: "today's packer" of issue 11: the last commit before the growth compaction
+REFERENCE = "911ee25"
+#: the cases --cases can pick
+CASES = ("needle", "fuller", "bolomey", "needle4")
+
+
+def reference_core(commit):
+    """The whole core as of ``commit`` (``git archive``), imported as package ``_mesopack_ref_<commit>`` from a
+    temporary folder: its relative imports resolve inside that copy, nothing is shared with the current core.
+    Returns the package (``.pack``, ``.mix_from_dict``), or None when git cannot give it."""
+    tmp = tempfile.mkdtemp(prefix=f"mesopack_ref_{commit}_")
     try:
-        src = subprocess.run(["git", "-C", ROOT, "show", "main:freecad/mesopack/core/packer.py"], check=True,
+        tar = subprocess.run(["git", "-C", ROOT, "archive", commit, "freecad/mesopack/core"], check=True,
+                             capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", tmp], input=tar, check=True, capture_output=True)
+    except (OSError, subprocess.CalledProcessError) as e:
+        print(f"(reference core {commit} unavailable: {e})")
+        return None
+    pkg = os.path.join(tmp, "freecad", "mesopack", "core")
+    name = "_mesopack_ref_" + "".join(ch if ch.isalnum() else "_" for ch in commit)
+    spec = importlib.util.spec_from_file_location(name, os.path.join(pkg, "__init__.py"),
+                                                  submodule_search_locations=[pkg])
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    packer_mod = sys.modules[name + ".packer"]
+    if hasattr(packer_mod, "COMPACTION"):
+        packer_mod.COMPACTION = "legacy"  # a commit with the growth compaction: its legacy stage 4
+    mod.label = f"core@{commit}"
+    return mod
+
+
+def reference_packer_only(commit):
+    """The previous reference: ``commit``'s packer.py alone, loaded next to the *current* core modules (so that
+    speed-ups in the shared modules speed it up too), switched to ``COMPACTION = "legacy"``."""
+    try:
+        src = subprocess.run(["git", "-C", ROOT, "show", f"{commit}:freecad/mesopack/core/packer.py"], check=True,
                              capture_output=True, text=True).stdout
     except (OSError, subprocess.CalledProcessError) as e:
-        print(f"(legacy packer unavailable: {e})")
+        print(f"(reference packer unavailable: {e})")
         return None
-    path = os.path.join(tempfile.mkdtemp(prefix="mesopack_legacy_"), "packer_main.py")
+    path = os.path.join(tempfile.mkdtemp(prefix="mesopack_legacy_"), "packer_ref.py")
     with open(path, "w") as f:
         f.write(src)
-    spec = importlib.util.spec_from_file_location("freecad.mesopack.core._packer_main", path)
+    spec = importlib.util.spec_from_file_location("freecad.mesopack.core._packer_ref", path)
     mod = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = mod
     spec.loader.exec_module(mod)
     if hasattr(mod, "COMPACTION"):
-        # main's packer has the growth compaction too (its default since issue 11): today's packer, the one the
-        # ratios are against, is its legacy stage 4 (main's take-and-place unchanged)
         mod.COMPACTION = "legacy"
+    mod.mix_from_dict = mix_from_dict
+    mod.label = f"packer.py@{commit} + current core"
     return mod
+
+
+def ref_pack(ref, mix, cap):
+    """Pack the current ``mix`` with the reference (its own Mix, from the same dict); the result's packing as a
+    current :class:`Mesostructure`, so that the current independent check reads it."""
+    d = mix.to_dict()
+    if cap > 0:
+        d["packing"]["max_time"] = cap
+    res = ref.pack(ref.mix_from_dict(d))
+    m = res.meso
+    res.meso = Mesostructure(origin=m.origin, size=m.size, boundary=m.boundary, min_gap=m.min_gap,
+                             wall_gap=m.wall_gap, target=m.target, sieve=m.sieve, centers=m.centers,
+                             semi_axes=m.semi_axes, axes=m.axes)
+    return res
 
 
 def run(fn, mix):
@@ -118,40 +170,56 @@ def case(name, mix, legacy, cap, skip_legacy):
                  if fr else ""), flush=True)
     if legacy is None or skip_legacy:
         return s_new, None
-    lmix = mix.replace(max_time=cap) if cap > 0 else mix
-    old, t, c = run(legacy.pack, lmix)
+    old, t, c = run(lambda m: ref_pack(legacy, m, cap), mix)
     s_old = summary(old, t, c)
-    print(fmt("legacy", s_old), flush=True)
+    print(fmt("ref", s_old), flush=True)
     bound = ">=" if (s_old["capped"] or not s_old["ok"]) else ""
-    print(f"  ratio legacy/new: {bound}{s_old['t'] / s_new['t']:.1f}x wall, "
+    print(f"  ratio reference ({legacy.label}) / new: {bound}{s_old['t'] / s_new['t']:.1f}x wall, "
           f"{bound}{s_old['cpu'] / s_new['cpu']:.1f}x cpu"
-          + ("" if s_old["ok"] else " (legacy did not reach the target)"), flush=True)
+          + ("" if s_old["ok"] else " (the reference did not reach the target)"), flush=True)
     return s_new, s_old
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="scaled-down boxes (about 1/5 of the inclusions)")
-    ap.add_argument("--legacy-cap", type=float, default=600.0, help="max_time for the legacy packer (s)")
-    ap.add_argument("--skip-legacy", action="store_true")
+    ap.add_argument("--legacy-cap", type=float, default=600.0, help="max_time for the reference packer (s)")
+    ap.add_argument("--skip-legacy", action="store_true", help="no reference run")
+    ap.add_argument("--reference", default=REFERENCE,
+                    help=f"the commit whose whole core is 'today's packer' (default {REFERENCE}, the last commit "
+                         "before the growth compaction)")
+    ap.add_argument("--reference-packer-only", action="store_true",
+                    help="the previous reference: only the commit's packer.py, next to the current core modules")
+    ap.add_argument("--cases", nargs="*", default=None, choices=sorted(CASES),
+                    help="run only these cases (default: all)")
     ap.add_argument("--highest", action="store_true", help="also the highest fraction search (Fuller 2:1.5:1)")
     ap.add_argument("--scaling", type=float, nargs="*", default=None,
                     help="cube edges (mm) for the time-per-inclusion run, e.g. 20 40 80 160 "
                          "(spheres; x1.25 ellipsoids)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")  # L/E above 3 warns (needles, plates): expected here
-    legacy = None if args.skip_legacy else legacy_module()
+    legacy = None
+    if not args.skip_legacy:
+        load = reference_packer_only if args.reference_packer_only else reference_core
+        legacy = load(args.reference)
     q = args.quick
     e1, e2 = (60.0, 90.0) if q else (100.0, 150.0)
     print(f"machine: {os.cpu_count()} cores, load average {os.getloadavg()[0]:.2f} at start (shared: ratios, not "
-          f"seconds)", flush=True)
-    case(f"needles 3:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45), legacy,
-         args.legacy_cap, args.skip_legacy)
-    case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, 0.60", fuller(e1, 0.60), legacy, args.legacy_cap,
-         args.skip_legacy)
-    case(f"Bolomey A=10 4-31.5 mm mixed shapes, {e2:g} mm cube, 0.45", bolomey(e2, 0.45), legacy, args.legacy_cap,
-         args.skip_legacy)
-    if not q:
+          f"seconds); reference: {legacy.label if legacy else 'none'}", flush=True)
+
+    def run_case(key):
+        return args.cases is None or key in args.cases
+
+    if run_case("needle"):
+        case(f"needles 3:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45), legacy,
+             args.legacy_cap, args.skip_legacy)
+    if run_case("fuller"):
+        case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, 0.60", fuller(e1, 0.60), legacy, args.legacy_cap,
+             args.skip_legacy)
+    if run_case("bolomey"):
+        case(f"Bolomey A=10 4-31.5 mm mixed shapes, {e2:g} mm cube, 0.45", bolomey(e2, 0.45), legacy,
+             args.legacy_cap, args.skip_legacy)
+    if not q and run_case("needle4"):
         case(f"needles 4:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45, needle=4.0),
              legacy, args.legacy_cap, args.skip_legacy)
     if args.highest:
