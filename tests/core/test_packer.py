@@ -193,32 +193,38 @@ def test_unreachable_target_keeps_the_best_valid_packing():
 
 
 @pytest.mark.parametrize("periodic", [False, True])
-def test_grid_cells_of_covers_the_bounding_box(periodic):
-    """Every grid cell that a query sphere's bounding box touches is returned, also when the sphere reaches
-    beyond the box by more than the grid has cells (the span used to be clipped from the outside end: a sphere
-    hanging over the low face got none of the cells it covers inside)."""
-    from freecad.mesopack.core.packer import _Grid
-    g = _Grid([0.0, 0.0, 0.0], [10.0, 10.0, 10.0], 1.0, periodic)
+def test_grid_candidates_are_exactly_the_overlapping_boxes(periodic):
+    """Grid.candidates against all pairs of boxes: every registered box that overlaps a query box (periodic:
+    in its nearest image) is returned once and nothing else, grouped by query; also boxes reaching beyond the
+    box by more than the grid has cells (a span clipped from the outside end used to miss the cells inside), and
+    after removals (the first-cell flags of the slots move with them)."""
+    from freecad.mesopack.core.grid import Grid
     rng = np.random.default_rng(4)
-    centers = rng.uniform(-8, 18, (300, 3))
-    radius = rng.uniform(0.2, 12, 300)
-    got = g.cells_of(centers, radius)
-    n = g.n
-    for c, r, row in zip(centers, radius, got):
-        lo = np.floor((c - r) / g.h).astype(int)
-        hi = np.floor((c + r) / g.h).astype(int)
-        want = set()
-        for i in range(lo[0], hi[0] + 1):
-            for j in range(lo[1], hi[1] + 1):
-                for k in range(lo[2], hi[2] + 1):
-                    ijk = np.array([i, j, k])
-                    if periodic:
-                        ijk %= n
-                    elif np.any(ijk < 0) or np.any(ijk >= n):
-                        continue
-                    want.add(int((ijk[0] * n[1] + ijk[1]) * n[2] + ijk[2]))
-        have = {int(v) for v in row if v >= 0}
-        assert want <= have, (c, r, sorted(want - have)[:5])
+    size = np.full(3, 10.0)
+    g = Grid([0.0, 0.0, 0.0], size, 1.0, periodic, cap=2)
+    n = 500
+    cen = rng.uniform(-3, 13, (n, 3)) if not periodic else rng.uniform(0, 10, (n, 3))
+    ext = rng.uniform(0.05, 1.5, (n, 3)) * rng.choice([1.0, 4.0], (n, 1))
+    g.insert(np.arange(300), cen[:300], ext[:300])
+    g.insert(np.arange(300, n), cen[300:], ext[300:])
+    gone = rng.choice(n, 80, replace=False)
+    g.remove(gone)
+    live = np.setdiff1d(np.arange(n), gone)
+    m = 300
+    qc = rng.uniform(-8, 18, (m, 3)) if not periodic else rng.uniform(0, 10, (m, 3))
+    qe = rng.uniform(0.1, 2.0, (m, 3)) * rng.choice([1.0, 6.0], (m, 1))
+    k, j = g.candidates(qc, qe)
+    assert np.all(np.diff(k) >= 0)
+    got = set(zip(k.tolist(), j.tolist()))
+    assert len(got) == len(k)   # each pair once
+    r = cen[None, live, :] - qc[:, None, :]
+    if periodic:
+        r -= size * np.round(r / size)
+    hit = np.all(np.abs(r) <= qe[:, None, :] + ext[None, live, :], axis=2)
+    kk, jj = np.nonzero(hit)
+    want = set(zip(kk.tolist(), live[jj].tolist()))
+    assert len(want) > 1000
+    assert got == want, (sorted(want - got)[:5], sorted(got - want)[:5])
 
 
 # ------------------------------------------------------------------ the cheap prefilters (issue 11)

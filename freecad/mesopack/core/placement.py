@@ -45,6 +45,9 @@ class PackCancelled(Exception):
     """The caller's cancel hook asked the packer to stop; nothing is returned."""
 
 
+#: the take-and-place grid's cell edge, relative to the smallest bounding radius (plus the gap)
+GRID_CELL = 2.0
+
 #: the share of the progress bar for take-and-place and dislocation (compaction and the check have the rest)
 PLACE_SHARE = 0.6
 
@@ -85,7 +88,7 @@ class Placement:
                          "compaction_steps": 0, "relax_iterations": 0, "fixup_moves": 0}
         self.log = []
         rmin_all = semi[:, 0].min() if n else 1.0
-        h = max(2.0 * rmin_all + self.gap, float(self.size.max()) / 160.0)
+        h = max(GRID_CELL * rmin_all + self.gap, float(self.size.max()) / 160.0)
         self.grid = Grid(self.origin, self.size, h, self.periodic)
 
     # ------------------------------------------------------------------ helpers
@@ -141,8 +144,7 @@ class Placement:
         bad = np.zeros(m, bool)
         if m == 0 or not self.placed.any():
             return bad
-        rad = lc[:, 0] + self.gap / 2.0
-        k, j = self.grid.candidates(cc, rad)
+        k, j = self.grid.candidates(cc, self._box(qc))
         if ids_exclude is not None and len(k):
             keep = ~np.isin(j, ids_exclude)
             k, j = k[keep], j[keep]
@@ -209,12 +211,17 @@ class Placement:
         out = np.stack([a[hit], b[hit]], 1)
         return out[np.lexsort((out[:, 1], out[:, 0]))] if len(out) else out
 
+    def _box(self, q):
+        """Half extents of the grid boxes of shapes ``q``: the exact x/y/z extents grown by half the gap, with a
+        margin (exactly touching boxes must reach the exact test: rounding decides whether they overlap)."""
+        return (box_extents(q) + self.gap / 2.0) * _REACH
+
     def _accept(self, ids, cc, rc, qc):
         self.C[ids] = cc
         self.R[ids] = rc
         self.Q[ids] = qc
         self.placed[ids] = True
-        self.grid.insert(ids, cc, self.L[ids, 0] + self.gap / 2.0)
+        self.grid.insert(ids, cc, self._box(qc))
 
     # ------------------------------------------------------------------ free-space sampling
     def _free_map(self):
@@ -356,7 +363,7 @@ class Placement:
         if np.any(hi < lo):
             return False
         c = lo + self.rng.random(3) * (hi - lo)
-        k, j = self.grid.candidates(c[None], lc[:, 0] + self.gap / 2.0)
+        k, j = self.grid.candidates(c[None], self._box(qc))
         if len(j) == 0:
             self._accept(np.array([i]), c[None], rc, qc)
             return True
@@ -385,10 +392,10 @@ class Placement:
             return False
         if len(nb) > 1 and len(self._mutual_conflicts(newc, self.Q[nb], self.L[nb])):
             return False
-        self.grid.remove(nb, self.C[nb], self.L[nb, 0] + self.gap / 2.0)
+        self.grid.remove(nb)
         self.C[nb] = newc
         self._fm = None  # neighbours moved: the free-space map is rebuilt when next needed
-        self.grid.insert(nb, newc, self.L[nb, 0] + self.gap / 2.0)
+        self.grid.insert(nb, newc, self._box(self.Q[nb]))
         self._accept(np.array([i]), c[None], rc, qc)
         self.counters["dislocation_ok"] += 1
         return True
@@ -403,7 +410,7 @@ class Placement:
         ids = np.flatnonzero(self.placed)
         self.Q[ids] = shape_matrices(self.R[ids], self.L[ids])
         self.grid = Grid(self.origin, self.size, self.grid.h.min(), self.periodic, cap=self.grid.cells.shape[1])
-        self.grid.insert(ids, self.C[ids], self.L[ids, 0] + self.gap / 2.0)
+        self.grid.insert(ids, self.C[ids], self._box(self.Q[ids]))
 
     def _neighbour_pairs(self, ids, semi, skin):
         """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin,
