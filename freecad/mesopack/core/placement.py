@@ -48,6 +48,9 @@ class PackCancelled(Exception):
 #: the take-and-place grid's cell edge, relative to the smallest bounding radius (plus the gap)
 GRID_CELL = 2.0
 
+#: a new free-space map is built only when at least this many trials per placed inclusion are left
+MAP_TRIALS = 1.0
+
 #: the share of the progress bar for take-and-place and dislocation (compaction and the check have the rest)
 PLACE_SHARE = 0.6
 
@@ -234,7 +237,9 @@ class Placement:
         fm = getattr(self, "_fm", None)
         if fm is not None:
             if fm["stale"]:
-                fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+                # voxels only ever get blocked: filter the free list (ascending, as flatnonzero gives it)
+                free = fm["free"]
+                fm["free"] = free[~fm["blocked"].reshape(-1)[free]]
                 fm["stale"] = 0
             return fm
         c_new = float(self.L[:, 2].min())
@@ -248,38 +253,73 @@ class Placement:
         return fm
 
     def _mark(self, fm, ids):
+        """Block the voxels whose centres lie inside inclusions ``ids`` grown by ``fm["grow"]``.
+
+        Column by column: for every (x, y) voxel column within a grown ellipsoid's exact x/y extents, the
+        quadratic form along z is a quadratic in z whose roots bound the run of voxel centres inside; the runs are
+        expanded exactly (no box of voxels is evaluated)."""
         nv, hv, blocked = fm["nv"], fm["hv"], fm["blocked"]
-        ids = ids[np.argsort(self.L[ids, 0], kind="stable")]  # chunks of like sizes: like voxel spans
-        for chunk in np.array_split(ids, max(1, len(ids) // 128)):
+        for chunk in np.array_split(ids, max(1, len(ids) // 2048)):
             if len(chunk) == 0:
                 continue
             lg = self.L[chunk] + fm["grow"]
             qi = shape_matrices(self.R[chunk], 1.0 / lg)  # inverse of the grown shape matrix
-            # the voxels within the grown ellipsoid's exact extents along x, y, z (a needle's box is far smaller
-            # than its bounding sphere's)
+            # the (x, y) columns within the grown ellipsoid's exact extents along x and y
             ext = box_extents(shape_matrices(self.R[chunk], lg))
             rel = self.C[chunk] - self.origin
-            lo = np.floor((rel - ext) / hv - 0.5).astype(np.int64)
-            span = np.ceil(2.0 * ext.max(axis=0) / hv).astype(np.int64) + 2
-            # voxel-centre offsets per axis, (m, span_i); the quadratic form is separable in x, y, z
-            dx = [((lo[:, i:i + 1] + np.arange(span[i])) + 0.5) * hv[i] - rel[:, i:i + 1] for i in range(3)]
+            lo = np.floor((rel[:, :2] - ext[:, :2]) / hv[:2] - 0.5).astype(np.int64)
+            hi = np.ceil((rel[:, :2] + ext[:, :2]) / hv[:2] - 0.5).astype(np.int64)
+            if not self.periodic:
+                lo = np.maximum(lo, 0)
+                hi = np.minimum(hi, nv[:2] - 1)
+            span = np.maximum(hi - lo + 1, 0)
+            ncol = span[:, 0] * span[:, 1]
+            p = np.repeat(np.arange(len(chunk)), ncol)
+            t = np.arange(len(p)) - np.repeat(np.cumsum(ncol) - ncol, ncol)
+            ox, oy = np.divmod(t, span[p, 1])
+            ix, iy = lo[p, 0] + ox, lo[p, 1] + oy
+            dx = (ix + 0.5) * hv[0] - rel[p, 0]
+            dy = (iy + 0.5) * hv[1] - rel[p, 1]
             if self.periodic:
-                dx = [d - self.size[i] * np.round(d / self.size[i]) for i, d in enumerate(dx)]
-            x = dx[0][:, :, None, None]
-            y = dx[1][:, None, :, None]
-            z = dx[2][:, None, None, :]
-            q = (qi[:, 0, 0, None, None, None] * x * x + qi[:, 1, 1, None, None, None] * y * y
-                 + qi[:, 2, 2, None, None, None] * z * z + 2.0 * qi[:, 0, 1, None, None, None] * x * y
-                 + 2.0 * qi[:, 0, 2, None, None, None] * x * z + 2.0 * qi[:, 1, 2, None, None, None] * y * z)
-            p, i, j, l = np.nonzero(q < 1.0)
-            ix, iy, iz = lo[p, 0] + i, lo[p, 1] + j, lo[p, 2] + l
+                dx -= self.size[0] * np.round(dx / self.size[0])
+                dy -= self.size[1] * np.round(dy / self.size[1])
+                ix, iy = ix % nv[0], iy % nv[1]
+            q = qi[p]
+            a = q[:, 2, 2]
+            b = q[:, 0, 2] * dx + q[:, 1, 2] * dy
+            c = q[:, 0, 0] * dx * dx + 2.0 * q[:, 0, 1] * dx * dy + q[:, 1, 1] * dy * dy - 1.0
+            disc = b * b - a * c     # q(z) = a z^2 + 2 b z + (c + 1) < 1  <=>  z in (-b -+ sqrt(disc)) / a
+            inside = disc > 0
+            p, ix, iy, a, b, disc = p[inside], ix[inside], iy[inside], a[inside], b[inside], disc[inside]
+            sq = np.sqrt(disc)
+            zlo, zhi = (-b - sq) / a, (-b + sq) / a
+            if self.periodic:  # the nearest image of each voxel only
+                zlo = np.maximum(zlo, -0.5 * self.size[2])
+                zhi = np.minimum(zhi, 0.5 * self.size[2])
+            # voxel centres (l + 0.5) hz - rel_z strictly inside (zlo, zhi)
+            l0 = np.floor((rel[p, 2] + zlo) / hv[2] - 0.5).astype(np.int64) + 1
+            l1 = np.ceil((rel[p, 2] + zhi) / hv[2] - 0.5).astype(np.int64) - 1
+            if not self.periodic:
+                l0 = np.maximum(l0, 0)
+                l1 = np.minimum(l1, nv[2] - 1)
+            run = np.maximum(l1 - l0 + 1, 0)
+            base = (ix * nv[1] + iy) * nv[2] + l0
+            iz = np.arange(int(run.sum())) - np.repeat(np.cumsum(run) - run, run)
+            flat = np.repeat(base, run) + iz
             if self.periodic:
-                ix, iy, iz = ix % nv[0], iy % nv[1], iz % nv[2]
-            else:
-                ok = (ix >= 0) & (ix < nv[0]) & (iy >= 0) & (iy < nv[1]) & (iz >= 0) & (iz < nv[2])
-                ix, iy, iz = ix[ok], iy[ok], iz[ok]
-            blocked[ix, iy, iz] = True
+                lz = np.repeat(l0, run) + iz
+                flat += np.mod(lz, nv[2]) - lz
+            blocked.reshape(-1)[flat] = True
         fm["stale"] = 1
+
+    def _map_pays(self, waiting, n_max):
+        """Whether free-space sampling is worth a new map: the trials left (``n_max`` each for ``waiting``) are at
+        least ``MAP_TRIALS`` times the inclusions the map would mark (a map costs about a trial per placed
+        inclusion; a few inclusions left at a new scale are cheaper to try uniformly)."""
+        if getattr(self, "_fm", None) is not None:
+            return True
+        left = int(np.sum(n_max - self.attempts[waiting]))
+        return left >= MAP_TRIALS * int(self.placed.sum())
 
     def _sample_centers(self, m, fm):
         if fm is None:
@@ -342,9 +382,9 @@ class Placement:
                 self._accept(acc, cc[cand], rc[cand], qc[cand])
                 if fm is not None:
                     self._mark(fm, acc)
-            if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any():
-                fm = self._free_map()
             waiting = waiting[~(self.placed[waiting] | (self.attempts[waiting] >= n_max))]
+            if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any() and self._map_pays(waiting, n_max):
+                fm = self._free_map()
             self._poll_placed(f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
         left = np.asarray(ids, np.int64)
         return left[~self.placed[left]]
