@@ -47,6 +47,31 @@ def test_neighbour_pairs_are_all_pairs_within_reach(periodic):
     assert np.array_equal(np.stack([a, b], 1), np.stack([i[near], j[near]], 1))
 
 
+@pytest.mark.parametrize("gap, boundary", [(0.0, "inside"), (0.1, "inside"), (0.0, "periodic")])
+def test_pairs_skipped_by_their_slack_are_still_resolved(monkeypatch, gap, boundary):
+    """After every relaxation sweep, every listed pair the relaxation counts as resolved (stored F >= F_T: pairs
+    evaluated this sweep, and pairs skipped because their members moved and turned by less than the slack left
+    at their last evaluation) has a PW contact function >= F_T when evaluated from scratch."""
+    from freecad.mesopack.core import compaction
+    from freecad.mesopack.core.overlap import contact_function
+    seen = {"pairs": 0, "skipped": 0}
+    orig = compaction._Grow.sweep
+
+    def sweep(self, rng):
+        n = orig(self, rng)
+        ok = np.flatnonzero(self.alive[self.pa] & self.alive[self.pb] & (self.F >= self.F_T))
+        F, _ = contact_function(self._r(self.pa[ok], self.pb[ok]), self.Qw[self.pa[ok]], self.Qw[self.pb[ok]])
+        assert np.all(F >= self.F_T * (1.0 - 1e-12)), (F.min(), self.sweeps)
+        seen["pairs"] += len(ok)
+        seen["skipped"] = self.skipped
+        return n
+
+    monkeypatch.setattr(compaction._Grow, "sweep", sweep)
+    res = pack(needle_plate(gap=gap, boundary=boundary, phi=0.42 if gap else 0.45))
+    assert res.ok and exact_clean(res.meso)
+    assert seen["skipped"] > 1000 and seen["pairs"] > seen["skipped"]
+
+
 def test_rotations_stay_rotations():
     rng = np.random.default_rng(1)
     w = rng.standard_normal((500, 3)) * 0.3

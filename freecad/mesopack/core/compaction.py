@@ -151,6 +151,7 @@ class _Grow:
     RELAX = 1.0                   # relaxation of a sweep's moves
     BETA = 0.8                    # at most this share of a pair's push is done by turning
     MAX_TURN = 0.05               # rad, largest turn of one inclusion in one sweep
+    SQ_T = math.sqrt(F_T)
 
     def __init__(self, pk, ids, sig):
         self.pk = pk
@@ -171,10 +172,21 @@ class _Grow:
         self.evaluations = 0
         self.bounded = 0
         self.turns = 0
+        self.skipped = 0
+        # how far each inclusion has moved and turned in all (sums of the sweeps' steps and angles): a pair's
+        # value stays valid while its members' motion since it was evaluated is within the pair's slack
+        self.moved_len = np.zeros(self.n)
+        self.turned = np.zeros(self.n)
+        self._set_rho()
         self.Qw = self._qw(np.arange(self.n))
         self._rebuild()
 
     # ---------------------------------------------------------------- shapes, walls, pairs
+    def _set_rho(self):
+        """Bounding radius and smallest semi-axis of the working shapes at the current scales."""
+        self.rho = self.sig * self.L0[:, 0] + self.t * self.L0[:, 0] / self.L0[:, 2]
+        self.cmin = self.sig * self.L0[:, 2] + self.t
+
     def _lw(self, k):
         l = self.sig[k, None] * self.L0[k]
         if self.t > 0:
@@ -209,17 +221,26 @@ class _Grow:
         a, b = self.pa[idx], self.pb[idx]
         r = self._r(a, b)
         d2 = np.einsum("ij,ij->i", r, r)
-        fb = d2 / (self.sig[a] * self.L0[a, 0] + self.sig[b] * self.L0[b, 0]
-                   + self.t * (self.L0[a, 0] / self.L0[a, 2] + self.L0[b, 0] / self.L0[b, 2])) ** 2
+        dist = np.sqrt(d2)
+        rs = self.rho[a] + self.rho[b]
+        fb = d2 / rs ** 2
         near = np.flatnonzero(fb < self.F_T)
         F = fb
         lam = np.full(len(idx), 0.5)
         exact = np.zeros(len(idx), bool)
+        # the slack of a resolved pair (see _stale): bounding spheres apart by more than sqrt(F_T) times theirs
+        slack = dist - self.SQ_T * rs
+        kc = np.ones(len(idx))
+        wr = np.zeros(len(idx))
         if len(near):
             # the tighter centre-line bound (d / (h_a(u) + h_b(u)))^2 <= F, which follows growth alike
             d, hs = centre_line_bound(r[near], self.Qw[a[near]], self.Qw[b[near]])
             fl = d * d / np.maximum(hs * hs, 1e-300)
             F[near] = np.maximum(F[near], fl)
+            # h(u) moves by at most rho |du| (|du| <= 2 |dr| / d) and rho * angle under a turn
+            slack[near] = d - self.SQ_T * hs
+            kc[near] = 1.0 + 2.0 * self.SQ_T * rs[near] / np.maximum(d, 1e-300)
+            wr[near] = self.SQ_T
             near = near[fl < self.F_T]
             self.bounded += len(fl) - len(near)
         if len(near):
@@ -228,9 +249,35 @@ class _Grow:
             lam0 = np.where(warm, self.lam[idx[near]], np.nan)
             F[near], lam[near] = _contact(r[near], self.Qw[a], self.Qw[b], lam0)
             exact[near] = True
-        F[~(self.alive[self.pa[idx]] & self.alive[self.pb[idx]])] = np.inf
+            # the working shapes grown by sqrt(F_T) are apart by at least (sqrt(F / F_T) - 1) sqrt(F_T) (c_a + c_b)
+            # (mu E contains E plus a ball of (mu - 1) c)
+            slack[near] = ((np.sqrt(np.maximum(F[near], 0.0) / self.F_T) - 1.0) * self.SQ_T
+                           * (self.cmin[a] + self.cmin[b]))
+            kc[near] = 1.0
+            wr[near] = self.SQ_T
+        a, b = self.pa[idx], self.pb[idx]
+        dead = ~(self.alive[a] & self.alive[b])
+        F[dead] = np.inf
+        slack[dead] = np.inf
+        slack -= 1e-9 * (dist + rs)   # rounding
         self.F[idx], self.lam[idx], self.exact[idx] = F, lam, exact
+        self.slack[idx], self.kc[idx], self.wr[idx] = slack, kc, wr
+        self.sd[idx] = self.moved_len[a] + self.moved_len[b]
+        self.st[idx] = self.rho[a] * self.turned[a] + self.rho[b] * self.turned[b]
         self.evaluations += len(near)
+
+    def _stale(self, idx):
+        """The pairs of ``idx`` that must be evaluated again: overlapping ones, and resolved ones whose members
+        moved or turned by more than the slack left when they were last evaluated. A translation by s moves a
+        shape's points by s, a turn by angle w by at most rho w; the centre-line bound's support values also
+        follow the change of direction of the centre line (kc). Rigorous: a pair skipped here still has
+        F >= F_T."""
+        a, b = self.pa[idx], self.pb[idx]
+        used = (self.kc[idx] * (self.moved_len[a] + self.moved_len[b] - self.sd[idx])
+                + self.wr[idx] * (self.rho[a] * self.turned[a] + self.rho[b] * self.turned[b] - self.st[idx]))
+        stale = (self.F[idx] < self.F_T) | ~(used < self.slack[idx])
+        self.skipped += int(len(idx) - stale.sum())
+        return idx[stale]
 
     def _rebuild(self, moved=None):
         """New neighbour list. ``moved`` (n,) bool: inclusions changed since their pairs were last evaluated; the
@@ -238,20 +285,27 @@ class _Grow:
         live = np.flatnonzero(self.alive)
         a, b = neighbour_pairs(self.C[live], self.rad[live], self.skin, self.origin, self.size, self.periodic)
         pa, pb = live[a], live[b]
-        F = np.empty(len(pa))
-        lam = np.empty(len(pa))
-        exact = np.zeros(len(pa), bool)   # F is the PW value (else the sphere bound, >= F_T)
+        names = ("F", "lam", "exact", "slack", "kc", "wr", "sd", "st")
+        new_vals = {k: (np.zeros(len(pa), bool) if k == "exact" else np.empty(len(pa))) for k in names}
         todo = np.arange(len(pa))
         if moved is not None and len(self.pa) and len(pa):
             old = self.pa * self.n + self.pb                # sorted (lists come sorted by a, then b)
             new = pa * self.n + pb
             pos = np.minimum(np.searchsorted(old, new), len(old) - 1)
-            keep = (old[pos] == new) & ~moved[pa] & ~moved[pb]
-            F[keep], lam[keep], exact[keep] = self.F[pos[keep]], self.lam[pos[keep]], self.exact[pos[keep]]
+            keep = old[pos] == new
+            for k in names:
+                new_vals[k][keep] = getattr(self, k)[pos[keep]]
             todo = np.flatnonzero(~keep)
-        self.pa, self.pb, self.F, self.lam, self.exact = pa, pb, F, lam, exact
+            kept_moved = np.flatnonzero(keep & (moved[pa] | moved[pb]))
+        else:
+            kept_moved = np.zeros(0, np.int64)
+        self.pa, self.pb = pa, pb
+        for k in names:
+            setattr(self, k, new_vals[k])
         self.c0 = self.C.copy()
         self.rebuilds += 1
+        if len(kept_moved):
+            todo = np.union1d(todo, self._stale(kept_moved))
         self._eval(todo)
 
     def _maybe_rebuild(self, moved):
@@ -273,10 +327,12 @@ class _Grow:
         if len(changed) == 0:
             return
         self.Qw[changed] = self._qw(changed)
+        self._set_rho()
         ga, gb = g[self.pa], g[self.pb]
         if self.t == 0:
             same = (ga == gb) & (ga != 1.0)
             self.F[same] /= ga[same] ** 2
+            self.slack[same] = -np.inf   # evaluated again as soon as a member moves
             redo = np.flatnonzero(ga != gb)
         else:
             redo = np.flatnonzero((ga != 1.0) | (gb != 1.0))
@@ -344,13 +400,18 @@ class _Grow:
             self.R[k] = np.einsum("nij,nkj->nik", self.R[k], M)   # R' = R M^T: rows (axes) turned by M
             self.Qw[k] = self._qw(k)
         if self.periodic:
+            step = self.C[moved] - c_old
             self.C[moved] = self.origin + np.mod(self.C[moved] - self.origin, self.size)
         else:
             self._clamp(moved)
+            step = self.C[moved] - c_old
+        self.moved_len[moved] += np.sqrt(np.einsum("ij,ij->i", step, step))
+        if np.any(rot):
+            self.turned[moved[rot]] += np.minimum(th[rot], self.MAX_TURN)
         mv = np.zeros(self.n, bool)
         mv[moved[np.any(self.C[moved] != c_old, axis=1) | rot]] = True
         if not self._maybe_rebuild(mv):
-            self._eval(np.flatnonzero(mv[self.pa] | mv[self.pb]))
+            self._eval(self._stale(np.flatnonzero(mv[self.pa] | mv[self.pb])))
         return len(over)
 
     def evict(self, limit):
