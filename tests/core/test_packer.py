@@ -228,8 +228,9 @@ def test_grid_candidates_are_exactly_the_overlapping_boxes(periodic):
 
 
 # ------------------------------------------------------------------ the cheap prefilters (issue 11)
-def random_pairs(n, seed, spread=3.0):
-    """Random pairs of needles, plates, spheres and general ellipsoids at distances around contact."""
+def random_pairs(n, seed, spread=3.0, frames=False):
+    """Random pairs of needles, plates, spheres and general ellipsoids at distances around contact (and their
+    frames, with ``frames``)."""
     from freecad.mesopack.core.rotations import shape_matrices
     rng = np.random.default_rng(seed)
     shapes = np.array([[3.0, 1.0, 1.0], [3.0, 3.0, 1.0], [1.0, 1.0, 1.0], [2.0, 1.5, 1.0], [4.0, 1.0, 1.0]])
@@ -239,6 +240,8 @@ def random_pairs(n, seed, spread=3.0):
     u = rng.standard_normal((n, 3))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     r = u * (rng.uniform(0.0, spread, (n, 1)) * (l1[:, :1] + l2[:, :1]))
+    if frames:
+        return r, shape_matrices(R1, l1), shape_matrices(R2, l2), l1, l2, R1, R2
     return r, shape_matrices(R1, l1), shape_matrices(R2, l2), l1, l2
 
 
@@ -276,6 +279,24 @@ def test_plane_prefilter_never_passes_an_overlapping_pair(gap):
         hit = overlap_kernel(rr, Q1, Q2, l1, l2, gap)
         assert not np.any(apart & hit)
     assert _apart(r, Q1, Q2, gap).mean() > 0.2   # and it does decide many
+
+
+@pytest.mark.parametrize("gap", [0.0, 0.3])
+def test_centre_line_overlap_never_calls_a_free_pair_in_conflict(gap):
+    """The sufficient conflict test along the centre line against the exact test, also on pairs scaled to exact
+    contact (F = 1) and just beyond it and the gap; it decides many of the overlapping pairs."""
+    from freecad.mesopack.core.overlap import centre_line_overlap, contact_function, overlap_kernel
+    r, Q1, Q2, l1, l2, R1, R2 = random_pairs(4000, 13, frames=True)
+    F, _ = contact_function(r, Q1, Q2)
+    live = F > 0
+    r, R1, R2, Q1, Q2, l1, l2, F = r[live], R1[live], R2[live], Q1[live], Q2[live], l1[live], l2[live], F[live]
+    rt = r / np.sqrt(F)[:, None]          # touching
+    for rr in (r, rt, rt * (1.0 + 1e-12), rt * (1.0 - 1e-12), rt * (1.0 + gap / 10.0)):
+        sure = centre_line_overlap(rr, R1, l1, R2, l2, gap)
+        hit = overlap_kernel(rr, Q1, Q2, l1, l2, gap)
+        assert not np.any(sure & ~hit)
+    hit = overlap_kernel(r, Q1, Q2, l1, l2, gap)
+    assert centre_line_overlap(r, R1, l1, R2, l2, gap)[hit].mean() > 0.3   # and it decides many
 
 
 @pytest.mark.parametrize("periodic", [False, True])

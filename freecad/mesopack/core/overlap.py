@@ -36,6 +36,7 @@ __all__ = [
     "separation",
     "overlap_kernel",
     "centre_line_bound",
+    "centre_line_overlap",
 ]
 
 _ORTHO_TOL = 1e-6          # accepted max |R R^T - I| for the principal directions
@@ -593,6 +594,44 @@ def centre_line_bound(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike) -> Tuple[np.nd
     with np.errstate(divide="ignore", invalid="ignore"):
         hs = np.where(d > 0, (np.sqrt(np.maximum(q1, 0.0)) + np.sqrt(np.maximum(q2, 0.0))) / d, 0.0)
     return d, hs
+
+
+def centre_line_overlap(r: ArrayLike, R1: ArrayLike, l1: ArrayLike, R2: ArrayLike, l2: ArrayLike,
+                        gap: float = 0.0) -> np.ndarray:
+    """Cheap sufficient test of a conflict along the centre line (no iteration): the dual of
+    :func:`centre_line_bound`.
+
+    Parameters
+    ----------
+    r : (n, 3) float
+        ``c2 - c1``.
+    R1, R2 : (n, 3, 3) float
+        Frames (row k: the direction of semi-axis k).
+    l1, l2 : (n, 3) float
+        Semi-axes.
+    gap : float
+        The minimum gap.
+
+    Returns
+    -------
+    (n,) bool
+        True where the solids are surely closer than ``gap`` (they overlap at ``gap = 0``); False says nothing.
+
+    Notes
+    -----
+    Each solid holds the segment from its centre along ``u = r / |r|`` (towards the other) up to its radial
+    extent ``rho(u) = (sum_k (R_k . u)^2 / l_k^2)^(-1/2)``; when ``rho1 + rho2 + gap > |r|`` those two points are
+    closer than ``gap``. A relative margin of 1e-9 keeps pairs within rounding of the limit out (they go to the
+    exact test).
+    """
+    r = np.asarray(r, dtype=float)
+    d = np.sqrt(np.einsum("ij,ij->i", r, r))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v1 = np.einsum("nij,nj->ni", R1, r) / np.asarray(l1, float)
+        v2 = np.einsum("nij,nj->ni", R2, r) / np.asarray(l2, float)
+        # rho(u) |r| = |r|^2 / |v|: compare rho1 + rho2 + gap with |r| after multiplying through by |r|
+        s = d * d * (1.0 / np.sqrt(np.einsum("ij,ij->i", v1, v1)) + 1.0 / np.sqrt(np.einsum("ij,ij->i", v2, v2)))
+        return (d > 0) & (s + gap * d > d * d * (1.0 + 1e-9))
 
 
 def overlap_kernel(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike, l1: ArrayLike, l2: ArrayLike,

@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from .compaction import neighbour_pairs
 from .grid import Grid
-from .overlap import centre_line_bound, contact_function, overlap_kernel
+from .overlap import centre_line_bound, centre_line_overlap, contact_function, overlap_kernel
 from .rotations import box_extents, random_axes, shape_matrices
 
 __all__ = ["Placement", "PackCancelled"]
@@ -141,8 +141,9 @@ class Placement:
         hi = self.origin + self.size - c - ext
         return np.all((lo >= self.wall) & (hi >= self.wall), axis=1)
 
-    def _conflicts_with_placed(self, cc, qc, lc, ids_exclude=None):
-        """(m,) bool: candidate k conflicts with a placed inclusion (exact, with gap)."""
+    def _conflicts_with_placed(self, cc, qc, lc, rc, ids_exclude=None):
+        """(m,) bool: candidate k (centre ``cc``, shape matrix ``qc``, semi-axes ``lc``, frame ``rc``) conflicts
+        with a placed inclusion (exact, with gap)."""
         m = len(cc)
         bad = np.zeros(m, bool)
         if m == 0 or not self.placed.any():
@@ -158,16 +159,23 @@ class Placement:
         near = d < (lc[k, 0] + self.L[j, 0] + self.gap) * _REACH  # touching spheres stay in (rounding)
         k, j, r, d = k[near], j[near], r[near], d[near]
         sure = d < lc[k, 2] + self.L[j, 2]  # inscribed spheres overlap
-        bad[np.unique(k[sure])] = True
+        bad[k[sure]] = True
         test = np.flatnonzero(~sure & ~bad[k])
         if len(test):
+            # pairs surely in conflict along the centre line (no iteration)
+            k, j, r, d = k[test], j[test], r[test], d[test]
+            sure = centre_line_overlap(r, rc[k], lc[k], self.R[j], self.L[j], self.gap)
+            bad[k[sure]] = True
+            test = np.flatnonzero(~sure & ~bad[k])
+        if len(test):
             # the pair of each candidate most likely to overlap first (deepest relative to the bounding spheres):
-            # a candidate it rejects needs no other test
-            k, j, r = k[test], j[test], r[test]
-            depth = d[test] / (lc[k, 0] + self.L[j, 0] + self.gap)
-            o = np.lexsort((depth, k))
-            first = np.zeros(len(k), bool)
-            first[o[np.r_[True, k[o][1:] != k[o][:-1]]]] = True
+            # a candidate it rejects needs no other test. k comes grouped (Grid.candidates): the minimum of each
+            # run of equal k, no sort
+            k, j, r, d = k[test], j[test], r[test], d[test]
+            depth = d / (lc[k, 0] + self.L[j, 0] + self.gap)
+            start = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+            run = np.diff(np.r_[start, len(k)])
+            first = depth == np.repeat(np.minimum.reduceat(depth, start), run)
             for sel in (np.flatnonzero(first), np.flatnonzero(~first)):
                 sel = sel[~bad[k[sel]]]
                 if len(sel) == 0:
@@ -181,7 +189,7 @@ class Placement:
                 k2, j2 = k2[und], j2[und]
                 self.counters["exact_tests"] += len(k2)
                 hit = overlap_kernel(r[sel][und], qa[und], qb[und], lc[k2], self.L[j2], self.gap)
-                bad[np.unique(k2[hit])] = True
+                bad[k2[hit]] = True
         return bad
 
     def _mutual_conflicts(self, cc, qc, lc):
@@ -361,7 +369,7 @@ class Placement:
             self.counters["trials"] += m
             ok = self._wall_ok(cc, qc)
             cand = np.flatnonzero(ok)
-            bad = self._conflicts_with_placed(cc[cand], qc[cand], lc[cand])
+            bad = self._conflicts_with_placed(cc[cand], qc[cand], lc[cand], rc[cand])
             cand = cand[~bad]
             if rep > 1 and len(cand):
                 _, first = np.unique(now[cand], return_index=True)
@@ -423,7 +431,7 @@ class Placement:
         if not np.all(self._wall_ok(newc, self.Q[nb])):
             return False
         # shifted neighbours against everyone else (not themselves), the trial and each other
-        bad = self._conflicts_with_placed(newc, self.Q[nb], self.L[nb], ids_exclude=nb)
+        bad = self._conflicts_with_placed(newc, self.Q[nb], self.L[nb], self.R[nb], ids_exclude=nb)
         if np.any(bad):
             return False
         rr = self._min_image(newc - c)
