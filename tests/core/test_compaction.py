@@ -72,6 +72,47 @@ def test_pairs_skipped_by_their_slack_are_still_resolved(monkeypatch, gap, bound
     assert seen["skipped"] > 1000 and seen["pairs"] > seen["skipped"]
 
 
+@pytest.mark.parametrize("boundary", ["inside", "periodic"])
+def test_neighbour_list_stays_exact_through_partial_updates(monkeypatch, boundary):
+    """After every sweep the neighbour list is exactly the live pairs whose reference positions are within
+    reach (|c0_a - c0_b| < rho_a + rho_b + skin), sorted and each once, and every reference position is within
+    skin / 2 of where the inclusion is, except that two may together be off by at most the skin: so every pair
+    that can touch is listed. Partial updates do happen."""
+    from freecad.mesopack.core import compaction
+    seen = {"refreshes": 0, "sweeps": 0}
+    orig = compaction._Grow.sweep
+
+    def sweep(self, rng):
+        n = orig(self, rng)
+        live = np.flatnonzero(self.alive)
+        i, j = np.triu_indices(len(live), 1)
+        a, b = live[i], live[j]
+        r = self.c0[b] - self.c0[a]
+        if self.periodic:
+            r -= self.size * np.round(r / self.size)
+        d = np.linalg.norm(r, axis=1)
+        reach = self.rad[a] + self.rad[b] + self.skin
+        listed = self.alive[self.pa] & self.alive[self.pb]
+        key = self.pa[listed] * self.n + self.pb[listed]
+        assert np.all(np.diff(self.pa * self.n + self.pb) > 0)
+        want = a * self.n + b
+        assert set(want[d < reach * (1 - 1e-9)].tolist()) <= set(key.tolist())
+        assert set(key.tolist()) <= set(want[d < reach * (1 + 1e-8)].tolist())
+        off = self.C[live] - self.c0[live]
+        if self.periodic:
+            off -= self.size * np.round(off / self.size)
+        off = np.sort(np.linalg.norm(off, axis=1))
+        assert off[-1] + off[-2] <= self.skin * (1 + 1e-12)
+        seen["refreshes"] = self.refreshes
+        seen["sweeps"] = self.sweeps
+        return n
+
+    monkeypatch.setattr(compaction._Grow, "sweep", sweep)
+    res = pack(needle_plate(edge=40.0, boundary=boundary, phi=0.45))
+    assert res.ok and exact_clean(res.meso)
+    assert seen["refreshes"] > 0, seen
+
+
 def test_rotations_stay_rotations():
     rng = np.random.default_rng(1)
     w = rng.standard_normal((500, 3)) * 0.3

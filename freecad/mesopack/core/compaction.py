@@ -51,7 +51,14 @@ N_INSERT = 20
 #: the scales (relative to the common one) at which the waiting inclusions that did not fit get their trials
 TAIL_SCALES = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
 #: Verlet skin, relative to the median bounding radius
-SKIN = 0.4
+SKIN = 1.0
+
+#: a neighbour-list update is partial (only the inclusions that moved more than skin / 2) while they are at most
+#: this share of all
+PARTIAL = 0.1
+
+#: the neighbour list's radius groups: radii within this factor share a k-d tree
+GROUP = 1.5
 
 #: relaxation sweeps without a 5 % drop of the overlapping pairs' count before the packing counts as jammed
 PATIENCE = 200
@@ -73,7 +80,7 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
         pts = np.mod(pts, size)
         pts = np.minimum(pts, np.nextafter(size, 0))
     rmin = float(rad.min())
-    gid = np.floor(np.log(rad / rmin) / math.log(1.5)).astype(np.int64)
+    gid = np.floor(np.log(rad / rmin) / math.log(GROUP)).astype(np.int64)
     groups = [np.flatnonzero(gid == g) for g in np.unique(gid)]
     trees = [cKDTree(pts[g], boxsize=size if periodic else None) for g in groups]
     gmax = [float(rad[g].max()) for g in groups]
@@ -173,6 +180,7 @@ class _Grow:
         self.bounded = 0
         self.turns = 0
         self.skipped = 0
+        self.refreshes = 0
         # how far each inclusion has moved and turned in all (sums of the sweeps' steps and angles): a pair's
         # value stays valid while its members' motion since it was evaluated is within the pair's slack
         self.moved_len = np.zeros(self.n)
@@ -305,17 +313,69 @@ class _Grow:
         self.c0 = self.C.copy()
         self.rebuilds += 1
         if len(kept_moved):
-            todo = np.union1d(todo, self._stale(kept_moved))
+            mask = np.zeros(len(pa), bool)
+            mask[todo] = True
+            mask[self._stale(kept_moved)] = True
+            todo = np.flatnonzero(mask)
         self._eval(todo)
 
     def _maybe_rebuild(self, moved):
         d = self.C - self.c0
         if self.periodic:
             d = d - self.size * np.round(d / self.size)
-        if np.max(np.einsum("ij,ij->i", d, d), initial=0.0) > (0.5 * self.skin) ** 2:
-            self._rebuild(moved)
-            return True
-        return False
+        d2 = np.einsum("ij,ij->i", d, d)
+        if len(d2) < 2:
+            return False
+        # a pair not listed can only come within reach when its two members moved by more than the skin together
+        top = np.sqrt(np.partition(d2, len(d2) - 2)[-2:])
+        if top.sum() <= self.skin:
+            return False
+        fast = np.flatnonzero((d2 > (0.5 * self.skin) ** 2) & self.alive)
+        if moved is not None and len(fast) <= PARTIAL * self.n:
+            self._refresh(fast)
+            return False
+        self._rebuild(moved)
+        return True
+
+    def _refresh(self, fast):
+        """Partial rebuild: the inclusions ``fast`` (moved by more than skin / 2 since their reference positions
+        ``c0``) get new reference positions and new pairs; the others have moved by at most skin / 2, so the
+        list stays exact. The list is always all live pairs whose reference positions are within reach
+        (|c0_a - c0_b| < rho_a + rho_b + skin), sorted; listed pairs with neither member fast keep their values;
+        the fast ones' pairs are evaluated."""
+        self.refreshes += 1
+        self.c0[fast] = self.C[fast]
+        live = np.flatnonzero(self.alive)
+        pts = self.c0[live] - self.origin
+        if self.periodic:
+            pts = np.mod(pts, self.size)
+            pts = np.minimum(pts, np.nextafter(self.size, 0))
+        tree = cKDTree(pts, boxsize=self.size if self.periodic else None)
+        q = self.c0[fast] - self.origin
+        if self.periodic:
+            q = np.minimum(np.mod(q, self.size), np.nextafter(self.size, 0))
+        reach = (self.rad[fast] + float(self.rad[live].max()) + self.skin) * (1.0 + 1e-9)
+        lists = tree.query_ball_point(q, reach)
+        cnt = np.fromiter((len(x) for x in lists), np.int64, len(fast))
+        i = np.repeat(fast, cnt)
+        j = live[np.fromiter((y for x in lists for y in x), np.int64, int(cnt.sum()))]
+        r = self.c0[j] - self.c0[i]
+        if self.periodic:
+            r = r - self.size * np.round(r / self.size)
+        near = (i != j) & (np.einsum("ij,ij->i", r, r)
+                           < ((self.rad[i] + self.rad[j] + self.skin) * (1.0 + 1e-9)) ** 2)
+        new = np.unique(np.minimum(i, j)[near] * self.n + np.maximum(i, j)[near])
+        isf = np.zeros(self.n, bool)
+        isf[fast] = True
+        keep = ~(isf[self.pa] | isf[self.pb])
+        names = ("pa", "pb", "F", "lam", "exact", "slack", "kc", "wr", "sd", "st")
+        old = {k: getattr(self, k)[keep] for k in names}
+        pos = np.searchsorted(old["pa"] * self.n + old["pb"], new)
+        fill = {"pa": new // self.n, "pb": new % self.n, "F": np.inf, "lam": 0.5, "exact": False,
+                "slack": -np.inf, "kc": 1.0, "wr": 0.0, "sd": 0.0, "st": 0.0}
+        for k in names:
+            setattr(self, k, np.insert(old[k], pos, fill[k]))
+        self._eval(pos + np.arange(len(new)))
 
     # ---------------------------------------------------------------- growth
     def grow_to(self, new_sig):
@@ -500,11 +560,13 @@ def grow_compaction(pk, waiting):
     pk.counters["compaction_steps"] += 1
     pk.counters["relax_iterations"] += st.sweeps
     pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
+    pk.counters["neighbour_refreshes"] = pk.counters.get("neighbour_refreshes", 0) + st.refreshes
+    pk.counters["pairs_skipped"] = pk.counters.get("pairs_skipped", 0) + st.skipped
     pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations
     pk.counters["turns"] = pk.counters.get("turns", 0) + st.turns
     pk.counters["centre_line_bounds"] = pk.counters.get("centre_line_bounds", 0) + st.bounded
     pk._say(f"compaction: {'resolved' if ok else 'NOT resolved'} at full size after {st.sweeps} relaxation sweeps, "
-            f"{st.rebuilds} neighbour-list builds")
+            f"{st.rebuilds} neighbour-list builds, {st.refreshes} partial updates")
     st.finish()
     waiting = np.concatenate([waiting] + evicted) if evicted else waiting
     pk._set_scale(1.0)
