@@ -287,29 +287,55 @@ class _Grow:
         self.skipped += int(len(idx) - stale.sum())
         return idx[stale]
 
+    #: the per-pair arrays (views of buffers with room to append)
+    _PAIR = (("pa", np.int64), ("pb", np.int64), ("F", float), ("lam", float), ("exact", bool), ("slack", float),
+             ("kc", float), ("wr", float), ("sd", float), ("st", float))
+
+    def _set_pairs(self, vals):
+        """The pair arrays from ``vals`` (name -> array), in buffers with room for more."""
+        p = len(vals["pa"])
+        cap = p + max(1024, p // 2)
+        self._buf = {}
+        for k, dt in self._PAIR:
+            buf = np.empty(cap, dt)
+            buf[:p] = vals[k]
+            self._buf[k] = buf
+            setattr(self, k, buf[:p])
+
+    def _append_pairs(self, vals):
+        """Append pairs (name -> array) to the pair arrays; returns their indices."""
+        p, m = len(self.pa), len(vals["pa"])
+        if p + m > len(self._buf["pa"]):
+            self._set_pairs({k: np.r_[getattr(self, k), vals[k]] for k, _ in self._PAIR})
+        else:
+            for k, _ in self._PAIR:
+                self._buf[k][p:p + m] = vals[k]
+                setattr(self, k, self._buf[k][:p + m])
+        return np.arange(p, p + m)
+
     def _rebuild(self, moved=None):
         """New neighbour list. ``moved`` (n,) bool: inclusions changed since their pairs were last evaluated; the
-        values of pairs already listed with neither member moved are kept, all others are evaluated."""
+        values (and slacks) of pairs already listed are kept, new pairs and stale moved ones are evaluated."""
         live = np.flatnonzero(self.alive)
         a, b = neighbour_pairs(self.C[live], self.rad[live], self.skin, self.origin, self.size, self.periodic)
         pa, pb = live[a], live[b]
-        names = ("F", "lam", "exact", "slack", "kc", "wr", "sd", "st")
-        new_vals = {k: (np.zeros(len(pa), bool) if k == "exact" else np.empty(len(pa))) for k in names}
+        vals = {k: np.zeros(len(pa), dt) for k, dt in self._PAIR}
+        vals["pa"], vals["pb"] = pa, pb
         todo = np.arange(len(pa))
+        kept_moved = np.zeros(0, np.int64)
         if moved is not None and len(self.pa) and len(pa):
-            old = self.pa * self.n + self.pb                # sorted (lists come sorted by a, then b)
+            old = self.pa * self.n + self.pb                # in list order (partial updates append)
+            order = np.argsort(old, kind="stable")
+            old = old[order]
             new = pa * self.n + pb
             pos = np.minimum(np.searchsorted(old, new), len(old) - 1)
             keep = old[pos] == new
-            for k in names:
-                new_vals[k][keep] = getattr(self, k)[pos[keep]]
+            src = order[pos[keep]]
+            for k, _ in self._PAIR[2:]:
+                vals[k][keep] = getattr(self, k)[src]
             todo = np.flatnonzero(~keep)
             kept_moved = np.flatnonzero(keep & (moved[pa] | moved[pb]))
-        else:
-            kept_moved = np.zeros(0, np.int64)
-        self.pa, self.pb = pa, pb
-        for k in names:
-            setattr(self, k, new_vals[k])
+        self._set_pairs(vals)
         self.c0 = self.C.copy()
         self.rebuilds += 1
         if len(kept_moved):
@@ -339,26 +365,34 @@ class _Grow:
 
     def _refresh(self, fast):
         """Partial rebuild: the inclusions ``fast`` (moved by more than skin / 2 since their reference positions
-        ``c0``) get new reference positions and new pairs; the others have moved by at most skin / 2, so the
-        list stays exact. The list is always all live pairs whose reference positions are within reach
-        (|c0_a - c0_b| < rho_a + rho_b + skin), sorted; listed pairs with neither member fast keep their values;
-        the fast ones' pairs are evaluated."""
+        ``c0``) get new reference positions, and their pairs within reach of those that are not listed yet are
+        appended and evaluated. The others have moved by at most skin / 2, so the list keeps every live pair
+        whose reference positions are within reach (|c0_a - c0_b| < rho_a + rho_b + skin); pairs that left reach
+        stay listed until the next full build (harmless: they are evaluated or skipped like any other)."""
         self.refreshes += 1
         self.c0[fast] = self.C[fast]
         live = np.flatnonzero(self.alive)
-        pts = self.c0[live] - self.origin
-        if self.periodic:
-            pts = np.mod(pts, self.size)
-            pts = np.minimum(pts, np.nextafter(self.size, 0))
-        tree = cKDTree(pts, boxsize=self.size if self.periodic else None)
-        q = self.c0[fast] - self.origin
-        if self.periodic:
-            q = np.minimum(np.mod(q, self.size), np.nextafter(self.size, 0))
-        reach = (self.rad[fast] + float(self.rad[live].max()) + self.skin) * (1.0 + 1e-9)
-        lists = tree.query_ball_point(q, reach)
-        cnt = np.fromiter((len(x) for x in lists), np.int64, len(fast))
-        i = np.repeat(fast, cnt)
-        j = live[np.fromiter((y for x in lists for y in x), np.int64, int(cnt.sum()))]
+
+        def wrapped(c):
+            c = c - self.origin
+            if self.periodic:
+                c = np.minimum(np.mod(c, self.size), np.nextafter(self.size, 0))
+            return c
+
+        box = self.size if self.periodic else None
+        ftree = cKDTree(wrapped(self.c0[fast]), boxsize=box)
+        rf = float(self.rad[fast].max())
+        rad = self.rad[live]
+        gid = np.floor(np.log(rad / float(rad.min())) / math.log(GROUP)).astype(np.int64)
+        ii, jj = [], []
+        for g in np.unique(gid):
+            mem = live[gid == g]
+            reach = (rf + float(self.rad[mem].max()) + self.skin) * (1.0 + 1e-9)
+            m = ftree.sparse_distance_matrix(cKDTree(wrapped(self.c0[mem]), boxsize=box), reach,
+                                             output_type="ndarray")
+            ii.append(fast[m["i"]])
+            jj.append(mem[m["j"]])
+        i, j = np.concatenate(ii), np.concatenate(jj)
         r = self.c0[j] - self.c0[i]
         if self.periodic:
             r = r - self.size * np.round(r / self.size)
@@ -367,15 +401,13 @@ class _Grow:
         new = np.unique(np.minimum(i, j)[near] * self.n + np.maximum(i, j)[near])
         isf = np.zeros(self.n, bool)
         isf[fast] = True
-        keep = ~(isf[self.pa] | isf[self.pb])
-        names = ("pa", "pb", "F", "lam", "exact", "slack", "kc", "wr", "sd", "st")
-        old = {k: getattr(self, k)[keep] for k in names}
-        pos = np.searchsorted(old["pa"] * self.n + old["pb"], new)
-        fill = {"pa": new // self.n, "pb": new % self.n, "F": np.inf, "lam": 0.5, "exact": False,
-                "slack": -np.inf, "kc": 1.0, "wr": 0.0, "sd": 0.0, "st": 0.0}
-        for k in names:
-            setattr(self, k, np.insert(old[k], pos, fill[k]))
-        self._eval(pos + np.arange(len(new)))
+        mine = np.flatnonzero(isf[self.pa] | isf[self.pb])
+        new = new[~np.isin(new, self.pa[mine] * self.n + self.pb[mine])]
+        if len(new) == 0:
+            return
+        vals = {k: np.zeros(len(new), dt) for k, dt in self._PAIR}
+        vals["pa"], vals["pb"] = new // self.n, new % self.n
+        self._eval(self._append_pairs(vals))
 
     # ---------------------------------------------------------------- growth
     def grow_to(self, new_sig):
