@@ -299,6 +299,26 @@ def test_centre_line_overlap_never_calls_a_free_pair_in_conflict(gap):
     assert centre_line_overlap(r, R1, l1, R2, l2, gap)[hit].mean() > 0.3   # and it decides many
 
 
+def test_overlap_kernel_decides_like_the_converged_contact_function():
+    """overlap_kernel at no gap stops each pair once its side of F = 1 is certain (lower bound F(lam) above,
+    or the tangent's upper bound below): the same answers as the converged F < 1, also at exact contact and
+    1e-12 either side, and it does stop pairs early."""
+    from freecad.mesopack.core import overlap
+    r, Q1, Q2, l1, l2 = random_pairs(6000, 17)
+    F, _ = overlap.contact_function(r, Q1, Q2)
+    live = F > 0
+    r, Q1, Q2, l1, l2, F = r[live], Q1[live], Q2[live], l1[live], l2[live], F[live]
+    rt = r / np.sqrt(F)[:, None]
+    for rr in (r, rt, rt * (1.0 + 1e-12), rt * (1.0 - 1e-12), rt * 1.01, rt * 0.99):
+        Fc, _ = overlap.contact_function(rr, Q1, Q2)
+        assert np.array_equal(overlap.overlap_kernel(rr, Q1, Q2, l1, l2, 0.0), Fc < 1.0)
+    S = (overlap._vec3(r), overlap._sym6(Q1), overlap._sym6(Q2))
+    Fd, lam_d = overlap._pw(*S, decide=1.0)
+    Fx, lam_x = overlap._pw(*S)
+    assert np.array_equal(Fd < 1.0, Fx < 1.0) and np.all(Fd <= Fx * (1 + 1e-12))
+    assert np.mean(lam_d != lam_x) > 0.3
+
+
 @pytest.mark.parametrize("periodic", [False, True])
 def test_free_space_map_marks_exactly_the_voxels_inside_grown_inclusions(periodic):
     """The voxel map (searched within each grown ellipsoid's exact extents) against every voxel centre tested

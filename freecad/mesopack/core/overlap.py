@@ -120,7 +120,7 @@ def _sym_sqrt_from_l(S, l):
 
 
 # --------------------------------------------------------------------------- Perram-Wertheim kernel
-def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER):
+def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER, decide=None):
     """Perram-Wertheim contact function on 1-D component arrays.
 
     ``r`` is a 3-list, ``S1``/``S2`` are 6-lists of (n,) arrays. Returns ``F, lam`` and, if ``want_x``,
@@ -130,6 +130,12 @@ def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER)
     F(lam) = lam (1 - lam) f(lam), f = r^T G^{-1} r, G = Q1 + lam (Q2 - Q1). With x = G^{-1} r, A = Q2 - Q1:
     f' = -x^T A x, f'' = 2 (A x)^T G^{-1} (A x). F is strictly concave on (0, 1) with F'(0) > 0 > F'(1), so
     its maximiser is the unique root of F', found by Newton's method inside a bisection bracket.
+
+    ``decide`` (a float, optional): only which side of ``decide`` F lies on is wanted. A pair stops as soon as
+    its current value F(lam) (a lower bound of the maximum) is above ``decide``, or the tangent at lam over the
+    bracket (an upper bound, F being concave) is below it, each by a relative margin of 1e-9; the F returned
+    is then that current value, on the same side of ``decide`` as the maximum. Pairs within the margins
+    converge as without it.
     """
     n = r[0].shape[0]
     F = np.zeros(n)
@@ -177,6 +183,11 @@ def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER)
         # converged: Newton step below tol, F' zero within its rounding error, or bracket collapsed
         fin |= ((np.abs(step) <= tol) | (np.abs(d1) <= 8.0 * _EPS * (np.abs(m * f) + np.abs(w * p)))
                 | (hi - lo <= tol))
+        if decide is not None:
+            Fl = w * f
+            up = Fl + d1 * np.where(d1 > 0, hi - l, lo - l)
+            margin = 1e-9 * (np.abs(Fl) + np.abs(d1) + abs(decide))
+            fin |= (Fl > decide + margin) | (up < decide - margin)
         new = l + step * ~fin
         bad = ~(fin | ((new >= lo) & (new <= hi) & (d2 < 0)))   # outside the bracket (or nan): bisect
         if bad.any():
@@ -672,7 +683,7 @@ def overlap_kernel(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike, l1: ArrayLike, l2
         if not gap > 0.0:
             for a in range(0, n, _CHUNK):
                 b = min(n, a + _CHUNK)
-                out[a:b] = _pw(_vec3(r[a:b]), _sym6(Q1[a:b]), _sym6(Q2[a:b]))[0] < 1.0
+                out[a:b] = _pw(_vec3(r[a:b]), _sym6(Q1[a:b]), _sym6(Q2[a:b]), decide=1.0)[0] < 1.0
             return out
         l1 = np.broadcast_to(np.asarray(l1, dtype=float), (n, 3))
         l2 = np.broadcast_to(np.asarray(l2, dtype=float), (n, 3))
