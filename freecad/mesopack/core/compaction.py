@@ -20,9 +20,14 @@ at once and a collective relaxation that moves *and turns* the inclusions remove
   spheres, where turning does nothing). Turns are Rodrigues rotations (at most 0.05 rad a sweep), frames stay
   orthonormal (and are re-orthonormalised at the end). Walls are hard constraints: centres are clamped with the
   exact extents after turning. Only pairs with a member that moved are evaluated again.
-* **Neighbour list (Verlet).** Pairs whose bounding spheres at full size are within a skin (0.4 x the median
-  bounding radius), from k-d tree queries per pair of radius groups; rebuilt only when some inclusion has moved
-  more than skin / 2 since the last build. Turning and growing never invalidate it.
+* **Neighbour list (Verlet).** Every live pair whose bounding spheres at full size, at the inclusions' reference
+  positions ``c0``, are within a skin (1.0 x the median bounding radius), from k-d tree queries per pair of
+  radius groups. When the two largest moves since ``c0`` add up to more than the skin, the inclusions that moved
+  more than skin / 2 get new reference positions and their new pairs are appended (a partial update; a full build
+  when they are more than 10 %). Turning and growing never invalidate it.
+* **Skipping resolved pairs.** A resolved pair is evaluated again only when its members have moved and turned
+  (sums of step lengths and angles) by more than the slack its last evaluation left (see :meth:`_Grow._stale`):
+  rigorous, so a skipped pair still has F >= F_T.
 * **Jams.** 200 sweeps without a 5 % drop of the number of overlapping pairs: the smaller member of overlapping
   pairs (those in most overlaps first, at most 1 % of the inclusions) is taken out and the relaxation goes on;
   what was taken out gets free-space take-and-place trials at full size at the end (else it is the shortfall).

@@ -10,7 +10,8 @@ Stages (see the README, "How MesoPack packs"):
    are drawn from *free space* only: a voxel map marks the voxels whose centre lies inside an already placed
    inclusion grown by the new one's smallest semi-axis plus the gap (no centre there can be feasible), and trial
    centres are drawn uniformly in the remaining voxels. Every trial is checked exactly (walls by the ellipsoid's
-   exact extents, neighbours found through a uniform grid, then the exact overlap test with the minimum gap).
+   exact extents, neighbours found through a uniform grid of bounding boxes, then cheap sufficient tests either
+   way along the centre line and the exact overlap test with the minimum gap).
    Trials of one round are accepted in order, also against each other. An inclusion gets at most N_max trials.
 3. **Dislocation (the paper's step).** An inclusion still not placed after N_max trials keeps its last trial;
    the neighbours it overlaps are shifted away from it along the centre line until the circumscribed spheres
@@ -33,9 +34,10 @@ Everything is driven by one ``numpy.random.Generator`` seeded from the mix (or `
 seed give the same output, bit for bit.
 
 Where the code is: this module (population, the stages in order: :func:`pack`); :mod:`.placement` (the packing
-being built, stages 2 and 3, free-space map); :mod:`.grid` (the uniform grid behind stage 2's neighbour search);
-:mod:`.compaction` (stage 4) and :mod:`.legacy_compaction` (the old stage 4); :mod:`.check` (stage 5). The
-packer object :class:`_Packer` is :class:`.placement.Placement` plus the legacy stage 4 and the final check.
+being built, stages 2 and 3, free-space map); :mod:`.grid` (the uniform grid of bounding boxes behind stage 2's
+neighbour search); :mod:`.compaction` (stage 4) and :mod:`.legacy_compaction` (the old stage 4); :mod:`.check`
+(stage 5). The packer object :class:`_Packer` is :class:`.placement.Placement` plus the legacy stage 4 and the
+final check.
 """
 
 from __future__ import annotations
