@@ -300,9 +300,9 @@ def test_centre_line_overlap_never_calls_a_free_pair_in_conflict(gap):
 
 
 def test_overlap_kernel_decides_like_the_converged_contact_function():
-    """overlap_kernel at no gap stops each pair once its side of F = 1 is certain (lower bound F(lam) above,
-    or the tangent's upper bound below): the same answers as the converged F < 1, also at exact contact and
-    1e-12 either side, and it does stop pairs early."""
+    """overlap_kernel at no gap (and the final check's _contact_below) stops each pair once its side of the level
+    is certain (lower bound F(lam) above, or the tangent's upper bound below): the same answers as the converged
+    F < level, also at exact contact and 1e-12 either side, and it does stop pairs early."""
     from freecad.mesopack.core import overlap
     r, Q1, Q2, l1, l2 = random_pairs(6000, 17)
     F, _ = overlap.contact_function(r, Q1, Q2)
@@ -312,6 +312,8 @@ def test_overlap_kernel_decides_like_the_converged_contact_function():
     for rr in (r, rt, rt * (1.0 + 1e-12), rt * (1.0 - 1e-12), rt * 1.01, rt * 0.99):
         Fc, _ = overlap.contact_function(rr, Q1, Q2)
         assert np.array_equal(overlap.overlap_kernel(rr, Q1, Q2, l1, l2, 0.0), Fc < 1.0)
+        for level in (1.0 + 1e-10, 1.0 + 2e-4):
+            assert np.array_equal(overlap._contact_below(rr, Q1, Q2, level), Fc < level)
     S = (overlap._vec3(r), overlap._sym6(Q1), overlap._sym6(Q2))
     Fd, lam_d = overlap._pw(*S, decide=1.0)
     Fx, lam_x = overlap._pw(*S)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .overlap import contact_function, overlap_kernel, separation
+from .overlap import _contact_below, overlap_kernel, separation
 from .rotations import box_extents
 
 __all__ = ["FinalCheck"]
@@ -30,15 +30,17 @@ class FinalCheck:
         differ in the last bits, cannot find an overlap that this one let through; fix-up pushes such pairs apart
         by at least 1e-9 (1 + |r|)."""
         if not self.gap > 0:
-            F, _ = contact_function(r, qa, qb)
-            return F < 1.0 + 1e-10
+            return _contact_below(r, qa, qb, 1.0 + 1e-10)
         return overlap_kernel(r, qa, qb, la, lb, self.gap * (1.0 + 1e-10) + 1e-12 * float(self.size.max()))
 
     def fixup(self, rounds=50):
-        """Push apart the (few, tiny) exact-gap violations left by compaction; evict what cannot be fixed."""
-        for _ in range(rounds):
+        """Push apart the (few, tiny) exact-gap violations left by compaction; evict what cannot be fixed.
+        ``self.checked_clean``: its first check found nothing (the packing is unchanged since and clean)."""
+        self.checked_clean = False
+        for k in range(rounds):
             pairs, walls = self.violations()
             if len(pairs) == 0 and len(walls) == 0:
+                self.checked_clean = k == 0
                 return np.zeros(0, np.int64)
             if len(walls):
                 # clamp into the box

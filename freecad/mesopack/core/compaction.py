@@ -45,7 +45,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .overlap import _CHUNK, _pw, _sym6, _vec3, centre_line_bound, contact_function, half_extents
+from .overlap import _CHUNK, _pw, _sym6, _vec3, centre_line_bound, half_extents
 from .rotations import shape_matrices
 
 __all__ = ["grow_compaction", "neighbour_pairs"]
@@ -109,21 +109,22 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
     return key // n, key % n
 
 
-def _contact(r, Q1, Q2, lam0):
+def _contact(r, Q1, Q2, lam0, resolved):
     """:func:`overlap.contact_function`, warm-started at ``lam0`` where it is finite (the pair's last optimum,
-    which moves little between sweeps; Newton then needs a step or two instead of several)."""
+    which moves little between sweeps; Newton then needs a step or two instead of several). A pair stops as soon
+    as its current F(lam) is above ``resolved`` (then F is that lower bound, and lam not the optimum); pairs below
+    converge (their F and lam are the pushes')."""
     n = len(r)
     F = np.empty(n)
     lam = np.empty(n)
     cold = ~np.isfinite(lam0)
-    if np.any(cold):
-        F[cold], lam[cold] = contact_function(r[cold], Q1[cold], Q2[cold])
-    w = np.flatnonzero(~cold)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for s in range(0, len(w), _CHUNK):
-            j = w[s:s + _CHUNK]
-            F[j], lam[j] = _pw(_vec3(r[j]), _sym6(Q1[j]), _sym6(Q2[j]),
-                               lam0=np.clip(lam0[j], 1e-6, 1.0 - 1e-6))
+        for part, start in ((np.flatnonzero(cold), False), (np.flatnonzero(~cold), True)):
+            for s in range(0, len(part), _CHUNK):
+                j = part[s:s + _CHUNK]
+                F[j], lam[j] = _pw(_vec3(r[j]), _sym6(Q1[j]), _sym6(Q2[j]),
+                                   lam0=np.clip(lam0[j], 1e-6, 1.0 - 1e-6) if start else None,
+                                   decide=resolved, below=False)
     return F, lam
 
 
@@ -260,7 +261,7 @@ class _Grow:
             a, b = a[near], b[near]
             warm = self.exact[idx[near]]
             lam0 = np.where(warm, self.lam[idx[near]], np.nan)
-            F[near], lam[near] = _contact(r[near], self.Qw[a], self.Qw[b], lam0)
+            F[near], lam[near] = _contact(r[near], self.Qw[a], self.Qw[b], lam0, self.F_T)
             exact[near] = True
             # the working shapes grown by sqrt(F_T) are apart by at least (sqrt(F / F_T) - 1) sqrt(F_T) (c_a + c_b)
             # (mu E contains E plus a ball of (mu - 1) c)

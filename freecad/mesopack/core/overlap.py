@@ -120,7 +120,7 @@ def _sym_sqrt_from_l(S, l):
 
 
 # --------------------------------------------------------------------------- Perram-Wertheim kernel
-def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER, decide=None):
+def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER, decide=None, below=True):
     """Perram-Wertheim contact function on 1-D component arrays.
 
     ``r`` is a 3-list, ``S1``/``S2`` are 6-lists of (n,) arrays. Returns ``F, lam`` and, if ``want_x``,
@@ -135,7 +135,8 @@ def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER,
     its current value F(lam) (a lower bound of the maximum) is above ``decide``, or the tangent at lam over the
     bracket (an upper bound, F being concave) is below it, each by a relative margin of 1e-9; the F returned
     is then that current value, on the same side of ``decide`` as the maximum. Pairs within the margins
-    converge as without it.
+    converge as without it. ``below=False``: only pairs above ``decide`` stop early (those below converge; their
+    F is the maximum).
     """
     n = r[0].shape[0]
     F = np.zeros(n)
@@ -187,7 +188,7 @@ def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER,
             Fl = w * f
             up = Fl + d1 * np.where(d1 > 0, hi - l, lo - l)
             margin = 1e-9 * (np.abs(Fl) + np.abs(d1) + abs(decide))
-            fin |= (Fl > decide + margin) | (up < decide - margin)
+            fin |= (Fl > decide + margin) | ((up < decide - margin) & below)
         new = l + step * ~fin
         bad = ~(fin | ((new >= lo) & (new <= hi) & (d2 < 0)))   # outside the bracket (or nan): bisect
         if bad.any():
@@ -643,6 +644,20 @@ def centre_line_overlap(r: ArrayLike, R1: ArrayLike, l1: ArrayLike, R2: ArrayLik
         # rho(u) |r| = |r|^2 / |v|: compare rho1 + rho2 + gap with |r| after multiplying through by |r|
         s = d * d * (1.0 / np.sqrt(np.einsum("ij,ij->i", v1, v1)) + 1.0 / np.sqrt(np.einsum("ij,ij->i", v2, v2)))
         return (d > 0) & (s + gap * d > d * d * (1.0 + 1e-9))
+
+
+def _contact_below(r, Q1, Q2, level):
+    """(n,) bool: the Perram-Wertheim F of the pairs is below ``level`` (each pair's iteration stops once its
+    side of ``level`` is certain: :func:`_pw` with ``decide``; the same answers as ``contact_function(...)[0] <
+    level``)."""
+    r = np.asarray(r, dtype=float)
+    n = len(r)
+    out = np.empty(n, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for a in range(0, n, _CHUNK):
+            b = min(n, a + _CHUNK)
+            out[a:b] = _pw(_vec3(r[a:b]), _sym6(Q1[a:b]), _sym6(Q2[a:b]), decide=float(level))[0] < level
+    return out
 
 
 def overlap_kernel(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike, l1: ArrayLike, l2: ArrayLike,

@@ -211,16 +211,19 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
 
     t = time.perf_counter()
     evicted = pk.fixup()
+    clean = pk.checked_clean
     if pk._placed_volume() < snapshot[3]:
         # compaction could not reach the target and ended below take-and-place: keep the better packing
         pk.C, pk.R, pk.placed = snapshot[0], snapshot[1], snapshot[2]
         pk._set_scale(1.0)
         pk._say("compaction ended below take-and-place; the take-and-place packing is kept")
+        clean = False
     if len(evicted):
         pk._say(f"check: {len(evicted)} inclusions could not be freed of gap violations and were removed")
-    pairs, walls = pk.violations()
-    if len(pairs) or len(walls):  # cannot happen after fixup's eviction; never write a bad packing
-        raise RuntimeError("internal error: the packing still has overlaps after the final check")
+    if not clean:  # (fixup's first check found nothing and nothing changed since: the same check again is skipped)
+        pairs, walls = pk.violations()
+        if len(pairs) or len(walls):  # cannot happen after fixup's eviction; never write a bad packing
+            raise RuntimeError("internal error: the packing still has overlaps after the final check")
     timings["check"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
 
