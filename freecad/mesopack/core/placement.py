@@ -49,7 +49,7 @@ class PackCancelled(Exception):
 GRID_CELL = 2.0
 
 #: a new free-space map is built only when at least this many trials per placed inclusion are left
-MAP_TRIALS = 1.0
+MAP_TRIALS = 3.0
 
 #: the share of the progress bar for take-and-place and dislocation (compaction and the check have the rest)
 PLACE_SHARE = 0.6
