@@ -47,6 +47,71 @@ def test_neighbour_pairs_are_all_pairs_within_reach(periodic):
     assert np.array_equal(np.stack([a, b], 1), np.stack([i[near], j[near]], 1))
 
 
+@pytest.mark.parametrize("gap, boundary", [(0.0, "inside"), (0.1, "inside"), (0.0, "periodic")])
+def test_pairs_skipped_by_their_slack_are_still_resolved(monkeypatch, gap, boundary):
+    """After every relaxation sweep, every listed pair the relaxation counts as resolved (stored F >= F_T: pairs
+    evaluated this sweep, and pairs skipped because their members moved and turned by less than the slack left
+    at their last evaluation) has a PW contact function >= F_T when evaluated from scratch."""
+    from freecad.mesopack.core import compaction
+    from freecad.mesopack.core.overlap import contact_function
+    seen = {"pairs": 0, "skipped": 0}
+    orig = compaction._Grow.sweep
+
+    def sweep(self, rng):
+        n = orig(self, rng)
+        ok = np.flatnonzero(self.alive[self.pa] & self.alive[self.pb] & (self.F >= self.F_T))
+        F, _ = contact_function(self._r(self.pa[ok], self.pb[ok]), self.Qw[self.pa[ok]], self.Qw[self.pb[ok]])
+        assert np.all(F >= self.F_T * (1.0 - 1e-12)), (F.min(), self.sweeps)
+        seen["pairs"] += len(ok)
+        seen["skipped"] = self.skipped
+        return n
+
+    monkeypatch.setattr(compaction._Grow, "sweep", sweep)
+    res = pack(needle_plate(gap=gap, boundary=boundary, phi=0.42 if gap else 0.45))
+    assert res.ok and exact_clean(res.meso)
+    assert seen["skipped"] > 1000 and seen["pairs"] > seen["skipped"]
+
+
+@pytest.mark.parametrize("boundary", ["inside", "periodic"])
+def test_neighbour_list_stays_exact_through_partial_updates(monkeypatch, boundary):
+    """After every sweep the neighbour list holds every live pair whose reference positions are within reach
+    (|c0_a - c0_b| < rho_a + rho_b + skin), each once with a < b, and no two reference positions are off by more
+    than the skin together: so every pair that can touch is listed. Partial updates do happen."""
+    from freecad.mesopack.core import compaction
+    seen = {"refreshes": 0, "sweeps": 0}
+    orig = compaction._Grow.sweep
+
+    def sweep(self, rng):
+        n = orig(self, rng)
+        live = np.flatnonzero(self.alive)
+        i, j = np.triu_indices(len(live), 1)
+        a, b = live[i], live[j]
+        r = self.c0[b] - self.c0[a]
+        if self.periodic:
+            r -= self.size * np.round(r / self.size)
+        d = np.linalg.norm(r, axis=1)
+        reach = self.rad[a] + self.rad[b] + self.skin
+        listed = self.alive[self.pa] & self.alive[self.pb]
+        key = self.pa[listed] * self.n + self.pb[listed]
+        allkeys = self.pa * self.n + self.pb
+        assert np.all(self.pa < self.pb) and len(np.unique(allkeys)) == len(allkeys)
+        want = a * self.n + b
+        assert set(want[d < reach * (1 - 1e-9)].tolist()) <= set(key.tolist())
+        off = self.C[live] - self.c0[live]
+        if self.periodic:
+            off -= self.size * np.round(off / self.size)
+        off = np.sort(np.linalg.norm(off, axis=1))
+        assert off[-1] + off[-2] <= self.skin * (1 + 1e-12)
+        seen["refreshes"] = self.refreshes
+        seen["sweeps"] = self.sweeps
+        return n
+
+    monkeypatch.setattr(compaction._Grow, "sweep", sweep)
+    res = pack(needle_plate(edge=40.0, boundary=boundary, phi=0.45))
+    assert res.ok and exact_clean(res.meso)
+    assert seen["refreshes"] > 0, seen
+
+
 def test_rotations_stay_rotations():
     rng = np.random.default_rng(1)
     w = rng.standard_normal((500, 3)) * 0.3

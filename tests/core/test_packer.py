@@ -193,37 +193,44 @@ def test_unreachable_target_keeps_the_best_valid_packing():
 
 
 @pytest.mark.parametrize("periodic", [False, True])
-def test_grid_cells_of_covers_the_bounding_box(periodic):
-    """Every grid cell that a query sphere's bounding box touches is returned, also when the sphere reaches
-    beyond the box by more than the grid has cells (the span used to be clipped from the outside end: a sphere
-    hanging over the low face got none of the cells it covers inside)."""
-    from freecad.mesopack.core.packer import _Grid
-    g = _Grid([0.0, 0.0, 0.0], [10.0, 10.0, 10.0], 1.0, periodic)
+def test_grid_candidates_are_exactly_the_overlapping_boxes(periodic):
+    """Grid.candidates against all pairs of boxes: every registered box that overlaps a query box (periodic:
+    in its nearest image) is returned once and nothing else, grouped by query; also boxes reaching beyond the
+    box by more than the grid has cells (a span clipped from the outside end used to miss the cells inside), and
+    after removals (the first-cell flags of the slots move with them)."""
+    from freecad.mesopack.core.grid import Grid
     rng = np.random.default_rng(4)
-    centers = rng.uniform(-8, 18, (300, 3))
-    radius = rng.uniform(0.2, 12, 300)
-    got = g.cells_of(centers, radius)
-    n = g.n
-    for c, r, row in zip(centers, radius, got):
-        lo = np.floor((c - r) / g.h).astype(int)
-        hi = np.floor((c + r) / g.h).astype(int)
-        want = set()
-        for i in range(lo[0], hi[0] + 1):
-            for j in range(lo[1], hi[1] + 1):
-                for k in range(lo[2], hi[2] + 1):
-                    ijk = np.array([i, j, k])
-                    if periodic:
-                        ijk %= n
-                    elif np.any(ijk < 0) or np.any(ijk >= n):
-                        continue
-                    want.add(int((ijk[0] * n[1] + ijk[1]) * n[2] + ijk[2]))
-        have = {int(v) for v in row if v >= 0}
-        assert want <= have, (c, r, sorted(want - have)[:5])
+    size = np.full(3, 10.0)
+    g = Grid([0.0, 0.0, 0.0], size, 1.0, periodic, cap=2)
+    n = 500
+    cen = rng.uniform(-3, 13, (n, 3)) if not periodic else rng.uniform(0, 10, (n, 3))
+    ext = rng.uniform(0.05, 1.5, (n, 3)) * rng.choice([1.0, 4.0], (n, 1))
+    g.insert(np.arange(300), cen[:300], ext[:300])
+    g.insert(np.arange(300, n), cen[300:], ext[300:])
+    gone = rng.choice(n, 80, replace=False)
+    g.remove(gone)
+    live = np.setdiff1d(np.arange(n), gone)
+    m = 300
+    qc = rng.uniform(-8, 18, (m, 3)) if not periodic else rng.uniform(0, 10, (m, 3))
+    qe = rng.uniform(0.1, 2.0, (m, 3)) * rng.choice([1.0, 6.0], (m, 1))
+    k, j = g.candidates(qc, qe)
+    assert np.all(np.diff(k) >= 0)
+    got = set(zip(k.tolist(), j.tolist()))
+    assert len(got) == len(k)   # each pair once
+    r = cen[None, live, :] - qc[:, None, :]
+    if periodic:
+        r -= size * np.round(r / size)
+    hit = np.all(np.abs(r) <= qe[:, None, :] + ext[None, live, :], axis=2)
+    kk, jj = np.nonzero(hit)
+    want = set(zip(kk.tolist(), live[jj].tolist()))
+    assert len(want) > 1000
+    assert got == want, (sorted(want - got)[:5], sorted(got - want)[:5])
 
 
 # ------------------------------------------------------------------ the cheap prefilters (issue 11)
-def random_pairs(n, seed, spread=3.0):
-    """Random pairs of needles, plates, spheres and general ellipsoids at distances around contact."""
+def random_pairs(n, seed, spread=3.0, frames=False):
+    """Random pairs of needles, plates, spheres and general ellipsoids at distances around contact (and their
+    frames, with ``frames``)."""
     from freecad.mesopack.core.rotations import shape_matrices
     rng = np.random.default_rng(seed)
     shapes = np.array([[3.0, 1.0, 1.0], [3.0, 3.0, 1.0], [1.0, 1.0, 1.0], [2.0, 1.5, 1.0], [4.0, 1.0, 1.0]])
@@ -233,6 +240,8 @@ def random_pairs(n, seed, spread=3.0):
     u = rng.standard_normal((n, 3))
     u /= np.linalg.norm(u, axis=1, keepdims=True)
     r = u * (rng.uniform(0.0, spread, (n, 1)) * (l1[:, :1] + l2[:, :1]))
+    if frames:
+        return r, shape_matrices(R1, l1), shape_matrices(R2, l2), l1, l2, R1, R2
     return r, shape_matrices(R1, l1), shape_matrices(R2, l2), l1, l2
 
 
@@ -270,6 +279,46 @@ def test_plane_prefilter_never_passes_an_overlapping_pair(gap):
         hit = overlap_kernel(rr, Q1, Q2, l1, l2, gap)
         assert not np.any(apart & hit)
     assert _apart(r, Q1, Q2, gap).mean() > 0.2   # and it does decide many
+
+
+@pytest.mark.parametrize("gap", [0.0, 0.3])
+def test_centre_line_overlap_never_calls_a_free_pair_in_conflict(gap):
+    """The sufficient conflict test along the centre line against the exact test, also on pairs scaled to exact
+    contact (F = 1) and just beyond it and the gap; it decides many of the overlapping pairs."""
+    from freecad.mesopack.core.overlap import centre_line_overlap, contact_function, overlap_kernel
+    r, Q1, Q2, l1, l2, R1, R2 = random_pairs(4000, 13, frames=True)
+    F, _ = contact_function(r, Q1, Q2)
+    live = F > 0
+    r, R1, R2, Q1, Q2, l1, l2, F = r[live], R1[live], R2[live], Q1[live], Q2[live], l1[live], l2[live], F[live]
+    rt = r / np.sqrt(F)[:, None]          # touching
+    for rr in (r, rt, rt * (1.0 + 1e-12), rt * (1.0 - 1e-12), rt * (1.0 + gap / 10.0)):
+        sure = centre_line_overlap(rr, R1, l1, R2, l2, gap)
+        hit = overlap_kernel(rr, Q1, Q2, l1, l2, gap)
+        assert not np.any(sure & ~hit)
+    hit = overlap_kernel(r, Q1, Q2, l1, l2, gap)
+    assert centre_line_overlap(r, R1, l1, R2, l2, gap)[hit].mean() > 0.3   # and it decides many
+
+
+def test_overlap_kernel_decides_like_the_converged_contact_function():
+    """overlap_kernel at no gap (and the final check's _contact_below) stops each pair once its side of the level
+    is certain (lower bound F(lam) above, or the tangent's upper bound below): the same answers as the converged
+    F < level, also at exact contact and 1e-12 either side, and it does stop pairs early."""
+    from freecad.mesopack.core import overlap
+    r, Q1, Q2, l1, l2 = random_pairs(6000, 17)
+    F, _ = overlap.contact_function(r, Q1, Q2)
+    live = F > 0
+    r, Q1, Q2, l1, l2, F = r[live], Q1[live], Q2[live], l1[live], l2[live], F[live]
+    rt = r / np.sqrt(F)[:, None]
+    for rr in (r, rt, rt * (1.0 + 1e-12), rt * (1.0 - 1e-12), rt * 1.01, rt * 0.99):
+        Fc, _ = overlap.contact_function(rr, Q1, Q2)
+        assert np.array_equal(overlap.overlap_kernel(rr, Q1, Q2, l1, l2, 0.0), Fc < 1.0)
+        for level in (1.0 + 1e-10, 1.0 + 2e-4):
+            assert np.array_equal(overlap._contact_below(rr, Q1, Q2, level), Fc < level)
+    S = (overlap._vec3(r), overlap._sym6(Q1), overlap._sym6(Q2))
+    Fd, lam_d = overlap._pw(*S, decide=1.0)
+    Fx, lam_x = overlap._pw(*S)
+    assert np.array_equal(Fd < 1.0, Fx < 1.0) and np.all(Fd <= Fx * (1 + 1e-12))
+    assert np.mean(lam_d != lam_x) > 0.3
 
 
 @pytest.mark.parametrize("periodic", [False, True])

@@ -20,9 +20,14 @@ at once and a collective relaxation that moves *and turns* the inclusions remove
   spheres, where turning does nothing). Turns are Rodrigues rotations (at most 0.05 rad a sweep), frames stay
   orthonormal (and are re-orthonormalised at the end). Walls are hard constraints: centres are clamped with the
   exact extents after turning. Only pairs with a member that moved are evaluated again.
-* **Neighbour list (Verlet).** Pairs whose bounding spheres at full size are within a skin (0.4 x the median
-  bounding radius), from k-d tree queries per pair of radius groups; rebuilt only when some inclusion has moved
-  more than skin / 2 since the last build. Turning and growing never invalidate it.
+* **Neighbour list (Verlet).** Every live pair whose bounding spheres at full size, at the inclusions' reference
+  positions ``c0``, are within a skin (1.0 x the median bounding radius), from k-d tree queries per pair of
+  radius groups. When the two largest moves since ``c0`` add up to more than the skin, the inclusions that moved
+  more than skin / 2 get new reference positions and their new pairs are appended (a partial update; a full build
+  when they are more than 10 %). Turning and growing never invalidate it.
+* **Skipping resolved pairs.** A resolved pair is evaluated again only when its members have moved and turned
+  (sums of step lengths and angles) by more than the slack its last evaluation left (see :meth:`_Grow._stale`):
+  rigorous, so a skipped pair still has F >= F_T.
 * **Jams.** 200 sweeps without a 5 % drop of the number of overlapping pairs: the smaller member of overlapping
   pairs (those in most overlaps first, at most 1 % of the inclusions) is taken out and the relaxation goes on;
   what was taken out gets free-space take-and-place trials at full size at the end (else it is the shortfall).
@@ -40,7 +45,7 @@ import time
 import numpy as np
 from scipy.spatial import cKDTree
 
-from .overlap import _CHUNK, _pw, _sym6, _vec3, centre_line_bound, contact_function, half_extents
+from .overlap import _CHUNK, _pw, _sym6, _vec3, centre_line_bound, half_extents
 from .rotations import shape_matrices
 
 __all__ = ["grow_compaction", "neighbour_pairs"]
@@ -51,7 +56,14 @@ N_INSERT = 20
 #: the scales (relative to the common one) at which the waiting inclusions that did not fit get their trials
 TAIL_SCALES = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
 #: Verlet skin, relative to the median bounding radius
-SKIN = 0.4
+SKIN = 1.0
+
+#: a neighbour-list update is partial (only the inclusions that moved more than skin / 2) while they are at most
+#: this share of all
+PARTIAL = 0.1
+
+#: the neighbour list's radius groups: radii within this factor share a k-d tree
+GROUP = 1.5
 
 #: relaxation sweeps without a 5 % drop of the overlapping pairs' count before the packing counts as jammed
 PATIENCE = 200
@@ -73,7 +85,7 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
         pts = np.mod(pts, size)
         pts = np.minimum(pts, np.nextafter(size, 0))
     rmin = float(rad.min())
-    gid = np.floor(np.log(rad / rmin) / math.log(1.5)).astype(np.int64)
+    gid = np.floor(np.log(rad / rmin) / math.log(GROUP)).astype(np.int64)
     groups = [np.flatnonzero(gid == g) for g in np.unique(gid)]
     trees = [cKDTree(pts[g], boxsize=size if periodic else None) for g in groups]
     gmax = [float(rad[g].max()) for g in groups]
@@ -97,21 +109,22 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
     return key // n, key % n
 
 
-def _contact(r, Q1, Q2, lam0):
+def _contact(r, Q1, Q2, lam0, resolved):
     """:func:`overlap.contact_function`, warm-started at ``lam0`` where it is finite (the pair's last optimum,
-    which moves little between sweeps; Newton then needs a step or two instead of several)."""
+    which moves little between sweeps; Newton then needs a step or two instead of several). A pair stops as soon
+    as its current F(lam) is above ``resolved`` (then F is that lower bound, and lam not the optimum); pairs below
+    converge (their F and lam are the pushes')."""
     n = len(r)
     F = np.empty(n)
     lam = np.empty(n)
     cold = ~np.isfinite(lam0)
-    if np.any(cold):
-        F[cold], lam[cold] = contact_function(r[cold], Q1[cold], Q2[cold])
-    w = np.flatnonzero(~cold)
     with np.errstate(divide="ignore", invalid="ignore"):
-        for s in range(0, len(w), _CHUNK):
-            j = w[s:s + _CHUNK]
-            F[j], lam[j] = _pw(_vec3(r[j]), _sym6(Q1[j]), _sym6(Q2[j]),
-                               lam0=np.clip(lam0[j], 1e-6, 1.0 - 1e-6))
+        for part, start in ((np.flatnonzero(cold), False), (np.flatnonzero(~cold), True)):
+            for s in range(0, len(part), _CHUNK):
+                j = part[s:s + _CHUNK]
+                F[j], lam[j] = _pw(_vec3(r[j]), _sym6(Q1[j]), _sym6(Q2[j]),
+                                   lam0=np.clip(lam0[j], 1e-6, 1.0 - 1e-6) if start else None,
+                                   decide=resolved, below=False)
     return F, lam
 
 
@@ -151,6 +164,7 @@ class _Grow:
     RELAX = 1.0                   # relaxation of a sweep's moves
     BETA = 0.8                    # at most this share of a pair's push is done by turning
     MAX_TURN = 0.05               # rad, largest turn of one inclusion in one sweep
+    SQ_T = math.sqrt(F_T)
 
     def __init__(self, pk, ids, sig):
         self.pk = pk
@@ -171,10 +185,22 @@ class _Grow:
         self.evaluations = 0
         self.bounded = 0
         self.turns = 0
+        self.skipped = 0
+        self.refreshes = 0
+        # how far each inclusion has moved and turned in all (sums of the sweeps' steps and angles): a pair's
+        # value stays valid while its members' motion since it was evaluated is within the pair's slack
+        self.moved_len = np.zeros(self.n)
+        self.turned = np.zeros(self.n)
+        self._set_rho()
         self.Qw = self._qw(np.arange(self.n))
         self._rebuild()
 
     # ---------------------------------------------------------------- shapes, walls, pairs
+    def _set_rho(self):
+        """Bounding radius and smallest semi-axis of the working shapes at the current scales."""
+        self.rho = self.sig * self.L0[:, 0] + self.t * self.L0[:, 0] / self.L0[:, 2]
+        self.cmin = self.sig * self.L0[:, 2] + self.t
+
     def _lw(self, k):
         l = self.sig[k, None] * self.L0[k]
         if self.t > 0:
@@ -209,59 +235,185 @@ class _Grow:
         a, b = self.pa[idx], self.pb[idx]
         r = self._r(a, b)
         d2 = np.einsum("ij,ij->i", r, r)
-        fb = d2 / (self.sig[a] * self.L0[a, 0] + self.sig[b] * self.L0[b, 0]
-                   + self.t * (self.L0[a, 0] / self.L0[a, 2] + self.L0[b, 0] / self.L0[b, 2])) ** 2
+        dist = np.sqrt(d2)
+        rs = self.rho[a] + self.rho[b]
+        fb = d2 / rs ** 2
         near = np.flatnonzero(fb < self.F_T)
         F = fb
         lam = np.full(len(idx), 0.5)
         exact = np.zeros(len(idx), bool)
+        # the slack of a resolved pair (see _stale): bounding spheres apart by more than sqrt(F_T) times theirs
+        slack = dist - self.SQ_T * rs
+        kc = np.ones(len(idx))
+        wr = np.zeros(len(idx))
         if len(near):
             # the tighter centre-line bound (d / (h_a(u) + h_b(u)))^2 <= F, which follows growth alike
             d, hs = centre_line_bound(r[near], self.Qw[a[near]], self.Qw[b[near]])
             fl = d * d / np.maximum(hs * hs, 1e-300)
             F[near] = np.maximum(F[near], fl)
+            # h(u) moves by at most rho |du| (|du| <= 2 |dr| / d) and rho * angle under a turn
+            slack[near] = d - self.SQ_T * hs
+            kc[near] = 1.0 + 2.0 * self.SQ_T * rs[near] / np.maximum(d, 1e-300)
+            wr[near] = self.SQ_T
             near = near[fl < self.F_T]
             self.bounded += len(fl) - len(near)
         if len(near):
             a, b = a[near], b[near]
             warm = self.exact[idx[near]]
             lam0 = np.where(warm, self.lam[idx[near]], np.nan)
-            F[near], lam[near] = _contact(r[near], self.Qw[a], self.Qw[b], lam0)
+            F[near], lam[near] = _contact(r[near], self.Qw[a], self.Qw[b], lam0, self.F_T)
             exact[near] = True
-        F[~(self.alive[self.pa[idx]] & self.alive[self.pb[idx]])] = np.inf
+            # the working shapes grown by sqrt(F_T) are apart by at least (sqrt(F / F_T) - 1) sqrt(F_T) (c_a + c_b)
+            # (mu E contains E plus a ball of (mu - 1) c)
+            slack[near] = ((np.sqrt(np.maximum(F[near], 0.0) / self.F_T) - 1.0) * self.SQ_T
+                           * (self.cmin[a] + self.cmin[b]))
+            kc[near] = 1.0
+            wr[near] = self.SQ_T
+        a, b = self.pa[idx], self.pb[idx]
+        dead = ~(self.alive[a] & self.alive[b])
+        F[dead] = np.inf
+        slack[dead] = np.inf
+        slack -= 1e-9 * (dist + rs)   # rounding
         self.F[idx], self.lam[idx], self.exact[idx] = F, lam, exact
+        self.slack[idx], self.kc[idx], self.wr[idx] = slack, kc, wr
+        self.sd[idx] = self.moved_len[a] + self.moved_len[b]
+        self.st[idx] = self.rho[a] * self.turned[a] + self.rho[b] * self.turned[b]
         self.evaluations += len(near)
+
+    def _stale(self, idx):
+        """The pairs of ``idx`` that must be evaluated again: overlapping ones, and resolved ones whose members
+        moved or turned by more than the slack left when they were last evaluated. A translation by s moves a
+        shape's points by s, a turn by angle w by at most rho w; the centre-line bound's support values also
+        follow the change of direction of the centre line (kc). Rigorous: a pair skipped here still has
+        F >= F_T."""
+        a, b = self.pa[idx], self.pb[idx]
+        used = (self.kc[idx] * (self.moved_len[a] + self.moved_len[b] - self.sd[idx])
+                + self.wr[idx] * (self.rho[a] * self.turned[a] + self.rho[b] * self.turned[b] - self.st[idx]))
+        stale = (self.F[idx] < self.F_T) | ~(used < self.slack[idx])
+        self.skipped += int(len(idx) - stale.sum())
+        return idx[stale]
+
+    #: the per-pair arrays (views of buffers with room to append)
+    _PAIR = (("pa", np.int64), ("pb", np.int64), ("F", float), ("lam", float), ("exact", bool), ("slack", float),
+             ("kc", float), ("wr", float), ("sd", float), ("st", float))
+
+    def _set_pairs(self, vals):
+        """The pair arrays from ``vals`` (name -> array), in buffers with room for more."""
+        p = len(vals["pa"])
+        cap = p + max(1024, p // 2)
+        self._buf = {}
+        for k, dt in self._PAIR:
+            buf = np.empty(cap, dt)
+            buf[:p] = vals[k]
+            self._buf[k] = buf
+            setattr(self, k, buf[:p])
+
+    def _append_pairs(self, vals):
+        """Append pairs (name -> array) to the pair arrays; returns their indices."""
+        p, m = len(self.pa), len(vals["pa"])
+        if p + m > len(self._buf["pa"]):
+            self._set_pairs({k: np.r_[getattr(self, k), vals[k]] for k, _ in self._PAIR})
+        else:
+            for k, _ in self._PAIR:
+                self._buf[k][p:p + m] = vals[k]
+                setattr(self, k, self._buf[k][:p + m])
+        return np.arange(p, p + m)
 
     def _rebuild(self, moved=None):
         """New neighbour list. ``moved`` (n,) bool: inclusions changed since their pairs were last evaluated; the
-        values of pairs already listed with neither member moved are kept, all others are evaluated."""
+        values (and slacks) of pairs already listed are kept, new pairs and stale moved ones are evaluated."""
         live = np.flatnonzero(self.alive)
         a, b = neighbour_pairs(self.C[live], self.rad[live], self.skin, self.origin, self.size, self.periodic)
         pa, pb = live[a], live[b]
-        F = np.empty(len(pa))
-        lam = np.empty(len(pa))
-        exact = np.zeros(len(pa), bool)   # F is the PW value (else the sphere bound, >= F_T)
+        vals = {k: np.zeros(len(pa), dt) for k, dt in self._PAIR}
+        vals["pa"], vals["pb"] = pa, pb
         todo = np.arange(len(pa))
+        kept_moved = np.zeros(0, np.int64)
         if moved is not None and len(self.pa) and len(pa):
-            old = self.pa * self.n + self.pb                # sorted (lists come sorted by a, then b)
+            old = self.pa * self.n + self.pb                # in list order (partial updates append)
+            order = np.argsort(old, kind="stable")
+            old = old[order]
             new = pa * self.n + pb
             pos = np.minimum(np.searchsorted(old, new), len(old) - 1)
-            keep = (old[pos] == new) & ~moved[pa] & ~moved[pb]
-            F[keep], lam[keep], exact[keep] = self.F[pos[keep]], self.lam[pos[keep]], self.exact[pos[keep]]
+            keep = old[pos] == new
+            src = order[pos[keep]]
+            for k, _ in self._PAIR[2:]:
+                vals[k][keep] = getattr(self, k)[src]
             todo = np.flatnonzero(~keep)
-        self.pa, self.pb, self.F, self.lam, self.exact = pa, pb, F, lam, exact
+            kept_moved = np.flatnonzero(keep & (moved[pa] | moved[pb]))
+        self._set_pairs(vals)
         self.c0 = self.C.copy()
         self.rebuilds += 1
+        if len(kept_moved):
+            mask = np.zeros(len(pa), bool)
+            mask[todo] = True
+            mask[self._stale(kept_moved)] = True
+            todo = np.flatnonzero(mask)
         self._eval(todo)
 
     def _maybe_rebuild(self, moved):
         d = self.C - self.c0
         if self.periodic:
             d = d - self.size * np.round(d / self.size)
-        if np.max(np.einsum("ij,ij->i", d, d), initial=0.0) > (0.5 * self.skin) ** 2:
-            self._rebuild(moved)
-            return True
-        return False
+        d2 = np.einsum("ij,ij->i", d, d)
+        if len(d2) < 2:
+            return False
+        # a pair not listed can only come within reach when its two members moved by more than the skin together
+        top = np.sqrt(np.partition(d2, len(d2) - 2)[-2:])
+        if top.sum() <= self.skin:
+            return False
+        fast = np.flatnonzero((d2 > (0.5 * self.skin) ** 2) & self.alive)
+        if moved is not None and len(fast) <= PARTIAL * self.n:
+            self._refresh(fast)
+            return False
+        self._rebuild(moved)
+        return True
+
+    def _refresh(self, fast):
+        """Partial rebuild: the inclusions ``fast`` (moved by more than skin / 2 since their reference positions
+        ``c0``) get new reference positions, and their pairs within reach of those that are not listed yet are
+        appended and evaluated. The others have moved by at most skin / 2, so the list keeps every live pair
+        whose reference positions are within reach (|c0_a - c0_b| < rho_a + rho_b + skin); pairs that left reach
+        stay listed until the next full build (harmless: they are evaluated or skipped like any other)."""
+        self.refreshes += 1
+        self.c0[fast] = self.C[fast]
+        live = np.flatnonzero(self.alive)
+
+        def wrapped(c):
+            c = c - self.origin
+            if self.periodic:
+                c = np.minimum(np.mod(c, self.size), np.nextafter(self.size, 0))
+            return c
+
+        box = self.size if self.periodic else None
+        ftree = cKDTree(wrapped(self.c0[fast]), boxsize=box)
+        rf = float(self.rad[fast].max())
+        rad = self.rad[live]
+        gid = np.floor(np.log(rad / float(rad.min())) / math.log(GROUP)).astype(np.int64)
+        ii, jj = [], []
+        for g in np.unique(gid):
+            mem = live[gid == g]
+            reach = (rf + float(self.rad[mem].max()) + self.skin) * (1.0 + 1e-9)
+            m = ftree.sparse_distance_matrix(cKDTree(wrapped(self.c0[mem]), boxsize=box), reach,
+                                             output_type="ndarray")
+            ii.append(fast[m["i"]])
+            jj.append(mem[m["j"]])
+        i, j = np.concatenate(ii), np.concatenate(jj)
+        r = self.c0[j] - self.c0[i]
+        if self.periodic:
+            r = r - self.size * np.round(r / self.size)
+        near = (i != j) & (np.einsum("ij,ij->i", r, r)
+                           < ((self.rad[i] + self.rad[j] + self.skin) * (1.0 + 1e-9)) ** 2)
+        new = np.unique(np.minimum(i, j)[near] * self.n + np.maximum(i, j)[near])
+        isf = np.zeros(self.n, bool)
+        isf[fast] = True
+        mine = np.flatnonzero(isf[self.pa] | isf[self.pb])
+        new = new[~np.isin(new, self.pa[mine] * self.n + self.pb[mine])]
+        if len(new) == 0:
+            return
+        vals = {k: np.zeros(len(new), dt) for k, dt in self._PAIR}
+        vals["pa"], vals["pb"] = new // self.n, new % self.n
+        self._eval(self._append_pairs(vals))
 
     # ---------------------------------------------------------------- growth
     def grow_to(self, new_sig):
@@ -273,10 +425,12 @@ class _Grow:
         if len(changed) == 0:
             return
         self.Qw[changed] = self._qw(changed)
+        self._set_rho()
         ga, gb = g[self.pa], g[self.pb]
         if self.t == 0:
             same = (ga == gb) & (ga != 1.0)
             self.F[same] /= ga[same] ** 2
+            self.slack[same] = -np.inf   # evaluated again as soon as a member moves
             redo = np.flatnonzero(ga != gb)
         else:
             redo = np.flatnonzero((ga != 1.0) | (gb != 1.0))
@@ -344,13 +498,18 @@ class _Grow:
             self.R[k] = np.einsum("nij,nkj->nik", self.R[k], M)   # R' = R M^T: rows (axes) turned by M
             self.Qw[k] = self._qw(k)
         if self.periodic:
+            step = self.C[moved] - c_old
             self.C[moved] = self.origin + np.mod(self.C[moved] - self.origin, self.size)
         else:
             self._clamp(moved)
+            step = self.C[moved] - c_old
+        self.moved_len[moved] += np.sqrt(np.einsum("ij,ij->i", step, step))
+        if np.any(rot):
+            self.turned[moved[rot]] += np.minimum(th[rot], self.MAX_TURN)
         mv = np.zeros(self.n, bool)
         mv[moved[np.any(self.C[moved] != c_old, axis=1) | rot]] = True
         if not self._maybe_rebuild(mv):
-            self._eval(np.flatnonzero(mv[self.pa] | mv[self.pb]))
+            self._eval(self._stale(np.flatnonzero(mv[self.pa] | mv[self.pb])))
         return len(over)
 
     def evict(self, limit):
@@ -439,11 +598,13 @@ def grow_compaction(pk, waiting):
     pk.counters["compaction_steps"] += 1
     pk.counters["relax_iterations"] += st.sweeps
     pk.counters["neighbour_rebuilds"] = pk.counters.get("neighbour_rebuilds", 0) + st.rebuilds
+    pk.counters["neighbour_refreshes"] = pk.counters.get("neighbour_refreshes", 0) + st.refreshes
+    pk.counters["pairs_skipped"] = pk.counters.get("pairs_skipped", 0) + st.skipped
     pk.counters["contact_evaluations"] = pk.counters.get("contact_evaluations", 0) + st.evaluations
     pk.counters["turns"] = pk.counters.get("turns", 0) + st.turns
     pk.counters["centre_line_bounds"] = pk.counters.get("centre_line_bounds", 0) + st.bounded
     pk._say(f"compaction: {'resolved' if ok else 'NOT resolved'} at full size after {st.sweeps} relaxation sweeps, "
-            f"{st.rebuilds} neighbour-list builds")
+            f"{st.rebuilds} neighbour-list builds, {st.refreshes} partial updates")
     st.finish()
     waiting = np.concatenate([waiting] + evicted) if evicted else waiting
     pk._set_scale(1.0)

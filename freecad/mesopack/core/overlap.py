@@ -36,6 +36,7 @@ __all__ = [
     "separation",
     "overlap_kernel",
     "centre_line_bound",
+    "centre_line_overlap",
 ]
 
 _ORTHO_TOL = 1e-6          # accepted max |R R^T - I| for the principal directions
@@ -119,7 +120,7 @@ def _sym_sqrt_from_l(S, l):
 
 
 # --------------------------------------------------------------------------- Perram-Wertheim kernel
-def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER):
+def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER, decide=None, below=True):
     """Perram-Wertheim contact function on 1-D component arrays.
 
     ``r`` is a 3-list, ``S1``/``S2`` are 6-lists of (n,) arrays. Returns ``F, lam`` and, if ``want_x``,
@@ -129,6 +130,13 @@ def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER)
     F(lam) = lam (1 - lam) f(lam), f = r^T G^{-1} r, G = Q1 + lam (Q2 - Q1). With x = G^{-1} r, A = Q2 - Q1:
     f' = -x^T A x, f'' = 2 (A x)^T G^{-1} (A x). F is strictly concave on (0, 1) with F'(0) > 0 > F'(1), so
     its maximiser is the unique root of F', found by Newton's method inside a bisection bracket.
+
+    ``decide`` (a float, optional): only which side of ``decide`` F lies on is wanted. A pair stops as soon as
+    its current value F(lam) (a lower bound of the maximum) is above ``decide``, or the tangent at lam over the
+    bracket (an upper bound, F being concave) is below it, each by a relative margin of 1e-9; the F returned
+    is then that current value, on the same side of ``decide`` as the maximum. Pairs within the margins
+    converge as without it. ``below=False``: only pairs above ``decide`` stop early (those below converge; their
+    F is the maximum).
     """
     n = r[0].shape[0]
     F = np.zeros(n)
@@ -176,6 +184,11 @@ def _pw(r, S1, S2, want_x=False, lam0=None, tol=_LAM_TOL, max_iter=_LAM_MAXITER)
         # converged: Newton step below tol, F' zero within its rounding error, or bracket collapsed
         fin |= ((np.abs(step) <= tol) | (np.abs(d1) <= 8.0 * _EPS * (np.abs(m * f) + np.abs(w * p)))
                 | (hi - lo <= tol))
+        if decide is not None:
+            Fl = w * f
+            up = Fl + d1 * np.where(d1 > 0, hi - l, lo - l)
+            margin = 1e-9 * (np.abs(Fl) + np.abs(d1) + abs(decide))
+            fin |= (Fl > decide + margin) | ((up < decide - margin) & below)
         new = l + step * ~fin
         bad = ~(fin | ((new >= lo) & (new <= hi) & (d2 < 0)))   # outside the bracket (or nan): bisect
         if bad.any():
@@ -595,6 +608,58 @@ def centre_line_bound(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike) -> Tuple[np.nd
     return d, hs
 
 
+def centre_line_overlap(r: ArrayLike, R1: ArrayLike, l1: ArrayLike, R2: ArrayLike, l2: ArrayLike,
+                        gap: float = 0.0) -> np.ndarray:
+    """Cheap sufficient test of a conflict along the centre line (no iteration): the dual of
+    :func:`centre_line_bound`.
+
+    Parameters
+    ----------
+    r : (n, 3) float
+        ``c2 - c1``.
+    R1, R2 : (n, 3, 3) float
+        Frames (row k: the direction of semi-axis k).
+    l1, l2 : (n, 3) float
+        Semi-axes.
+    gap : float
+        The minimum gap.
+
+    Returns
+    -------
+    (n,) bool
+        True where the solids are surely closer than ``gap`` (they overlap at ``gap = 0``); False says nothing.
+
+    Notes
+    -----
+    Each solid holds the segment from its centre along ``u = r / |r|`` (towards the other) up to its radial
+    extent ``rho(u) = (sum_k (R_k . u)^2 / l_k^2)^(-1/2)``; when ``rho1 + rho2 + gap > |r|`` those two points are
+    closer than ``gap``. A relative margin of 1e-9 keeps pairs within rounding of the limit out (they go to the
+    exact test).
+    """
+    r = np.asarray(r, dtype=float)
+    d = np.sqrt(np.einsum("ij,ij->i", r, r))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v1 = np.einsum("nij,nj->ni", R1, r) / np.asarray(l1, float)
+        v2 = np.einsum("nij,nj->ni", R2, r) / np.asarray(l2, float)
+        # rho(u) |r| = |r|^2 / |v|: compare rho1 + rho2 + gap with |r| after multiplying through by |r|
+        s = d * d * (1.0 / np.sqrt(np.einsum("ij,ij->i", v1, v1)) + 1.0 / np.sqrt(np.einsum("ij,ij->i", v2, v2)))
+        return (d > 0) & (s + gap * d > d * d * (1.0 + 1e-9))
+
+
+def _contact_below(r, Q1, Q2, level):
+    """(n,) bool: the Perram-Wertheim F of the pairs is below ``level`` (each pair's iteration stops once its
+    side of ``level`` is certain: :func:`_pw` with ``decide``; the same answers as ``contact_function(...)[0] <
+    level``)."""
+    r = np.asarray(r, dtype=float)
+    n = len(r)
+    out = np.empty(n, dtype=bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for a in range(0, n, _CHUNK):
+            b = min(n, a + _CHUNK)
+            out[a:b] = _pw(_vec3(r[a:b]), _sym6(Q1[a:b]), _sym6(Q2[a:b]), decide=float(level))[0] < level
+    return out
+
+
 def overlap_kernel(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike, l1: ArrayLike, l2: ArrayLike,
                    gap: float) -> np.ndarray:
     """Unvalidated overlap test used by the packer: are the closed solids closer than ``gap``?
@@ -633,7 +698,7 @@ def overlap_kernel(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike, l1: ArrayLike, l2
         if not gap > 0.0:
             for a in range(0, n, _CHUNK):
                 b = min(n, a + _CHUNK)
-                out[a:b] = _pw(_vec3(r[a:b]), _sym6(Q1[a:b]), _sym6(Q2[a:b]))[0] < 1.0
+                out[a:b] = _pw(_vec3(r[a:b]), _sym6(Q1[a:b]), _sym6(Q2[a:b]), decide=1.0)[0] < 1.0
             return out
         l1 = np.broadcast_to(np.asarray(l1, dtype=float), (n, 3))
         l2 = np.broadcast_to(np.asarray(l2, dtype=float), (n, 3))

@@ -18,7 +18,7 @@ from scipy.spatial import cKDTree
 
 from .compaction import neighbour_pairs
 from .grid import Grid
-from .overlap import centre_line_bound, contact_function, overlap_kernel
+from .overlap import centre_line_bound, centre_line_overlap, contact_function, overlap_kernel
 from .rotations import box_extents, random_axes, shape_matrices
 
 __all__ = ["Placement", "PackCancelled"]
@@ -44,6 +44,12 @@ def _apart(r, qa, qb, gap):
 class PackCancelled(Exception):
     """The caller's cancel hook asked the packer to stop; nothing is returned."""
 
+
+#: the take-and-place grid's cell edge, relative to the smallest bounding radius (plus the gap)
+GRID_CELL = 2.0
+
+#: a new free-space map is built only when at least this many trials per placed inclusion are left
+MAP_TRIALS = 3.0
 
 #: the share of the progress bar for take-and-place and dislocation (compaction and the check have the rest)
 PLACE_SHARE = 0.6
@@ -85,7 +91,7 @@ class Placement:
                          "compaction_steps": 0, "relax_iterations": 0, "fixup_moves": 0}
         self.log = []
         rmin_all = semi[:, 0].min() if n else 1.0
-        h = max(2.0 * rmin_all + self.gap, float(self.size.max()) / 160.0)
+        h = max(GRID_CELL * rmin_all + self.gap, float(self.size.max()) / 160.0)
         self.grid = Grid(self.origin, self.size, h, self.periodic)
 
     # ------------------------------------------------------------------ helpers
@@ -135,14 +141,14 @@ class Placement:
         hi = self.origin + self.size - c - ext
         return np.all((lo >= self.wall) & (hi >= self.wall), axis=1)
 
-    def _conflicts_with_placed(self, cc, qc, lc, ids_exclude=None):
-        """(m,) bool: candidate k conflicts with a placed inclusion (exact, with gap)."""
+    def _conflicts_with_placed(self, cc, qc, lc, rc, ids_exclude=None):
+        """(m,) bool: candidate k (centre ``cc``, shape matrix ``qc``, semi-axes ``lc``, frame ``rc``) conflicts
+        with a placed inclusion (exact, with gap)."""
         m = len(cc)
         bad = np.zeros(m, bool)
         if m == 0 or not self.placed.any():
             return bad
-        rad = lc[:, 0] + self.gap / 2.0
-        k, j = self.grid.candidates(cc, rad)
+        k, j = self.grid.candidates(cc, self._box(qc))
         if ids_exclude is not None and len(k):
             keep = ~np.isin(j, ids_exclude)
             k, j = k[keep], j[keep]
@@ -153,16 +159,23 @@ class Placement:
         near = d < (lc[k, 0] + self.L[j, 0] + self.gap) * _REACH  # touching spheres stay in (rounding)
         k, j, r, d = k[near], j[near], r[near], d[near]
         sure = d < lc[k, 2] + self.L[j, 2]  # inscribed spheres overlap
-        bad[np.unique(k[sure])] = True
+        bad[k[sure]] = True
         test = np.flatnonzero(~sure & ~bad[k])
         if len(test):
+            # pairs surely in conflict along the centre line (no iteration)
+            k, j, r, d = k[test], j[test], r[test], d[test]
+            sure = centre_line_overlap(r, rc[k], lc[k], self.R[j], self.L[j], self.gap)
+            bad[k[sure]] = True
+            test = np.flatnonzero(~sure & ~bad[k])
+        if len(test):
             # the pair of each candidate most likely to overlap first (deepest relative to the bounding spheres):
-            # a candidate it rejects needs no other test
-            k, j, r = k[test], j[test], r[test]
-            depth = d[test] / (lc[k, 0] + self.L[j, 0] + self.gap)
-            o = np.lexsort((depth, k))
-            first = np.zeros(len(k), bool)
-            first[o[np.r_[True, k[o][1:] != k[o][:-1]]]] = True
+            # a candidate it rejects needs no other test. k comes grouped (Grid.candidates): the minimum of each
+            # run of equal k, no sort
+            k, j, r, d = k[test], j[test], r[test], d[test]
+            depth = d / (lc[k, 0] + self.L[j, 0] + self.gap)
+            start = np.flatnonzero(np.r_[True, k[1:] != k[:-1]])
+            run = np.diff(np.r_[start, len(k)])
+            first = depth == np.repeat(np.minimum.reduceat(depth, start), run)
             for sel in (np.flatnonzero(first), np.flatnonzero(~first)):
                 sel = sel[~bad[k[sel]]]
                 if len(sel) == 0:
@@ -176,7 +189,7 @@ class Placement:
                 k2, j2 = k2[und], j2[und]
                 self.counters["exact_tests"] += len(k2)
                 hit = overlap_kernel(r[sel][und], qa[und], qb[und], lc[k2], self.L[j2], self.gap)
-                bad[np.unique(k2[hit])] = True
+                bad[k2[hit]] = True
         return bad
 
     def _mutual_conflicts(self, cc, qc, lc):
@@ -209,12 +222,17 @@ class Placement:
         out = np.stack([a[hit], b[hit]], 1)
         return out[np.lexsort((out[:, 1], out[:, 0]))] if len(out) else out
 
+    def _box(self, q):
+        """Half extents of the grid boxes of shapes ``q``: the exact x/y/z extents grown by half the gap, with a
+        margin (exactly touching boxes must reach the exact test: rounding decides whether they overlap)."""
+        return (box_extents(q) + self.gap / 2.0) * _REACH
+
     def _accept(self, ids, cc, rc, qc):
         self.C[ids] = cc
         self.R[ids] = rc
         self.Q[ids] = qc
         self.placed[ids] = True
-        self.grid.insert(ids, cc, self.L[ids, 0] + self.gap / 2.0)
+        self.grid.insert(ids, cc, self._box(qc))
 
     # ------------------------------------------------------------------ free-space sampling
     def _free_map(self):
@@ -227,7 +245,9 @@ class Placement:
         fm = getattr(self, "_fm", None)
         if fm is not None:
             if fm["stale"]:
-                fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+                # voxels only ever get blocked: filter the free list (ascending, as flatnonzero gives it)
+                free = fm["free"]
+                fm["free"] = free[~fm["blocked"].reshape(-1)[free]]
                 fm["stale"] = 0
             return fm
         c_new = float(self.L[:, 2].min())
@@ -241,38 +261,73 @@ class Placement:
         return fm
 
     def _mark(self, fm, ids):
+        """Block the voxels whose centres lie inside inclusions ``ids`` grown by ``fm["grow"]``.
+
+        Column by column: for every (x, y) voxel column within a grown ellipsoid's exact x/y extents, the
+        quadratic form along z is a quadratic in z whose roots bound the run of voxel centres inside; the runs are
+        expanded exactly (no box of voxels is evaluated)."""
         nv, hv, blocked = fm["nv"], fm["hv"], fm["blocked"]
-        ids = ids[np.argsort(self.L[ids, 0], kind="stable")]  # chunks of like sizes: like voxel spans
-        for chunk in np.array_split(ids, max(1, len(ids) // 128)):
+        for chunk in np.array_split(ids, max(1, len(ids) // 2048)):
             if len(chunk) == 0:
                 continue
             lg = self.L[chunk] + fm["grow"]
             qi = shape_matrices(self.R[chunk], 1.0 / lg)  # inverse of the grown shape matrix
-            # the voxels within the grown ellipsoid's exact extents along x, y, z (a needle's box is far smaller
-            # than its bounding sphere's)
+            # the (x, y) columns within the grown ellipsoid's exact extents along x and y
             ext = box_extents(shape_matrices(self.R[chunk], lg))
             rel = self.C[chunk] - self.origin
-            lo = np.floor((rel - ext) / hv - 0.5).astype(np.int64)
-            span = np.ceil(2.0 * ext.max(axis=0) / hv).astype(np.int64) + 2
-            # voxel-centre offsets per axis, (m, span_i); the quadratic form is separable in x, y, z
-            dx = [((lo[:, i:i + 1] + np.arange(span[i])) + 0.5) * hv[i] - rel[:, i:i + 1] for i in range(3)]
+            lo = np.floor((rel[:, :2] - ext[:, :2]) / hv[:2] - 0.5).astype(np.int64)
+            hi = np.ceil((rel[:, :2] + ext[:, :2]) / hv[:2] - 0.5).astype(np.int64)
+            if not self.periodic:
+                lo = np.maximum(lo, 0)
+                hi = np.minimum(hi, nv[:2] - 1)
+            span = np.maximum(hi - lo + 1, 0)
+            ncol = span[:, 0] * span[:, 1]
+            p = np.repeat(np.arange(len(chunk)), ncol)
+            t = np.arange(len(p)) - np.repeat(np.cumsum(ncol) - ncol, ncol)
+            ox, oy = np.divmod(t, span[p, 1])
+            ix, iy = lo[p, 0] + ox, lo[p, 1] + oy
+            dx = (ix + 0.5) * hv[0] - rel[p, 0]
+            dy = (iy + 0.5) * hv[1] - rel[p, 1]
             if self.periodic:
-                dx = [d - self.size[i] * np.round(d / self.size[i]) for i, d in enumerate(dx)]
-            x = dx[0][:, :, None, None]
-            y = dx[1][:, None, :, None]
-            z = dx[2][:, None, None, :]
-            q = (qi[:, 0, 0, None, None, None] * x * x + qi[:, 1, 1, None, None, None] * y * y
-                 + qi[:, 2, 2, None, None, None] * z * z + 2.0 * qi[:, 0, 1, None, None, None] * x * y
-                 + 2.0 * qi[:, 0, 2, None, None, None] * x * z + 2.0 * qi[:, 1, 2, None, None, None] * y * z)
-            p, i, j, l = np.nonzero(q < 1.0)
-            ix, iy, iz = lo[p, 0] + i, lo[p, 1] + j, lo[p, 2] + l
+                dx -= self.size[0] * np.round(dx / self.size[0])
+                dy -= self.size[1] * np.round(dy / self.size[1])
+                ix, iy = ix % nv[0], iy % nv[1]
+            q = qi[p]
+            a = q[:, 2, 2]
+            b = q[:, 0, 2] * dx + q[:, 1, 2] * dy
+            c = q[:, 0, 0] * dx * dx + 2.0 * q[:, 0, 1] * dx * dy + q[:, 1, 1] * dy * dy - 1.0
+            disc = b * b - a * c     # q(z) = a z^2 + 2 b z + (c + 1) < 1  <=>  z in (-b -+ sqrt(disc)) / a
+            inside = disc > 0
+            p, ix, iy, a, b, disc = p[inside], ix[inside], iy[inside], a[inside], b[inside], disc[inside]
+            sq = np.sqrt(disc)
+            zlo, zhi = (-b - sq) / a, (-b + sq) / a
+            if self.periodic:  # the nearest image of each voxel only
+                zlo = np.maximum(zlo, -0.5 * self.size[2])
+                zhi = np.minimum(zhi, 0.5 * self.size[2])
+            # voxel centres (l + 0.5) hz - rel_z strictly inside (zlo, zhi)
+            l0 = np.floor((rel[p, 2] + zlo) / hv[2] - 0.5).astype(np.int64) + 1
+            l1 = np.ceil((rel[p, 2] + zhi) / hv[2] - 0.5).astype(np.int64) - 1
+            if not self.periodic:
+                l0 = np.maximum(l0, 0)
+                l1 = np.minimum(l1, nv[2] - 1)
+            run = np.maximum(l1 - l0 + 1, 0)
+            base = (ix * nv[1] + iy) * nv[2] + l0
+            iz = np.arange(int(run.sum())) - np.repeat(np.cumsum(run) - run, run)
+            flat = np.repeat(base, run) + iz
             if self.periodic:
-                ix, iy, iz = ix % nv[0], iy % nv[1], iz % nv[2]
-            else:
-                ok = (ix >= 0) & (ix < nv[0]) & (iy >= 0) & (iy < nv[1]) & (iz >= 0) & (iz < nv[2])
-                ix, iy, iz = ix[ok], iy[ok], iz[ok]
-            blocked[ix, iy, iz] = True
+                lz = np.repeat(l0, run) + iz
+                flat += np.mod(lz, nv[2]) - lz
+            blocked.reshape(-1)[flat] = True
         fm["stale"] = 1
+
+    def _map_pays(self, waiting, n_max):
+        """Whether free-space sampling is worth a new map: the trials left (``n_max`` each for ``waiting``) are at
+        least ``MAP_TRIALS`` times the inclusions the map would mark (a map costs about a trial per placed
+        inclusion; a few inclusions left at a new scale are cheaper to try uniformly)."""
+        if getattr(self, "_fm", None) is not None:
+            return True
+        left = int(np.sum(n_max - self.attempts[waiting]))
+        return left >= MAP_TRIALS * int(self.placed.sum())
 
     def _sample_centers(self, m, fm):
         if fm is None:
@@ -314,7 +369,7 @@ class Placement:
             self.counters["trials"] += m
             ok = self._wall_ok(cc, qc)
             cand = np.flatnonzero(ok)
-            bad = self._conflicts_with_placed(cc[cand], qc[cand], lc[cand])
+            bad = self._conflicts_with_placed(cc[cand], qc[cand], lc[cand], rc[cand])
             cand = cand[~bad]
             if rep > 1 and len(cand):
                 _, first = np.unique(now[cand], return_index=True)
@@ -335,9 +390,9 @@ class Placement:
                 self._accept(acc, cc[cand], rc[cand], qc[cand])
                 if fm is not None:
                     self._mark(fm, acc)
-            if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any():
-                fm = self._free_map()
             waiting = waiting[~(self.placed[waiting] | (self.attempts[waiting] >= n_max))]
+            if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any() and self._map_pays(waiting, n_max):
+                fm = self._free_map()
             self._poll_placed(f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
         left = np.asarray(ids, np.int64)
         return left[~self.placed[left]]
@@ -356,7 +411,7 @@ class Placement:
         if np.any(hi < lo):
             return False
         c = lo + self.rng.random(3) * (hi - lo)
-        k, j = self.grid.candidates(c[None], lc[:, 0] + self.gap / 2.0)
+        k, j = self.grid.candidates(c[None], self._box(qc))
         if len(j) == 0:
             self._accept(np.array([i]), c[None], rc, qc)
             return True
@@ -376,7 +431,7 @@ class Placement:
         if not np.all(self._wall_ok(newc, self.Q[nb])):
             return False
         # shifted neighbours against everyone else (not themselves), the trial and each other
-        bad = self._conflicts_with_placed(newc, self.Q[nb], self.L[nb], ids_exclude=nb)
+        bad = self._conflicts_with_placed(newc, self.Q[nb], self.L[nb], self.R[nb], ids_exclude=nb)
         if np.any(bad):
             return False
         rr = self._min_image(newc - c)
@@ -385,10 +440,10 @@ class Placement:
             return False
         if len(nb) > 1 and len(self._mutual_conflicts(newc, self.Q[nb], self.L[nb])):
             return False
-        self.grid.remove(nb, self.C[nb], self.L[nb, 0] + self.gap / 2.0)
+        self.grid.remove(nb)
         self.C[nb] = newc
         self._fm = None  # neighbours moved: the free-space map is rebuilt when next needed
-        self.grid.insert(nb, newc, self.L[nb, 0] + self.gap / 2.0)
+        self.grid.insert(nb, newc, self._box(self.Q[nb]))
         self._accept(np.array([i]), c[None], rc, qc)
         self.counters["dislocation_ok"] += 1
         return True
@@ -403,7 +458,7 @@ class Placement:
         ids = np.flatnonzero(self.placed)
         self.Q[ids] = shape_matrices(self.R[ids], self.L[ids])
         self.grid = Grid(self.origin, self.size, self.grid.h.min(), self.periodic, cap=self.grid.cells.shape[1])
-        self.grid.insert(ids, self.C[ids], self.L[ids, 0] + self.gap / 2.0)
+        self.grid.insert(ids, self.C[ids], self._box(self.Q[ids]))
 
     def _neighbour_pairs(self, ids, semi, skin):
         """Local index pairs (a < b) of ``ids`` whose bounding spheres (semi-axes ``semi``, + gap) are within skin,
