@@ -223,7 +223,7 @@ def main():
         case(f"needles 4:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45, needle=4.0),
              legacy, args.legacy_cap, args.skip_legacy)
     if args.highest:
-        for phi in (0.62, 0.64, 0.65, 0.66):
+        for phi in (0.62, 0.64, 0.65, 0.66, 0.67, 0.68, 0.70):
             s, _ = case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, {phi}", fuller(e1, phi), legacy, args.legacy_cap,
                         True)
             if not s["ok"]:
