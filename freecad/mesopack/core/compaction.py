@@ -71,6 +71,21 @@ PATIENCE = 200
 MAX_SWEEPS = 20000
 
 
+def _tree_points(c, origin, size, periodic):
+    """Centres as k-d tree points: relative to ``origin``, wrapped into [0, size) when periodic."""
+    pts = c - origin
+    if periodic:
+        pts = np.mod(pts, size)
+        pts = np.minimum(pts, np.nextafter(size, 0))
+    return pts
+
+
+def _radius_groups(rad):
+    """Index groups of ``rad`` whose radii are within a factor ``GROUP`` of each other (from the smallest up)."""
+    gid = np.floor(np.log(rad / float(rad.min())) / math.log(GROUP)).astype(np.int64)
+    return [np.flatnonzero(gid == g) for g in np.unique(gid)]
+
+
 def neighbour_pairs(c, rad, skin, origin, size, periodic):
     """Index pairs (a < b) whose spheres (centres ``c``, radii ``rad``) are closer than ``skin``; sorted.
 
@@ -80,13 +95,8 @@ def neighbour_pairs(c, rad, skin, origin, size, periodic):
     n = len(c)
     if n < 2:
         return np.zeros(0, np.int64), np.zeros(0, np.int64)
-    pts = c - origin
-    if periodic:
-        pts = np.mod(pts, size)
-        pts = np.minimum(pts, np.nextafter(size, 0))
-    rmin = float(rad.min())
-    gid = np.floor(np.log(rad / rmin) / math.log(GROUP)).astype(np.int64)
-    groups = [np.flatnonzero(gid == g) for g in np.unique(gid)]
+    pts = _tree_points(c, origin, size, periodic)
+    groups = _radius_groups(rad)
     trees = [cKDTree(pts[g], boxsize=size if periodic else None) for g in groups]
     gmax = [float(rad[g].max()) for g in groups]
     out_a, out_b = [], []
@@ -378,24 +388,16 @@ class _Grow:
         self.refreshes += 1
         self.c0[fast] = self.C[fast]
         live = np.flatnonzero(self.alive)
-
-        def wrapped(c):
-            c = c - self.origin
-            if self.periodic:
-                c = np.minimum(np.mod(c, self.size), np.nextafter(self.size, 0))
-            return c
-
         box = self.size if self.periodic else None
-        ftree = cKDTree(wrapped(self.c0[fast]), boxsize=box)
+        ftree = cKDTree(_tree_points(self.c0[fast], self.origin, self.size, self.periodic), boxsize=box)
         rf = float(self.rad[fast].max())
-        rad = self.rad[live]
-        gid = np.floor(np.log(rad / float(rad.min())) / math.log(GROUP)).astype(np.int64)
         ii, jj = [], []
-        for g in np.unique(gid):
-            mem = live[gid == g]
+        for g in _radius_groups(self.rad[live]):
+            mem = live[g]
             reach = (rf + float(self.rad[mem].max()) + self.skin) * (1.0 + 1e-9)
-            m = ftree.sparse_distance_matrix(cKDTree(wrapped(self.c0[mem]), boxsize=box), reach,
-                                             output_type="ndarray")
+            m = ftree.sparse_distance_matrix(
+                cKDTree(_tree_points(self.c0[mem], self.origin, self.size, self.periodic), boxsize=box), reach,
+                output_type="ndarray")
             ii.append(fast[m["i"]])
             jj.append(mem[m["j"]])
         i, j = np.concatenate(ii), np.concatenate(jj)
