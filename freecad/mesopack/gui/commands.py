@@ -613,8 +613,8 @@ class ExportMesostructure(_Command):
             return
         if ext in (".step", ".stp"):  # OCCT's STEP writer in a child process: progress and Cancel
             from .export import step_with_progress
-            step_with_progress(obj, path)
-            return
+            if step_with_progress(obj, path) is not None:
+                return
         try:
             Gui.doCommand("import FreeCAD")
             Gui.doCommand("from freecad.mesopack import api")

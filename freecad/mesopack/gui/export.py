@@ -62,19 +62,17 @@ def step_with_progress(obj, path):
     """Export the FEM compound of the Mesostructure ``obj`` to ``path`` (.step/.stp) with progress and Cancel.
 
     Returns True when written (and recorded), False on cancel or failure (one line in the Report view; the
-    target is as it was)."""
+    target is as it was), None when there is no ``freecadcmd`` to run the writer in (nothing done: the caller
+    exports in process, as for the other formats)."""
     from freecad.mesopack import api
 
     from . import commands, runner
     from .qt import QtWidgets
     tr = commands.tr
     exe = freecadcmd()
-    if exe is None:  # no child to run it in: the blocking call, as before
+    if exe is None:  # no child to run it in: the caller's blocking call
         FreeCAD.Console.PrintWarning("MesoPack: no freecadcmd found: the STEP export blocks the window\n")
-        runner.record("import FreeCAD")
-        runner.record("from freecad.mesopack import api")
-        runner.record(f"api.export({runner.obj_ref(obj)}, {path!r})")
-        return True
+        return None
     t_start = time.monotonic()
     shape = api.shapes(obj)["fem"]
     n_faces = len(shape.Faces)
