@@ -1204,6 +1204,16 @@ def test_view_provider_colours():
 # ------------------------------------------------------------------------------------------------------------
 # Meshing: the MesoPack Mesh command (progress, Cancel, recorded line) and the FEM workbench's Gmsh task panel
 
+def recorded_build(name, path):
+    """A new document ``name`` with a Mesostructure built from the packing file ``path``, made through recorded
+    lines (``Gui.doCommand``, as the user's own would be), so that the recorded macro can replay what a test does
+    on it. Returns (document, Mesostructure)."""
+    Gui.doCommand(f"FreeCAD.newDocument({name!r})")
+    Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument({name!r}), {path!r})")
+    doc = FreeCAD.getDocument(name)
+    return doc, [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
+
+
 def lattice_packing(path, n=2, size=40.0, seed=1, fill=0.8):
     """A mesostructure file with n^3 ellipsoids, one per lattice cell (non-overlapping by construction)."""
     import numpy as np
@@ -2692,10 +2702,7 @@ def test_preference_page():
         # the defaults at work: colours of a build, the FEM analysis' materials and mesh size
         path = lattice_packing(os.path.join(OUT, "gui_prefs.json"), n=2, size=40.0, seed=3)
         # (recorded: the macro replays the FEM command's line on this document)
-        Gui.doCommand("FreeCAD.newDocument('GuiPrefs')")
-        Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument('GuiPrefs'), {path!r})")
-        doc = FreeCAD.getDocument("GuiPrefs")
-        meso = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
+        doc, meso = recorded_build("GuiPrefs", path)
         pump(5)
         aggs = outputs(meso)["aggregates"]
         for k, dd in enumerate(sorted(aggs, reverse=True)):
@@ -2732,11 +2739,7 @@ def test_std_delete_and_undo():
     (no re-pack on the next recompute); Edit > Redo deletes them all again."""
     close_dialog()
     path = lattice_packing(os.path.join(OUT, "gui_delete.json"), n=2, size=40.0, seed=3)
-    # recorded, as the user's own lines would be: the macro replays the Delete on this document
-    Gui.doCommand("FreeCAD.newDocument('GuiDelete')")
-    Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument('GuiDelete'), {path!r})")
-    doc = FreeCAD.getDocument("GuiDelete")
-    meso = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
+    doc, meso = recorded_build("GuiDelete", path)
     doc.recompute()
     pump(5)
     before = {o.Name: (o.Shape.Volume if hasattr(o, "Shape") and not o.Shape.isNull() else None)
@@ -2797,10 +2800,7 @@ def test_step_export_progress_and_cancel():
     close_dialog()
     path = lattice_packing(os.path.join(OUT, "gui_step.json"), n=4, size=40.0, seed=7)
     # (recorded: the macro replays the export line on this document)
-    Gui.doCommand("FreeCAD.newDocument('GuiStep')")
-    Gui.doCommand(f"from freecad.mesopack import api; api.build(FreeCAD.getDocument('GuiStep'), {path!r})")
-    doc = FreeCAD.getDocument("GuiStep")
-    meso = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")][0]
+    doc, meso = recorded_build("GuiStep", path)
     pump(5)
     Gui.Selection.clearSelection()
     Gui.Selection.addSelection(meso)
@@ -2848,6 +2848,16 @@ def test_step_export_progress_and_cancel():
     check(not os.path.exists(step + ".part"), "a cancelled export left a file")
     check("api.export(" not in console_text()[n_console:], "a cancelled export was recorded")
     check("cancelled" in _report_since(n_report), "no message for the cancel")
+    # no freecadcmd next to FreeCAD or on PATH: the command exports in process, as it does the other formats
+    os.remove(step)
+    saved = export.freecadcmd
+    export.freecadcmd = lambda: None
+    try:
+        commands.ExportMesostructure().Activated(path=step)
+    finally:
+        export.freecadcmd = saved
+    with open(step) as f:
+        check(f.readline().startswith("ISO-10303-21"), "no STEP file written in process without freecadcmd")
     Gui.Selection.clearSelection()
     FreeCAD.closeDocument(doc.Name)
     pump()
