@@ -104,12 +104,32 @@ def test_neighbour_list_stays_exact_through_partial_updates(monkeypatch, boundar
         assert off[-1] + off[-2] <= self.skin * (1 + 1e-12)
         seen["refreshes"] = self.refreshes
         seen["sweeps"] = self.sweeps
+        if self._trees is not None:  # the kept k-d trees, with inclusions moved since they were built
+            seen["dirty"] = max(seen.get("dirty", 0), int(self._dirty.sum()))
         return n
 
     monkeypatch.setattr(compaction._Grow, "sweep", sweep)
     res = pack(needle_plate(edge=40.0, boundary=boundary, phi=0.45))
     assert res.ok and exact_clean(res.meso)
-    assert seen["refreshes"] > 0, seen
+    assert seen["refreshes"] > 0 and seen.get("dirty", 0) > 0, seen
+
+
+def test_take_and_place_gives_up_early_only_where_the_compaction_follows():
+    """With the compaction to follow, a class's take-and-place stops once its trials hardly ever succeed; in the
+    paper's method (densify = false) every inclusion left has had all its n_max trials."""
+    mix = needle_plate(edge=60.0, phi=0.45)
+    d = mix.to_dict()
+    d["packing"].update(densify=False, dislocation=False)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        paper = pack(mix_from_dict(d))
+    left = paper.stats["n_target"] - paper.stats["n_placed"]
+    assert left > 0 and not paper.ok
+    assert paper.stats["counters"].get("rate_stops", 0) == 0
+    assert paper.stats["counters"]["trials"] >= 100 * left
+    res = pack(mix)
+    assert res.stats["counters"]["rate_stops"] > 0
+    assert res.ok and exact_clean(res.meso)
 
 
 def test_rotations_stay_rotations():

@@ -353,3 +353,37 @@ def test_free_space_map_marks_exactly_the_voxels_inside_grown_inclusions(periodi
     # voxel centres within rounding of a surface may go either way; nothing else may differ
     diff = np.flatnonzero(got != want)
     assert len(diff) <= 2, len(diff)
+
+
+def test_free_space_samples_are_uniform_over_the_free_voxels():
+    """Trial centres drawn from a map whose free list holds voxels blocked since it was made (it is filtered only
+    once a quarter of it is blocked): none falls in a blocked voxel, and the voxels left free are drawn uniformly
+    (chi-square over slabs of the map, against the free voxels per slab)."""
+    from freecad.mesopack.core import packer
+    from freecad.mesopack.core.rotations import shape_matrices
+    mix = mix_from_dict(base_mix())
+    rng = np.random.default_rng(3)
+    n = 80
+    semi = np.array([3.0, 1.0, 1.0]) * rng.uniform(1.0, 5.0, (n, 1))
+    pk = packer._Packer(mix, np.full(n, 10.0), semi, rng, None, None, 10, 0.0)
+    pk.C[:] = pk.origin + rng.random((n, 3)) * pk.size
+    pk.R[:] = random_axes(rng, n)
+    pk.Q[:] = shape_matrices(pk.R, semi)
+    pk.L[:] = semi
+    pk.placed[: n // 2] = True
+    fm = pk._free_map()
+    pk.placed[n // 2:] = True
+    pk._mark(fm, np.arange(n // 2, n))
+    fm = pk._free_map()
+    blocked = fm["blocked"].reshape(-1)
+    assert fm["n_free"] < len(fm["free"])          # the list still holds newly blocked voxels
+    c = pk._sample_centers(200_000, fm)
+    ijk = np.floor((c - pk.origin) / fm["hv"]).astype(np.int64)
+    flat = np.ravel_multi_index(ijk.T, tuple(fm["nv"]))
+    assert not blocked[flat].any()
+    free = ~fm["blocked"]
+    expected = free.reshape(fm["nv"][0], -1).sum(1).astype(float)
+    got = np.bincount(ijk[:, 0], minlength=fm["nv"][0])
+    keep = expected > 0
+    p = stats.chisquare(got[keep], expected[keep] / expected.sum() * got.sum()).pvalue
+    assert p > 1e-3, p

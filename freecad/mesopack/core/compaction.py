@@ -6,7 +6,8 @@ at once and a collective relaxation that moves *and turns* the inclusions remove
 * **Sizes.** Inclusion i has its own scale ``sig[i]`` (semi-axes ``sig[i] * L0[i]``). The placed ones are shrunk by
   one common factor ``s = 0.98 (phi_placed / phi_target)^(1/3)`` (which keeps them disjoint); the waiting ones are
   put in at ``s`` by take-and-place (20 trials each), and those that still do not fit at ever smaller scales of
-  their own (0.9 s, 0.8 s, ..., 0.1 s). Then all scales are set to 1.
+  their own (0.9 s, 0.8 s, ..., 0.1 s); a class gives up a scale once its trials there succeed at less than
+  0.5 % (``INSERT_MIN_RATE``). Then all scales are set to 1.
 * **Overlap measure.** The Perram-Wertheim contact function F of every neighbour pair, on *working shapes*: the
   shapes themselves when the minimum gap is 0, else their outer bounds ``sig l + (gap / 2) l / c`` (which contain
   the gap/2 parallel bodies, so F >= 1 of the working shapes implies a distance >= gap). F(k r) = k^2 F(r), and for
@@ -53,6 +54,12 @@ __all__ = ["grow_compaction", "neighbour_pairs"]
 #: trials per waiting inclusion at each insertion scale (those that fail go on at a smaller scale of their own)
 N_INSERT = 20
 
+#: an insertion scale is given up for a class once its trials succeed at less than this rate over
+#: ``INSERT_WINDOW`` trials (the class goes on at the next scale): the large waiting inclusions fail nearly every
+#: trial at the first scales
+INSERT_MIN_RATE = 0.005
+INSERT_WINDOW = 1024
+
 #: the scales (relative to the common one) at which the waiting inclusions that did not fit get their trials
 TAIL_SCALES = (0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3, 0.2, 0.1)
 #: Verlet skin, relative to the median bounding radius
@@ -61,6 +68,10 @@ SKIN = 1.0
 #: a neighbour-list update is partial (only the inclusions that moved more than skin / 2) while they are at most
 #: this share of all
 PARTIAL = 0.1
+
+#: the partial updates' k-d trees are built again when the inclusions moved since they were built are more than
+#: this share of all
+REFRESH_TREES = 0.25
 
 #: the neighbour list's radius groups: radii within this factor share a k-d tree
 GROUP = 1.5
@@ -285,9 +296,10 @@ class _Grow:
         slack[dead] = np.inf
         slack -= 1e-9 * (dist + rs)   # rounding
         self.F[idx], self.lam[idx], self.exact[idx] = F, lam, exact
-        self.slack[idx], self.kc[idx], self.wr[idx] = slack, kc, wr
-        self.sd[idx] = self.moved_len[a] + self.moved_len[b]
-        self.st[idx] = self.rho[a] * self.turned[a] + self.rho[b] * self.turned[b]
+        self.kc[idx], self.wr[idx] = kc, wr
+        # the slack as a budget of the members' total motion (see _stale)
+        self.budget[idx] = (slack + kc * (self.moved_len[a] + self.moved_len[b])
+                            + wr * (self.rho[a] * self.turned[a] + self.rho[b] * self.turned[b]))
         self.evaluations += len(near)
 
     def _stale(self, idx):
@@ -297,15 +309,17 @@ class _Grow:
         follow the change of direction of the centre line (kc). Rigorous: a pair skipped here still has
         F >= F_T."""
         a, b = self.pa[idx], self.pb[idx]
-        used = (self.kc[idx] * (self.moved_len[a] + self.moved_len[b] - self.sd[idx])
-                + self.wr[idx] * (self.rho[a] * self.turned[a] + self.rho[b] * self.turned[b] - self.st[idx]))
-        stale = (self.F[idx] < self.F_T) | ~(used < self.slack[idx])
+        # motion used since the last evaluation < slack, i.e. the members' total motion (weighted) < the budget
+        # stored then (slack + the total at that time); the rounding of these sums is far below the slack's margin
+        ml, tr = self.moved_len, self.rho * self.turned
+        total = self.kc[idx] * (ml[a] + ml[b]) + self.wr[idx] * (tr[a] + tr[b])
+        stale = (self.F[idx] < self.F_T) | ~(total < self.budget[idx])
         self.skipped += int(len(idx) - stale.sum())
         return idx[stale]
 
     #: the per-pair arrays (views of buffers with room to append)
-    _PAIR = (("pa", np.int64), ("pb", np.int64), ("F", float), ("lam", float), ("exact", bool), ("slack", float),
-             ("kc", float), ("wr", float), ("sd", float), ("st", float))
+    _PAIR = (("pa", np.int64), ("pb", np.int64), ("F", float), ("lam", float), ("exact", bool),
+             ("budget", float), ("kc", float), ("wr", float))
 
     def _set_pairs(self, vals):
         """The pair arrays from ``vals`` (name -> array), in buffers with room for more."""
@@ -353,6 +367,7 @@ class _Grow:
             kept_moved = np.flatnonzero(keep & (moved[pa] | moved[pb]))
         self._set_pairs(vals)
         self.c0 = self.C.copy()
+        self._trees = None              # the partial updates' k-d trees of c0 (built when first needed)
         self.rebuilds += 1
         if len(kept_moved):
             mask = np.zeros(len(pa), bool)
@@ -387,19 +402,33 @@ class _Grow:
         stay listed until the next full build (harmless: they are evaluated or skipped like any other)."""
         self.refreshes += 1
         self.c0[fast] = self.C[fast]
-        live = np.flatnonzero(self.alive)
         box = self.size if self.periodic else None
-        ftree = cKDTree(_tree_points(self.c0[fast], self.origin, self.size, self.periodic), boxsize=box)
+
+        def tree(k):
+            return cKDTree(_tree_points(self.c0[k], self.origin, self.size, self.periodic), boxsize=box)
+
+        # k-d trees of c0 per radius group, kept from one partial update to the next: only the inclusions whose
+        # c0 changed since they were built ("dirty") are searched in a tree of their own
+        if self._trees is None or self._dirty.sum() + len(fast) > REFRESH_TREES * self.n:
+            live = np.flatnonzero(self.alive)
+            self._trees = [(live[g], tree(live[g]), float(self.rad[live[g]].max()))
+                           for g in _radius_groups(self.rad[live])]
+            self._dirty = np.zeros(self.n, bool)
+        else:
+            self._dirty[fast] = True
+        dirty = np.flatnonzero(self._dirty & self.alive)
+        groups = list(self._trees)
+        if len(dirty):
+            groups.append((dirty, tree(dirty), float(self.rad[dirty].max())))
+        ftree = tree(fast)
         rf = float(self.rad[fast].max())
         ii, jj = [], []
-        for g in _radius_groups(self.rad[live]):
-            mem = live[g]
-            reach = (rf + float(self.rad[mem].max()) + self.skin) * (1.0 + 1e-9)
-            m = ftree.sparse_distance_matrix(
-                cKDTree(_tree_points(self.c0[mem], self.origin, self.size, self.periodic), boxsize=box), reach,
-                output_type="ndarray")
-            ii.append(fast[m["i"]])
-            jj.append(mem[m["j"]])
+        for x, (mem, t, rmax) in enumerate(groups):
+            m = ftree.sparse_distance_matrix(t, (rf + rmax + self.skin) * (1.0 + 1e-9), output_type="ndarray")
+            j = mem[m["j"]]
+            ok = self.alive[j] if x == len(self._trees) else self.alive[j] & ~self._dirty[j]
+            ii.append(fast[m["i"]][ok])
+            jj.append(j[ok])
         i, j = np.concatenate(ii), np.concatenate(jj)
         r = self.c0[j] - self.c0[i]
         if self.periodic:
@@ -432,7 +461,7 @@ class _Grow:
         if self.t == 0:
             same = (ga == gb) & (ga != 1.0)
             self.F[same] /= ga[same] ** 2
-            self.slack[same] = -np.inf   # evaluated again as soon as a member moves
+            self.budget[same] = -np.inf   # evaluated again as soon as a member moves
             redo = np.flatnonzero(ga != gb)
         else:
             redo = np.flatnonzero((ga != 1.0) | (gb != 1.0))
@@ -444,7 +473,11 @@ class _Grow:
             redo = np.union1d(redo, np.flatnonzero(moved[self.pa] | moved[self.pb]))
         # sphere bounds scaled below F_T say nothing any more: evaluate those pairs
         redo = np.union1d(redo, np.flatnonzero(~self.exact & (self.F < self.F_T)))
-        if not self._maybe_rebuild(None) and len(redo):
+        # a new list (when the walls pushed some far) keeps the values of the pairs of inclusions that neither
+        # grew nor moved; the others are evaluated again (budget -inf: stale)
+        self.budget[redo] = -np.inf
+        moved[changed] = True
+        if not self._maybe_rebuild(moved) and len(redo):
             self._eval(redo)
 
     # ---------------------------------------------------------------- relaxation
@@ -553,7 +586,8 @@ def grow_compaction(pk, waiting):
     pk._set_scale(s_all)
     sig = np.full(pk.N, s_all)
     pk.attempts[waiting] = 0
-    waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s_all:.3f})")
+    waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s_all:.3f})", min_rate=INSERT_MIN_RATE,
+                                 window=INSERT_WINDOW)
     # the rest at smaller scales of their own
     for f in TAIL_SCALES:
         if len(waiting) == 0:
@@ -562,7 +596,9 @@ def grow_compaction(pk, waiting):
         pk.L[waiting] = s * pk.L0[waiting]
         sig[waiting] = s
         pk._fm = None
-        waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s:.3f})")
+        waiting = pk._place_by_class(waiting, N_INSERT, f"compaction (scale {s:.3f})",
+                                     min_rate=INSERT_MIN_RATE if f != TAIL_SCALES[-1] else 0.0,
+                                     window=INSERT_WINDOW)
     pk._say(f"compaction: placed at scale {s_all:.3f}, {int((sig[pk.placed] < s_all).sum())} of them smaller"
             + (f"; {len(waiting)} did not fit at all" if len(waiting) else ""))
     ids = np.flatnonzero(pk.placed)

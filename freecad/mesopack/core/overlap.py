@@ -600,8 +600,9 @@ def centre_line_bound(r: ArrayLike, Q1: ArrayLike, Q2: ArrayLike) -> Tuple[np.nd
     """
     r = np.asarray(r, dtype=float)
     d2 = np.einsum("ij,ij->i", r, r)
-    q1 = np.einsum("ni,nij,nj->n", r, Q1, r)
-    q2 = np.einsum("ni,nij,nj->n", r, Q2, r)
+    # r^T Q r as two two-operand contractions (a three-operand einsum takes twice as long)
+    q1 = np.einsum("ni,ni->n", r, np.einsum("nij,nj->ni", Q1, r))
+    q2 = np.einsum("ni,ni->n", r, np.einsum("nij,nj->ni", Q2, r))
     d = np.sqrt(d2)
     with np.errstate(divide="ignore", invalid="ignore"):
         hs = np.where(d > 0, (np.sqrt(np.maximum(q1, 0.0)) + np.sqrt(np.maximum(q2, 0.0))) / d, 0.0)

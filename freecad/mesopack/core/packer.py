@@ -54,7 +54,7 @@ from .grid import Grid
 from .legacy_compaction import LegacyCompaction
 from .mesostructure import Mesostructure
 from .mix import FRACTION_TOL, MAX_FRACTION, Mix, MixError
-from .placement import PackCancelled, Placement
+from .placement import RSA_MIN_RATE, PackCancelled, Placement
 
 __all__ = ["pack", "PackCancelled", "PackResult", "population", "FRACTION_TOL"]
 
@@ -178,7 +178,8 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
     t = time.perf_counter()
     for c in mix.classes:
         ids = np.flatnonzero(sieve == c)
-        left = pk.take_and_place(ids, mix.n_max)
+        # with the compaction to follow, a class stops once its trials hardly ever succeed (placement.RSA_MIN_RATE)
+        left = pk.take_and_place(ids, mix.n_max, min_rate=RSA_MIN_RATE if mix.densify else 0.0)
         if mix.dislocation and not dislocation_off:
             for i in left:
                 pk.dislocate(int(i))

@@ -51,6 +51,17 @@ GRID_CELL = 2.0
 #: a new free-space map is built only when at least this many trials per placed inclusion are left
 MAP_TRIALS = 3.0
 
+#: where the compaction follows, take-and-place of a class stops once its trials succeed at less than this rate
+#: (over a window of ``RATE_WINDOW`` trials): the last inclusions of a class would otherwise use nearly all their
+#: ``n_max`` trials in vain (on the needle/plate mix 74 % of the smallest class's trials), and the compaction puts
+#: them in for less
+RSA_MIN_RATE = 0.02
+#: trials over which that rate is measured
+RATE_WINDOW = 4096
+
+#: the free-space map's list of free voxels is filtered once more than this share of it has been blocked
+FREE_LIST_SLACK = 0.25
+
 #: the share of the progress bar for take-and-place and dislocation (compaction and the check have the rest)
 PLACE_SHARE = 0.6
 
@@ -245,9 +256,16 @@ class Placement:
         fm = getattr(self, "_fm", None)
         if fm is not None:
             if fm["stale"]:
-                # voxels only ever get blocked: filter the free list (ascending, as flatnonzero gives it)
-                free = fm["free"]
-                fm["free"] = free[~fm["blocked"].reshape(-1)[free]]
+                # voxels only ever get blocked. The free list is filtered (ascending, as flatnonzero gives it) only
+                # once a quarter of it is blocked; until then the samples that fall on blocked voxels are drawn
+                # again (_sample_centers), which keeps them uniform over the free voxels
+                nb = int(np.count_nonzero(fm["blocked"])) - fm["nb0"]
+                if nb > FREE_LIST_SLACK * len(fm["free"]):
+                    free = fm["free"]
+                    fm["free"] = free[~fm["blocked"].reshape(-1)[free]]
+                    fm["nb0"] += nb
+                    nb = 0
+                fm["n_free"] = len(fm["free"]) - nb
                 fm["stale"] = 0
             return fm
         c_new = float(self.L[:, 2].min())
@@ -256,6 +274,8 @@ class Placement:
         fm = {"nv": nv, "hv": self.size / nv, "grow": c_new + self.gap, "blocked": np.zeros(tuple(nv), bool)}
         self._mark(fm, np.flatnonzero(self.placed))
         fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
+        fm["nb0"] = int(fm["blocked"].size - len(fm["free"]))  # blocked voxels when the free list was made
+        fm["n_free"] = len(fm["free"])                          # voxels free now
         fm["stale"] = 0
         self._fm = fm
         return fm
@@ -332,28 +352,37 @@ class Placement:
     def _sample_centers(self, m, fm):
         if fm is None:
             return self.origin + self.rng.random((m, 3)) * self.size
-        free = fm["free"]
+        free, blocked = fm["free"], fm["blocked"].reshape(-1)
         pick = free[self.rng.integers(0, len(free), m)]
+        if fm["n_free"] < len(free):
+            # the list holds voxels blocked since it was made (at most FREE_LIST_SLACK of it): those draws again
+            bad = np.flatnonzero(blocked[pick])
+            while len(bad):
+                pick[bad] = free[self.rng.integers(0, len(free), len(bad))]
+                bad = bad[blocked[pick[bad]]]
         ijk = np.stack(np.unravel_index(pick, tuple(fm["nv"])), 1)
         return self.origin + (ijk + self.rng.random((m, 3))) * fm["hv"]
 
     # ------------------------------------------------------------------ stage 2: take-and-place
-    def take_and_place(self, ids, n_max, stage="take-and-place", free_space=False):
+    def take_and_place(self, ids, n_max, stage="take-and-place", free_space=False, min_rate=0.0,
+                       window=RATE_WINDOW):
         """Place inclusions ``ids`` at their current size ``self.L``, up to n_max trials each.
 
-        Returns the ids not placed.
+        ``min_rate`` > 0: stop early once the trials of a window of at least ``window`` trials succeed at less than
+        that rate (those left wait for the compaction). Returns the ids not placed.
         """
         waiting = np.asarray(ids, np.int64)
         if len(waiting) == 0:
             return waiting
         batch_cap = 4096
         fm = None  # free-space sampling starts once plain uniform trials begin to fail
+        win_trials = win_placed = 0
         if (free_space or getattr(self, "_fm", None) is not None) and self.placed.any():
             fm = self._free_map()
         while len(waiting):
             if fm is not None:
                 fm = self._free_map()
-                if len(fm["free"]) == 0:
+                if fm["n_free"] == 0:
                     break
             now = waiting[:batch_cap]
             # few left: several trials each in one round (vectorised), at most one accepted per inclusion
@@ -394,6 +423,13 @@ class Placement:
             if fm is None and len(acc) < 0.5 * m and m >= 64 and self.placed.any() and self._map_pays(waiting, n_max):
                 fm = self._free_map()
             self._poll_placed(f"{stage}: {int(self.placed.sum())} of {self.N} inclusions placed")
+            win_trials += m
+            win_placed += len(acc)
+            if min_rate > 0 and win_trials >= window:
+                if win_placed < min_rate * win_trials:
+                    self.counters["rate_stops"] = self.counters.get("rate_stops", 0) + 1
+                    break
+                win_trials = win_placed = 0
         left = np.asarray(ids, np.int64)
         return left[~self.placed[left]]
 
@@ -467,14 +503,15 @@ class Placement:
         return neighbour_pairs(self.C[ids], rad, skin, self.origin, self.size, self.periodic)
 
 
-    def _place_by_class(self, ids, n_max, stage, free_space=False):
+    def _place_by_class(self, ids, n_max, stage, free_space=False, min_rate=0.0, window=RATE_WINDOW):
         """take_and_place class by class, largest first (small ones placed first would shut the large out)."""
         left = []
         ids = np.asarray(ids, np.int64)
         for c in np.unique(self.sieve[ids])[::-1]:
             sel = np.sort(ids[self.sieve[ids] == c])
             self.attempts[sel] = 0
-            left.append(self.take_and_place(sel, n_max, stage=stage, free_space=free_space))
+            left.append(self.take_and_place(sel, n_max, stage=stage, free_space=free_space, min_rate=min_rate,
+                                            window=window))
         return np.concatenate(left) if left else ids
 
 
