@@ -1,7 +1,7 @@
 """Compaction benchmark (issue 11): today's packer (the core of commit 911ee25) against the current one, same run.
 
 Run: /usr/bin/python3 bench/bench_compaction.py [--quick] [--legacy-cap SECONDS] [--skip-legacy]
-     [--reference COMMIT] [--reference-packer-only] [--cases needle fuller bolomey needle4]
+     [--reference COMMIT] [--reference-packer-only] [--cases needle fuller bolomey needle4] [--repeat K]
 
 For each case it prints: inclusions (placed / target), the achieved fraction, the time of the reference packer and
 of the current one, the ratio, and the independent exact check (overlaps/gap, walls), plus the grading error.
@@ -158,11 +158,15 @@ def fmt(tag, s):
             f"{s['walls']} walls ({s['tested']} pairs) | grading err max {s['grading']:.3f} pp")
 
 
-def case(name, mix, legacy, cap, skip_legacy):
+def case(name, mix, legacy, cap, skip_legacy, repeat=1):
     print(f"== {name}", flush=True)
     new, t, c = run(packer.pack, mix)
     s_new = summary(new, t, c)
     print(fmt("new", s_new), flush=True)
+    if repeat > 1:
+        cpu = [c] + [run(packer.pack, mix)[2] for _ in range(repeat - 1)]
+        print(f"          new, {repeat} runs: CPU min {min(cpu):.2f} s, median {sorted(cpu)[len(cpu) // 2]:.2f} s "
+              f"({', '.join(f'{x:.2f}' for x in cpu)})", flush=True)
     ks, fr = uniformity(new.meso, mix.dmax)
     if ks:
         print(f"          interior (> Dmax from walls): long-axis KS p = {', '.join(f'{p:.3f}' for p in ks)}; "
@@ -192,6 +196,8 @@ def main():
                     help="the previous reference: only the commit's packer.py, next to the current core modules")
     ap.add_argument("--cases", nargs="*", default=None, choices=sorted(CASES),
                     help="run only these cases (default: all)")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="run the current packer this many times per case and print its min and median CPU time")
     ap.add_argument("--highest", action="store_true", help="also the highest fraction search (Fuller 2:1.5:1)")
     ap.add_argument("--scaling", type=float, nargs="*", default=None,
                     help="cube edges (mm) for the time-per-inclusion run, e.g. 20 40 80 160 "
@@ -212,16 +218,16 @@ def main():
 
     if run_case("needle"):
         case(f"needles 3:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45), legacy,
-             args.legacy_cap, args.skip_legacy)
+             args.legacy_cap, args.skip_legacy, args.repeat)
     if run_case("fuller"):
         case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, 0.60", fuller(e1, 0.60), legacy, args.legacy_cap,
-             args.skip_legacy)
+             args.skip_legacy, args.repeat)
     if run_case("bolomey"):
         case(f"Bolomey A=10 4-31.5 mm mixed shapes, {e2:g} mm cube, 0.45", bolomey(e2, 0.45), legacy,
-             args.legacy_cap, args.skip_legacy)
+             args.legacy_cap, args.skip_legacy, args.repeat)
     if not q and run_case("needle4"):
         case(f"needles 4:1:1 + plates 3:3:1, 5-20 mm, {e1:g} mm cube, 0.45", needle_plate(e1, 0.45, needle=4.0),
-             legacy, args.legacy_cap, args.skip_legacy)
+             legacy, args.legacy_cap, args.skip_legacy, args.repeat)
     if args.highest:
         for phi in (0.62, 0.64, 0.65, 0.66, 0.67, 0.68, 0.70):
             s, _ = case(f"Fuller 5-20 mm 2:1.5:1, {e1:g} mm cube, {phi}", fuller(e1, phi), legacy, args.legacy_cap,

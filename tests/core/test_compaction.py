@@ -267,3 +267,41 @@ def test_exactly_touching_spheres_are_fixed_before_output():
     assert len(pairs) == 1 and len(walls) == 0
     assert len(pk.fixup()) == 0 and pk.placed.all()
     assert len(pk.violations()[0]) == 0 and len(check_mesostructure(meso())["pairs"]) == 0
+
+
+def test_a_class_stops_early_only_while_more_than_min_left_wait():
+    """take_and_place's rate stop (every window below the rate here): with ``min_left`` at the class's size it
+    never stops, and places exactly what plain take-and-place places (the same draws); with ``min_left`` 0 it
+    stops after its first window and leaves more waiting."""
+    mix = needle_plate(edge=40.0, phi=0.45)
+
+    def run(**kw):
+        sieve, semi, _ = packer.population(mix)
+        pk = packer._Packer(mix, sieve, semi, np.random.default_rng(5), None, None, mix.n_max, 0.0)
+        ids = np.arange(len(sieve))   # all classes at once: the first round cannot place them all
+        return pk.take_and_place(ids, mix.n_max, **kw), pk
+
+    plain, pk0 = run()
+    never, pk1 = run(min_rate=1.0, window=1, min_left=10 ** 9)
+    early, pk2 = run(min_rate=1.0, window=1, min_left=0)
+    assert np.array_equal(plain, never) and np.array_equal(pk0.C[pk0.placed], pk1.C[pk1.placed])
+    assert pk1.counters.get("rate_stops", 0) == 0 and pk2.counters["rate_stops"] == 1
+    assert len(early) > len(plain)
+
+
+def test_dislocation_only_after_n_max_failed_trials(monkeypatch):
+    """The paper's dislocation step comes after N_max failed trials: the inclusions a stopped class left waiting
+    get none (here every class stops as soon as its trials succeed at less than half)."""
+    from freecad.mesopack.core import placement
+    tried = []
+    orig = placement.Placement.dislocate
+
+    def dislocate(self, i):
+        tried.append(int(self.attempts[i]))
+        return orig(self, i)
+
+    monkeypatch.setattr(placement.Placement, "dislocate", dislocate)
+    monkeypatch.setattr(packer, "RSA_MIN_RATE", 0.5)
+    res = pack(needle_plate(edge=60.0, phi=0.45))
+    assert res.stats["counters"]["rate_stops"] > 0 and res.ok and exact_clean(res.meso)
+    assert tried and min(tried) >= 100, tried[:5]

@@ -175,13 +175,17 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
 
     waiting = []
     dislocation_off = False
+    few = max(10, len(sieve) // 50)  # this many left after take-and-place get free-space trials before compaction
     t = time.perf_counter()
     for c in mix.classes:
         ids = np.flatnonzero(sieve == c)
-        # with the compaction to follow, a class stops once its trials hardly ever succeed (placement.RSA_MIN_RATE)
-        left = pk.take_and_place(ids, mix.n_max, min_rate=RSA_MIN_RATE if mix.densify else 0.0)
+        # once the compaction is sure to follow (more than a few waiting), a class stops when its trials hardly
+        # ever succeed (placement.RSA_MIN_RATE): the compaction puts the rest in for less
+        left = pk.take_and_place(ids, mix.n_max, min_rate=RSA_MIN_RATE if mix.densify else 0.0,
+                                 min_left=few - len(waiting))
         if mix.dislocation and not dislocation_off:
-            for i in left:
+            # the paper's step comes after N_max failed trials: not for those a stopped class left waiting
+            for i in left[pk.attempts[left] >= mix.n_max]:
                 pk.dislocate(int(i))
                 pk._poll_placed(f"dislocation: class {c:g} mm")
                 tries, good = pk.counters["dislocation_tries"], pk.counters["dislocation_ok"]
@@ -200,7 +204,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
 
     t = time.perf_counter()
     snapshot = (pk.C.copy(), pk.R.copy(), pk.placed.copy(), pk._placed_volume())
-    if len(waiting) and mix.densify and len(waiting) <= max(10, len(sieve) // 50):
+    if len(waiting) and mix.densify and len(waiting) <= few:
         # a few left: more trials, in free space only, before rearranging everything
         waiting = pk._place_by_class(waiting, 10 * mix.n_max, "take-and-place (free space)", free_space=True)
     if len(waiting) and mix.densify:

@@ -75,6 +75,7 @@ class Placement:
         self.progress = progress
         self.cancel = cancel
         self._done = 0.0  # the largest fraction reported so far
+        self._share = (-math.inf, 0.0)  # (time, placed share of the target volume) last computed for progress
         self._stage = (0.0, 1.0)
         self.n_max = n_max
         self.max_time = max_time
@@ -119,8 +120,13 @@ class Placement:
 
     def _poll_placed(self, msg):
         """Progress of take-and-place and dislocation: the placed share of the target volume, on the first
-        ``PLACE_SHARE`` of the bar (compaction, when it follows, fills the rest)."""
-        self._poll(PLACE_SHARE * self._placed_volume() / self.vtarget, msg)
+        ``PLACE_SHARE`` of the bar (compaction, when it follows, fills the rest). The share is computed again at
+        most every 0.05 s (a sum over all inclusions: with a million of them, per dislocation try it took longer
+        than the try); the cancel hook is checked on every call."""
+        now = time.perf_counter()
+        if now - self._share[0] > 0.05:
+            self._share = (now, self._placed_volume() / self.vtarget)
+        self._poll(PLACE_SHARE * self._share[1], msg)
 
     def _stage_start(self, end):
         """A later stage (compaction) reports from where the bar is now up to ``end``: see :meth:`_poll_stage`."""
@@ -365,11 +371,12 @@ class Placement:
 
     # ------------------------------------------------------------------ stage 2: take-and-place
     def take_and_place(self, ids, n_max, stage="take-and-place", free_space=False, min_rate=0.0,
-                       window=RATE_WINDOW):
+                       window=RATE_WINDOW, min_left=0):
         """Place inclusions ``ids`` at their current size ``self.L``, up to n_max trials each.
 
         ``min_rate`` > 0: stop early once the trials of a window of at least ``window`` trials succeed at less than
-        that rate (those left wait for the compaction). Returns the ids not placed.
+        that rate while more than ``min_left`` are waiting (those left wait for the compaction). Returns the ids
+        not placed.
         """
         waiting = np.asarray(ids, np.int64)
         if len(waiting) == 0:
@@ -426,7 +433,7 @@ class Placement:
             win_trials += m
             win_placed += len(acc)
             if min_rate > 0 and win_trials >= window:
-                if win_placed < min_rate * win_trials:
+                if win_placed < min_rate * win_trials and len(waiting) > min_left:
                     self.counters["rate_stops"] = self.counters.get("rate_stops", 0) + 1
                     break
                 win_trials = win_placed = 0
