@@ -142,6 +142,10 @@ def test_rotations_stay_rotations():
     np.testing.assert_allclose(np.einsum("nij,nj->ni", M, w), w, atol=1e-14)
     np.testing.assert_allclose(np.arccos((np.trace(M, axis1=1, axis2=2) - 1) / 2), np.linalg.norm(w, axis=1),
                                atol=1e-7)
+    # and in the right sense: scipy's rotation-vector matrices as the reference
+    from scipy.spatial.transform import Rotation
+    np.testing.assert_allclose(M, Rotation.from_rotvec(w).as_matrix(), atol=1e-14)
+    np.testing.assert_allclose(_rodrigues(np.zeros((2, 3))), np.broadcast_to(np.eye(3), (2, 3, 3)), atol=0)
     R = M + 1e-9 * rng.standard_normal(M.shape)
     Ro = _orthonormalise(R)
     np.testing.assert_allclose(np.einsum("nij,nkj->nik", Ro, Ro), np.broadcast_to(np.eye(3), M.shape), atol=1e-14)

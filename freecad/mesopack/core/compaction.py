@@ -157,15 +157,19 @@ def _scatter(n, a, va, b, vb):
 
 
 def _rodrigues(w):
-    """(n, 3, 3) rotation matrices for rotation vectors ``w`` (angle |w| about w / |w|)."""
+    """(n, 3, 3) rotation matrices for rotation vectors ``w`` (angle |w| about w / |w|): Rodrigues' formula
+    ``cos t I + sin t [k]x + (1 - cos t) k k^T``, entry by entry."""
     th = np.sqrt(np.einsum("ij,ij->i", w, w))
     safe = np.where(th > 0, th, 1.0)
-    k = w / safe[:, None]
-    K = np.zeros((len(w), 3, 3))
-    K[:, 0, 1], K[:, 0, 2], K[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
-    K[:, 1, 0], K[:, 2, 0], K[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
-    s, c1 = np.sin(th)[:, None, None], (1.0 - np.cos(th))[:, None, None]
-    return np.eye(3)[None] + s * K + c1 * np.einsum("nij,njk->nik", K, K)
+    kx, ky, kz = (w / safe[:, None]).T
+    s, c = np.sin(th), np.cos(th)
+    c1 = 1.0 - c
+    M = np.empty((len(w), 3, 3))
+    M[:, 0, 0], M[:, 1, 1], M[:, 2, 2] = c + c1 * kx * kx, c + c1 * ky * ky, c + c1 * kz * kz
+    M[:, 0, 1], M[:, 1, 0] = c1 * kx * ky - s * kz, c1 * kx * ky + s * kz
+    M[:, 0, 2], M[:, 2, 0] = c1 * kx * kz + s * ky, c1 * kx * kz - s * ky
+    M[:, 1, 2], M[:, 2, 1] = c1 * ky * kz - s * kx, c1 * ky * kz + s * kx
+    return M
 
 
 def _orthonormalise(R):
@@ -181,7 +185,7 @@ class _Grow:
     """The state of the growth relaxation for the inclusions ``ids`` of a packer ``pk``."""
 
     F_T = (1.0 + 2e-4) ** 2       # a pair counts as resolved at F >= F_T (margin above the exact F >= 1)
-    F_PUSH = 1.006                # pushes aim past F_T (so that pairs land clear of it, not just at it)
+    F_PUSH = 1.035                # pushes aim past F_T (so that pairs land clear of it, not just at it)
     RELAX = 1.0                   # relaxation of a sweep's moves
     BETA = 0.8                    # at most this share of a pair's push is done by turning
     MAX_TURN = 0.05               # rad, largest turn of one inclusion in one sweep
@@ -530,7 +534,7 @@ class _Grow:
             k = moved[rot]
             self.turns += len(k)
             M = _rodrigues(w[rot])
-            self.R[k] = np.einsum("nij,nkj->nik", self.R[k], M)   # R' = R M^T: rows (axes) turned by M
+            self.R[k] = np.matmul(self.R[k], np.swapaxes(M, 1, 2))   # R' = R M^T: rows (axes) turned by M
             self.Qw[k] = self._qw(k)
         if self.periodic:
             step = self.C[moved] - c_old

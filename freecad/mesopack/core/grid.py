@@ -173,5 +173,8 @@ class Grid:
         k, j = code[keep] >> 3, j[keep].astype(np.int64)
         # the boxes themselves (cells are coarser): low corners below the other's high corners
         qb = np.concatenate([centers + ext, -(centers - ext)], 1)
-        hit = np.all(self.box[j] <= qb[k], axis=1)
+        # all six comparisons true: each row of six booleans read as three uint16 of two true bytes (0x0101),
+        # twice as fast as all(axis=1)
+        le = np.ascontiguousarray(self.box[j] <= qb[k]).view(np.uint16)
+        hit = (le[:, 0] == 0x0101) & (le[:, 1] == 0x0101) & (le[:, 2] == 0x0101)
         return k[hit], j[hit]
