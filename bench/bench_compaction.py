@@ -2,6 +2,7 @@
 
 Run: /usr/bin/python3 bench/bench_compaction.py [--quick] [--legacy-cap SECONDS] [--skip-legacy]
      [--reference COMMIT] [--reference-packer-only] [--cases needle fuller bolomey needle4] [--repeat K]
+     [--highest] [--orientation SEEDS] [--scaling EDGE ...]
 
 For each case it prints: inclusions (placed / target), the achieved fraction, the time of the reference packer and
 of the current one, the ratio, and the independent exact check (overlaps/gap, walls), plus the grading error.
@@ -150,6 +151,44 @@ def uniformity(meso, dmax, k=2, pts_per_cell=20000, seed=0):
     return ks, fr
 
 
+def order_parameter(meso, dmax):
+    """Nematic order of the interior needles (L/I > 1.5; beyond one Dmax from the walls): S = 1.5 (lambda_max - 1/3)
+    of the mean of e1 e1^T (0 for perfectly uniform directions, 1 for all aligned), and the count."""
+    import numpy as np
+    c, o, L = meso.centers, meso.origin, meso.size
+    sel = np.all((c - o > dmax) & (o + L - c > dmax), axis=1) & (meso.semi_axes[:, 0] > 1.5 * meso.semi_axes[:, 1])
+    e1 = meso.axes[sel, 0, :]
+    if len(e1) < 20:
+        return float("nan"), len(e1)
+    return float(1.5 * (np.linalg.eigvalsh(e1.T @ e1 / len(e1)).max() - 1.0 / 3.0)), len(e1)
+
+
+def orientation_study(seeds, edge):
+    """The needle/plate mix for seeds 1..``seeds``: the interior long-axis KS p-values (how many below 0.05 of all)
+    and the needles' order parameter, against independent uniform directions of the same number."""
+    import numpy as np
+    print(f"== orientations, needles/plates {edge:g} mm, seeds 1-{seeds}", flush=True)
+    ps, S, n = [], [], 0
+    for seed in range(1, seeds + 1):
+        mix = needle_plate(edge, 0.45, seed=seed)
+        res = packer.pack(mix)
+        ks, _ = uniformity(res.meso, mix.dmax)
+        s, n = order_parameter(res.meso, mix.dmax)
+        ps += ks
+        S.append(s)
+        print(f"  seed {seed:>3}: KS p = {', '.join(f'{p:.3f}' for p in ks)}; needle order S = {s:.4f} (n = {n})",
+              flush=True)
+    rng = np.random.default_rng(0)
+    ref = []
+    for _ in range(400):
+        v = rng.standard_normal((n, 3))
+        v /= np.linalg.norm(v, axis=1)[:, None]
+        ref.append(1.5 * (np.linalg.eigvalsh(v.T @ v / n).max() - 1.0 / 3.0))
+    print(f"  KS p below 0.05: {sum(p < 0.05 for p in ps)} of {len(ps)}; S mean {np.mean(S):.4f} "
+          f"(independent uniform directions, n = {n}: mean {np.mean(ref):.4f}, 95 % {np.quantile(ref, 0.95):.4f}; "
+          f"{sum(x > np.quantile(ref, 0.95) for x in S)} of {len(S)} seeds above it)", flush=True)
+
+
 def fmt(tag, s):
     return (f"  {tag:<7} n={s['n']:>6}/{s['N']:<6} phi={s['phi']:.4f} (take-and-place {s['tp']:.4f}) "
             f"{'reached' if s['ok'] else 'NOT reached'} | {s['t']:7.1f} s wall, {s['cpu']:7.1f} s cpu"
@@ -198,6 +237,8 @@ def main():
                     help="run only these cases (default: all)")
     ap.add_argument("--repeat", type=int, default=1,
                     help="run the current packer this many times per case and print its min and median CPU time")
+    ap.add_argument("--orientation", type=int, default=0, metavar="SEEDS",
+                    help="orientation statistics of the needle/plate mix over seeds 1..SEEDS (KS, order parameter)")
     ap.add_argument("--highest", action="store_true", help="also the highest fraction search (Fuller 2:1.5:1)")
     ap.add_argument("--scaling", type=float, nargs="*", default=None,
                     help="cube edges (mm) for the time-per-inclusion run, e.g. 20 40 80 160 "
@@ -234,6 +275,8 @@ def main():
                         True)
             if not s["ok"]:
                 break
+    if args.orientation:
+        orientation_study(args.orientation, e1)
     if args.scaling:
         scaling(args.scaling)
     print(f"load average at the end {os.getloadavg()[0]:.2f} (1 min), {os.getloadavg()[1]:.2f} (5 min)", flush=True)
