@@ -6,6 +6,7 @@ import json
 import os
 import re
 
+import numpy as np
 import pytest
 
 import FreeCAD
@@ -252,16 +253,22 @@ def test_periodic_block_dropped_when_gmsh_cannot_pair(tmp_path):
 
 
 def test_periodic_packing_with_a_shallow_cut_cap_meshes(doc, tmp_path):
-    """A periodic packing of spheres (Fuller 5-10 mm, 20 %, 30 mm cube, seed 1) where the box cuts a 0.59 mm
-    face off a 2.5 mm sphere: at the coarse setting Gmsh meshed the shallow cap with its boundary vertices
-    only, on the cut face's triangles, and failed ("Invalid boundary mesh (overlapping facets)"). MesoPack
-    sizes the faces cut out of aggregates by their own extent (gmshpatch.cut_faces_block)."""
+    """A periodic packing of spheres (Fuller 5-10 mm, 20 %, 30 mm cube, seed 1) where the box cuts shallow caps
+    off spheres: at the coarse setting Gmsh meshed such a cap (then 0.59 mm deep on a 2.5 mm sphere) with its
+    boundary vertices only, on the cut face's triangles, and failed ("Invalid boundary mesh (overlapping
+    facets)"). MesoPack sizes the faces cut out of aggregates by their own extent (gmshpatch.cut_faces_block).
+    Today's seed-1 packing cuts a cap 4.7 um deep off a 2.5 mm sphere: its elements, about 5e-4 mm across and
+    1e-11 of the mean volume, are well shaped for their size and must not count as flat (tetmesh.invalid)."""
     from freecad.mesopack.fem import gmshpatch
     mix = {"specimen": {"size": [30.0] * 3, "boundary": "periodic"},
            "packing": {"volume_fraction": 0.2, "min_gap": 0.1, "wall_gap": 0.1, "seed": 1},
            "grading": {"type": "fuller", "dmax": 10.0, "size_range": [5.0, 10.0], "class_step": 1.0},
            "shapes": [{"prototypes": [{"ratios": [1, 1, 1], "share": 1.0}]}]}
     meso = api.generate(doc, mix)
+    m = meso.Proxy.mesostructure(meso)
+    d = np.abs(np.concatenate([m.centers - m.origin, m.origin + m.size - m.centers], axis=1))
+    depth = (m.semi_axes[:, :1] - d)[d < m.semi_axes[:, :1]]  # the caps that the box faces cut off the spheres
+    assert 0 < depth.min() < 0.6  # the case of this test: a shallow cap
     an = api.make_fem_analysis(meso, size="coarse", order="1st")  # the surface meshes failed: any order
     res = api.mesh(an)
     assert res["elements"] > 10000 and res["inverted"] == 0

@@ -73,6 +73,22 @@ def test_bernstein_validity_against_dense_sampling():
     assert n_bad > 10 and n_good > 50  # both cases occur
 
 
+def test_validity_is_relative_to_each_element_not_to_the_mesh():
+    """A well-shaped element 10,000 times smaller than the others (a mesh refined on a small cut face) is
+    valid; a flat one is invalid at any size; the verdicts do not change when the whole mesh is scaled."""
+    nodes, tets = cube_mesh(2)
+    p = nodes[tets]
+    tiny = 1e-4 * (p[:1] - p[0, 0]) + p[0, 0]  # the first element shrunk 10,000 x about its first corner
+    flat = p[1:2].copy()
+    flat[0, 3] = flat[0, :3].mean(axis=0) + 1e-11 * np.cross(flat[0, 1] - flat[0, 0], flat[0, 2] - flat[0, 0])
+    flat[0, 4:] = [0.5 * (flat[0, a] + flat[0, b]) for a, b in tm.EDGES10]
+    q = np.concatenate([tiny, flat, p[2:]])
+    for order in (4, 10):
+        for s in (1e-4, 1.0, 1e3):
+            bad = tm.invalid(s * q[:, :order])
+            assert not bad[0] and bad[1] and not bad[2:].any(), (order, s)
+
+
 def cube_mesh(n=3, seed=0):
     """Kuhn tetrahedra of an n^3 grid of unit cubes with shared 10-node mid-side nodes."""
     rng = np.random.default_rng(seed)

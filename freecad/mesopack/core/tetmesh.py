@@ -146,10 +146,14 @@ def _min_bernstein(p, depth):
 def invalid(p, sign=1.0, rel_tol=1e-9, depth=2, bernstein=None):
     """(n,) bool: elements whose Jacobian is not proved of ``sign`` everywhere, or whose corner tetrahedron is
     flat or of the wrong sign. The proof is the Bernstein bound, sharpened by subdividing the element (up to
-    ``depth`` times) where the bound of the whole element is not conclusive."""
+    ``depth`` times) where the bound of the whole element is not conclusive.
+
+    "Flat" is relative to each element: volume (or det J / 6) at most ``rel_tol`` times the volume of the regular
+    tetrahedron on the element's longest edge. (Relative to the mesh's mean volume, the well-shaped elements of
+    a small face, 1e-4 of the mean size, would be called flat.)"""
     p = np.asarray(p, dtype=float)
     v = linear_volumes(p) * sign
-    scale = np.abs(v).mean() if len(v) else 1.0
+    scale = longest_edges(p) ** 3 / (6.0 * np.sqrt(2.0))
     bad = v <= rel_tol * scale
     if p.shape[1] == 10:
         tol = rel_tol * 6.0 * scale
@@ -162,8 +166,8 @@ def invalid(p, sign=1.0, rel_tol=1e-9, depth=2, bernstein=None):
             bmin, smin = _min_bernstein(p[idx] * sign if sign > 0 else p[idx], level)
             if sign < 0:
                 bmin, smin = -bmin, -smin
-            bad[idx[smin <= tol]] = True  # a sampled value that is not positive: invalid for sure
-            unsure[idx[bmin > tol]] = False  # proved valid
+            bad[idx[smin <= tol[idx]]] = True  # a sampled value that is not positive: invalid for sure
+            unsure[idx[bmin > tol[idx]]] = False  # proved valid
         bad |= unsure
     return bad
 
@@ -382,6 +386,15 @@ def repair_curved(nodes, tets, sign=None, factors=(0.9, 0.8, 0.7, 0.6, 0.5, 0.4,
             "sign": sign}
 
 
+def longest_edges(p):
+    """The longest edge of each corner tetrahedron. p: (n, >=4, 3)."""
+    p = np.asarray(p, dtype=float)
+    lmax = np.zeros(len(p))
+    for a, b in itertools.combinations(range(4), 2):
+        lmax = np.maximum(lmax, np.linalg.norm(p[:, a] - p[:, b], axis=1))
+    return lmax
+
+
 def gamma(p):
     """Gmsh's gamma of the corner tetrahedra: 2 sqrt(6) * inradius / longest edge. p: (n, >=4, 3)."""
     p = np.asarray(p, dtype=float)[:, :4]
@@ -389,9 +402,7 @@ def gamma(p):
     area = np.zeros(len(p))
     for a, b, c in ((0, 1, 2), (0, 1, 3), (0, 2, 3), (1, 2, 3)):
         area += 0.5 * np.linalg.norm(np.cross(p[:, b] - p[:, a], p[:, c] - p[:, a]), axis=1)
-    lmax = np.zeros(len(p))
-    for a, b in itertools.combinations(range(4), 2):
-        lmax = np.maximum(lmax, np.linalg.norm(p[:, a] - p[:, b], axis=1))
+    lmax = longest_edges(p)
     with np.errstate(divide="ignore", invalid="ignore"):
         g = 2.0 * np.sqrt(6.0) * (3.0 * vol / area) / lmax
     return np.nan_to_num(g)

@@ -313,10 +313,13 @@ def parse_gmsh_log(text):
 def mesh_quality(fem_mesh, rel_tol=1e-12):
     """Signed volumes of the tetrahedra (corner nodes) of a FemMesh.
 
-    Returns {'elements', 'inverted' (elements whose sign differs from the majority), 'degenerate' (|V| below
-    rel_tol * mean |V|), 'min_volume', 'total_volume', 'group_volumes' {name: volume}, 'shared_nodes' {pair of
-    group names: count of nodes used by elements of both}}."""
+    Returns {'elements', 'inverted' (elements whose sign differs from the majority), 'degenerate' (|V| at most
+    rel_tol times the volume of the regular tetrahedron on the element's longest edge), 'min_volume',
+    'total_volume', 'group_volumes' {name: volume}, 'shared_nodes' {pair of group names: count of nodes used by
+    elements of both}}."""
     import numpy as np
+
+    from ..core import tetmesh
 
     nodes = fem_mesh.Nodes
     ids = sorted(nodes)
@@ -331,9 +334,9 @@ def mesh_quality(fem_mesh, rel_tol=1e-12):
     v = np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6.0
     sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
     av = np.abs(v)
-    mean = float(av.mean()) if len(av) else 0.0
+    regular = tetmesh.longest_edges(p) ** 3 / (6.0 * np.sqrt(2.0))  # the regular tetrahedron on the longest edge
     out = {"elements": len(v), "inverted": int(((v * sign) < 0).sum()),
-           "degenerate": int((av <= rel_tol * mean).sum()), "min_volume": float(av.min()) if len(av) else 0.0,
+           "degenerate": int((av <= rel_tol * regular).sum()), "min_volume": float(av.min()) if len(av) else 0.0,
            "total_volume": float(av.sum()), "group_volumes": {}, "shared_nodes": {}}
     pos = {e: k for k, e in enumerate(vol_ids)}
     group_nodes = {}
