@@ -321,22 +321,29 @@ def test_overlap_kernel_decides_like_the_converged_contact_function():
     assert np.mean(lam_d != lam_x) > 0.3
 
 
-@pytest.mark.parametrize("periodic", [False, True])
-def test_free_space_map_marks_exactly_the_voxels_inside_grown_inclusions(periodic):
-    """The voxel map (searched within each grown ellipsoid's exact extents) against every voxel centre tested
-    against every placed inclusion, no window at all."""
+def random_needles_packer(mix, n, scale, rng):
+    """A packer for ``mix`` holding n 3:1:1 ellipsoids (semi-axes times 1..``scale``) at uniform random centres and
+    orientations, none placed yet (they may overlap): (packer, semi-axes)."""
     from freecad.mesopack.core import packer
     from freecad.mesopack.core.rotations import shape_matrices
-    mix = mix_from_dict(base_mix(specimen__boundary="periodic" if periodic else "inside"))
-    rng = np.random.default_rng(2)
-    n = 60
-    semi = np.array([3.0, 1.0, 1.0]) * rng.uniform(1.0, 6.0, (n, 1))
+    semi = np.array([3.0, 1.0, 1.0]) * rng.uniform(1.0, scale, (n, 1))
     pk = packer._Packer(mix, np.full(n, 10.0), semi, rng, None, None, 10, 0.0)
     pk.C[:] = pk.origin + rng.random((n, 3)) * pk.size
     pk.R[:] = random_axes(rng, n)
     pk.Q[:] = shape_matrices(pk.R, semi)
-    pk.placed[:] = True
     pk.L[:] = semi
+    return pk, semi
+
+
+@pytest.mark.parametrize("periodic", [False, True])
+def test_free_space_map_marks_exactly_the_voxels_inside_grown_inclusions(periodic):
+    """The voxel map (searched within each grown ellipsoid's exact extents) against every voxel centre tested
+    against every placed inclusion, no window at all."""
+    from freecad.mesopack.core.rotations import shape_matrices
+    mix = mix_from_dict(base_mix(specimen__boundary="periodic" if periodic else "inside"))
+    n = 60
+    pk, semi = random_needles_packer(mix, n, 6.0, np.random.default_rng(2))
+    pk.placed[:] = True
     fm = pk._free_map()
     nv, hv = fm["nv"], fm["hv"]
     ijk = np.stack(np.meshgrid(*[np.arange(x) for x in nv], indexing="ij"), -1).reshape(-1, 3)
@@ -359,17 +366,8 @@ def test_free_space_samples_are_uniform_over_the_free_voxels():
     """Trial centres drawn from a map whose free list holds voxels blocked since it was made (it is filtered only
     once a quarter of it is blocked): none falls in a blocked voxel, and the voxels left free are drawn uniformly
     (chi-square over slabs of the map, against the free voxels per slab)."""
-    from freecad.mesopack.core import packer
-    from freecad.mesopack.core.rotations import shape_matrices
-    mix = mix_from_dict(base_mix())
-    rng = np.random.default_rng(3)
     n = 80
-    semi = np.array([3.0, 1.0, 1.0]) * rng.uniform(1.0, 5.0, (n, 1))
-    pk = packer._Packer(mix, np.full(n, 10.0), semi, rng, None, None, 10, 0.0)
-    pk.C[:] = pk.origin + rng.random((n, 3)) * pk.size
-    pk.R[:] = random_axes(rng, n)
-    pk.Q[:] = shape_matrices(pk.R, semi)
-    pk.L[:] = semi
+    pk, _ = random_needles_packer(mix_from_dict(base_mix()), n, 5.0, np.random.default_rng(3))
     pk.placed[: n // 2] = True
     fm = pk._free_map()
     pk.placed[n // 2:] = True

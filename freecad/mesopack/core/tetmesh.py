@@ -153,7 +153,7 @@ def invalid(p, sign=1.0, rel_tol=1e-9, depth=2, bernstein=None):
     a small face, 1e-4 of the mean size, would be called flat.)"""
     p = np.asarray(p, dtype=float)
     v = linear_volumes(p) * sign
-    scale = longest_edges(p) ** 3 / (6.0 * np.sqrt(2.0))
+    scale = regular_volumes(p)
     bad = v <= rel_tol * scale
     if p.shape[1] == 10:
         tol = rel_tol * 6.0 * scale
@@ -393,6 +393,12 @@ def longest_edges(p):
     for a, b in itertools.combinations(range(4), 2):
         lmax = np.maximum(lmax, np.linalg.norm(p[:, a] - p[:, b], axis=1))
     return lmax
+
+
+def regular_volumes(p):
+    """The volume of the regular tetrahedron on each element's longest edge: the scale against which an element
+    counts as flat (:func:`invalid`). p: (n, >=4, 3)."""
+    return longest_edges(p) ** 3 / (6.0 * np.sqrt(2.0))
 
 
 def gamma(p):

@@ -331,12 +331,12 @@ def mesh_quality(fem_mesh, rel_tol=1e-12):
         nn = fem_mesh.getElementNodes(e)
         corners[k] = [index[nn[0]], index[nn[1]], index[nn[2]], index[nn[3]]]
     p = xyz[corners]
-    v = np.einsum("ij,ij->i", np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), p[:, 3] - p[:, 0]) / 6.0
+    v = tetmesh.linear_volumes(p)
     sign = 1.0 if (v > 0).sum() >= (v < 0).sum() else -1.0
     av = np.abs(v)
-    regular = tetmesh.longest_edges(p) ** 3 / (6.0 * np.sqrt(2.0))  # the regular tetrahedron on the longest edge
     out = {"elements": len(v), "inverted": int(((v * sign) < 0).sum()),
-           "degenerate": int((av <= rel_tol * regular).sum()), "min_volume": float(av.min()) if len(av) else 0.0,
+           "degenerate": int((av <= rel_tol * tetmesh.regular_volumes(p)).sum()),
+           "min_volume": float(av.min()) if len(av) else 0.0,
            "total_volume": float(av.sum()), "group_volumes": {}, "shared_nodes": {}}
     pos = {e: k for k, e in enumerate(vol_ids)}
     group_nodes = {}
