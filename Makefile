@@ -13,7 +13,7 @@ RUFF_VERSION ?= 0.17.7
 RUFF_DIR ?= $(HOME)/.cache/mesopack/ruff-$(RUFF_VERSION)
 RUFF = $(RUFF_DIR)/bin/ruff
 
-.PHONY: deps install demo lint test test-core test-app test-gui test-fc1 bench clean
+.PHONY: deps install demo lint test test-core test-app test-gui test-fc1 test-fc11 bench clean
 
 # Install the Debian packages that are missing (needs root or sudo; skipped when all are present).
 deps:
@@ -43,7 +43,7 @@ demo: deps install
 	MESOPACK_OUT=$(CURDIR)/$(OUT) $(PYTHON) tests/fc_run.py examples/macro_paper_5_1.FCMacro
 	@echo "results in $(CURDIR)/$(OUT)/"
 
-test: deps install lint test-core test-app test-gui test-fc1
+test: deps install lint test-core test-app test-gui test-fc1 test-fc11
 
 # Style and static checks (ruff.toml): pyflakes, pycodestyle, bugbear, naming, no stale noqa.
 lint:
@@ -62,20 +62,20 @@ test-app: install
 test-gui:
 	@if [ -x tests/gui/run.sh ]; then tests/gui/run.sh; fi
 
-# The core, app and GUI tests again on FreeCAD 1.0: a Debian 13 root made (once, then reused) by tools/fc1root.sh
-# (about 4 minutes and 2 GB the first time; set FC1ROOT to place it elsewhere, SKIP_FC1=1 to skip).
+# The core, app and GUI tests again on FreeCAD 1.0 (Debian 13 "trixie") and 1.1 (Debian testing "forky"): Debian
+# roots made (once, then reused) by tools/fc1root.sh (about 2 minutes and 2.6 GB each the first time; set FC1ROOT /
+# FC11ROOT to place them elsewhere, SKIP_FC1=1 / SKIP_FC11=1 to skip one), run by tools/test_in_root.sh.
+# FC1_PARTS / FC11_PARTS choose the parts (core, app, gui; default all three).
+FC11ROOT ?= /var/cache/mesopack/forky
+FC1_PARTS ?= core,app,gui
+FC11_PARTS ?= core,app,gui
 test-fc1:
 	@if [ -n "$(SKIP_FC1)" ]; then echo "FreeCAD 1.0 tests skipped (SKIP_FC1)"; else \
-	  bash tools/fc1root.sh $(FC1ROOT) && \
-	  echo "== FreeCAD 1.0 (Debian 13 root $(FC1ROOT)): core and app tests" && \
-	  tools/fc1run.sh $(FC1ROOT) env PYTHONDONTWRITEBYTECODE=1 \
-	    python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning tests/core tests/app && \
-	  tools/fc1run.sh $(FC1ROOT) env PYTHONDONTWRITEBYTECODE=1 PATH_TO_FREECAD_LIBDIR=/usr/lib/freecad-python3/lib \
-	    python3 -m pytest -q -p no:cacheprovider --doctest-modules freecad/mesopack/core && \
-	  if [ -x $(FC1ROOT)/usr/bin/freecad ] && [ -x $(FC1ROOT)/usr/bin/xvfb-run ]; then \
-	    echo "== FreeCAD 1.0: GUI tests (FreeCAD window under Xvfb, in the same root)" && \
-	    tools/fc1run.sh $(FC1ROOT) env MESOPACK_OUT=$(CURDIR)/$(OUT)/fc1 tests/gui/run.sh; \
-	  else echo "FAIL: the FreeCAD 1.0 root has no freecad GUI or xvfb-run (remake it: FC1_FORCE=1 tools/fc1root.sh $(FC1ROOT))"; exit 1; fi; fi
+	  MESOPACK_OUT=$(CURDIR)/$(OUT)/fc1 bash tools/test_in_root.sh trixie $(FC1ROOT) $(FC1_PARTS); fi
+
+test-fc11:
+	@if [ -n "$(SKIP_FC11)" ]; then echo "FreeCAD 1.1 tests skipped (SKIP_FC11)"; else \
+	  MESOPACK_OUT=$(CURDIR)/$(OUT)/fc11 bash tools/test_in_root.sh forky $(FC11ROOT) $(FC11_PARTS); fi
 
 bench: deps
 	$(PYTHON) bench/run_all.py

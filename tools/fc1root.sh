@@ -1,10 +1,12 @@
 #!/usr/bin/env bash
-# fc1root.sh [DIR] -- create (idempotently) a Debian 13 "trixie" root with FreeCAD 1.0.
+# fc1root.sh [DIR] -- create (idempotently) a Debian root with FreeCAD 1.x: Debian 13 "trixie" (FreeCAD 1.0,
+#   the default) or, with FC1_SUITE=forky, Debian testing "forky" (FreeCAD 1.1).
 #
-#   DIR defaults to /var/cache/mesopack/trixie.  Needs root.
+#   DIR defaults to /var/cache/mesopack/$FC1_SUITE.  Needs root.
 #   When DIR already runs FreeCAD 1.x (freecadcmd prints 1.x) nothing is done.
 #   Steps: apt-get install debootstrap (if missing); debootstrap --variant=minbase
-#   trixie DIR <this host's Debian mirror>; apt-get install the FreeCAD 1.0 stack inside.
+#   SUITE DIR <this host's Debian mirror> (with the "sid" script when the host's debootstrap has none for
+#   SUITE, as Debian 12's has none for forky); apt-get install the FreeCAD stack inside.
 #   /proc, /dev, /dev/pts, /sys are mounted only while commands run inside the root,
 #   in a private mount namespace (unshare -m) when possible, and unmounted by a trap.
 #
@@ -15,9 +17,9 @@
 #   Run commands in the root with tools/fc1run.sh DIR CMD...
 set -euo pipefail
 
-DIR=${1:-/var/cache/mesopack/trixie}
+SUITE=${FC1_SUITE:-trixie}
+DIR=${1:-/var/cache/mesopack/$SUITE}
 DIR=$(realpath -m "$DIR")
-SUITE=trixie
 HERE=$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)
 
 BASE_PKGS=(freecad-python3 python3-numpy python3-scipy python3-pytest gmsh xvfb xauth)
@@ -25,6 +27,9 @@ CCX_PKG=calculix-ccx
 # calculix-ccx is not in trixie; then it comes from this suite (see "CalculiX" below)
 CCX_FALLBACK_SUITE=bookworm
 GUI_PKGS=(freecad)
+# what a user's `apt install freecad` brings with its recommends (this root is made without them): the SVG icon
+# engine and image plug-in of Qt 6 (FreeCAD 1.1 draws no SVG icon without them); absent suites skip it
+GUI_RECOMMENDED=(qt6-svg-plugins)
 
 log() { printf '[fc1root %s] %s\n' "$(date +%H:%M:%S)" "$*" >&2; }
 die() { log "ERROR: $*"; exit 1; }
@@ -64,7 +69,15 @@ works() {   # true when DIR has a usable FreeCAD 1.x
     local out
     out=$(in_root freecadcmd -c "import FreeCAD; print('FCVER', '.'.join(FreeCAD.Version()[:3]))" 2>/dev/null) || return 1
     grep -q '^FCVER 1\.' <<<"$out" || return 1
-    in_root sh -c 'command -v ccx && command -v gmsh' >/dev/null 2>&1
+    in_root sh -c 'command -v ccx && command -v gmsh' >/dev/null 2>&1 || return 1
+    if [ -z "${FC1_NO_GUI:-}" ]; then   # a root made before a recommended GUI package was added: install it
+        local p pol
+        for p in "${GUI_RECOMMENDED[@]}"; do
+            pol=$(in_root apt-cache policy "$p" 2>/dev/null || true)
+            if grep -q 'Candidate: [0-9]' <<<"$pol" && grep -q 'Installed: (none)' <<<"$pol"; then return 1; fi
+        done
+    fi
+    return 0
 }
 
 host_mirror() {   # the Debian mirror used by this machine's apt sources
@@ -122,7 +135,9 @@ if [ -n "${FC1_FORCE:-}" ] || [ -e "$DIR/debootstrap" ] || [ ! -x "$DIR/usr/bin/
     mkdir -p "$(dirname "$DIR")"
     log "debootstrap --variant=minbase $SUITE $DIR $MIRROR"
     t=$(now)
-    debootstrap --variant=minbase "$SUITE" "$DIR" "$MIRROR"
+    SCRIPT=()
+    [ -e "/usr/share/debootstrap/scripts/$SUITE" ] || SCRIPT=(/usr/share/debootstrap/scripts/sid)
+    debootstrap --variant=minbase "$SUITE" "$DIR" "$MIRROR" "${SCRIPT[@]}"
     TIMES[debootstrap]=$(( $(now) - t ))
     log "debootstrap took ${TIMES[debootstrap]}s"
 fi
@@ -134,7 +149,8 @@ printf '#!/bin/sh\nexit 101\n' > "$DIR/usr/sbin/policy-rc.d"; chmod 755 "$DIR/us
 mount_api
 
 t=$(now)
-in_root apt-get update
+# a testing suite's Release file on a mirror snapshot can be past its Valid-Until date
+in_root apt-get -o Acquire::Check-Valid-Until=false update
 TIMES[apt-update]=$(( $(now) - t ))
 
 t=$(now)
@@ -147,7 +163,12 @@ GUI=no
 if [ -z "${FC1_NO_GUI:-}" ]; then
     t=$(now)
     log "installing GUI package: ${GUI_PKGS[*]}"
-    if in_root apt-get install -y --no-install-recommends "${GUI_PKGS[@]}"; then
+    EXTRA=()
+    for p in "${GUI_RECOMMENDED[@]}"; do
+        POLICY=$(in_root apt-cache policy "$p" 2>/dev/null || true)
+        if grep -q 'Candidate: [0-9]' <<<"$POLICY"; then EXTRA+=("$p"); fi
+    done
+    if in_root apt-get install -y --no-install-recommends "${GUI_PKGS[@]}" "${EXTRA[@]}"; then
         GUI=yes
     else
         log "WARNING: GUI package '${GUI_PKGS[*]}' failed; keeping freecad-python3 only"
@@ -166,7 +187,11 @@ fi
 rm -f "$DIR/etc/apt/sources.list.d/$CCX_FALLBACK_SUITE-ccx.list" "$DIR/etc/apt/preferences.d/$CCX_FALLBACK_SUITE-ccx"
 t=$(now)
 CCX_FROM=$SUITE
-if in_root apt-cache policy "$CCX_PKG" | grep -q 'Candidate: [0-9]'; then
+# (the policy read into a variable first: under pipefail, `grep -q` closing the pipe early made apt-cache's
+# SIGPIPE fail the test, and forky's own calculix-ccx 2.23 was passed over)
+POLICY=$(in_root apt-cache policy "$CCX_PKG" 2>/dev/null || true)
+if grep -q 'Candidate: [0-9]' <<<"$POLICY"; then
+    rm -f "$DIR/usr/local/bin/ccx"; rm -rf "$DIR/opt/calculix-ccx-$CCX_FALLBACK_SUITE"
     in_root apt-get install -y --no-install-recommends "$CCX_PKG"
 elif CCX_FROM=$CCX_FALLBACK_SUITE; OPT=/opt/calculix-ccx-$CCX_FROM
      [ ! -x "$DIR$OPT/usr/bin/ccx" ] || [ ! -x "$DIR/usr/local/bin/ccx" ]; then
