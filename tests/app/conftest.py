@@ -1,8 +1,15 @@
 """App tests (FreeCAD without GUI) run by /usr/bin/python3: put FreeCAD's lib folder, its Mod folders that the
-tests use (Fem, Part, Material) and this checkout on sys.path."""
+tests use (Fem, Part, Material) and this checkout on sys.path.
 
+The tests run with a private user folder (HOME, before FreeCAD is imported; the fresh ``freecadcmd`` processes
+of ``fc_run`` inherit it) whose FreeCAD Mod folders link *this* checkout: what another checkout's ``make install``
+did to the user's own Mod folder does not reach them, and nothing they do reaches the user's settings."""
+
+import atexit
 import os
+import shutil
 import sys
+import tempfile
 
 import pytest
 
@@ -10,6 +17,26 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 HERE = os.path.dirname(os.path.abspath(__file__))
 FC_LIBS = [p for p in (os.environ.get("FREECAD_LIB"), "/usr/lib/freecad/lib", "/usr/lib/freecad-python3/lib",
                        "/usr/local/lib/freecad/lib") if p and os.path.isdir(p)]
+
+
+def _private_home(root):
+    """A fresh HOME with this checkout linked into FreeCAD's user Mod folders (0.20: ~/.FreeCAD/Mod, 1.x:
+    ~/.local/share/FreeCAD/Mod); removed at exit. MESOPACK_KEEP_HOME=1 keeps the caller's HOME."""
+    if os.environ.get("MESOPACK_KEEP_HOME"):
+        return None
+    home = tempfile.mkdtemp(prefix="mesopack-app-home.")
+    for d in (".local/share/FreeCAD/Mod", ".FreeCAD/Mod"):
+        os.makedirs(os.path.join(home, d))
+        os.symlink(root, os.path.join(home, d, "MesoPack"))
+    os.makedirs(os.path.join(home, ".config", "FreeCAD"))
+    os.environ["HOME"] = home
+    for v in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"):
+        os.environ.pop(v, None)
+    atexit.register(shutil.rmtree, home, True)
+    return home
+
+
+PRIVATE_HOME = _private_home(ROOT)
 for p in FC_LIBS[:1]:
     if p not in sys.path:
         sys.path.append(p)

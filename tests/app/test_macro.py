@@ -51,3 +51,25 @@ def test_macro_whole_job_headless(tmp_path, fc_run):
         assert len(meso) == 1 and meso[0].Packing
     finally:
         FreeCAD.closeDocument(doc.Name)
+
+
+
+def test_fresh_freecadcmd_loads_this_checkout(tmp_path, fc_run):
+    """The fresh freecadcmd of the app tests loads MesoPack from the checkout under test, through the Mod folder
+    link of the tests' private user folder, not the user's own (which another checkout's ``make install`` may
+    point elsewhere: the reopen and macro tests then ran another checkout's code)."""
+    import pwd
+    home = os.environ["HOME"]
+    assert os.path.realpath(home) != os.path.realpath(pwd.getpwuid(os.getuid()).pw_dir)
+    assert os.path.realpath(os.path.join(home, ".local", "share", "FreeCAD", "Mod", "MesoPack")) == \
+        os.path.realpath(ROOT)
+    where = tmp_path / "where.txt"
+    script = tmp_path / "where.py"
+    script.write_text("import os, FreeCAD\nimport freecad.mesopack as m\n"
+                      f"open({str(where)!r}, 'w').write(os.path.realpath(m.__file__) + '\\n' + "
+                      "FreeCAD.getUserAppDataDir())\n")
+    r = fc_run(str(script), timeout=300)
+    assert r.returncode == 0, r.stdout[-2000:] + r.stderr[-2000:]
+    module, appdata = where.read_text().splitlines()
+    assert module == os.path.realpath(os.path.join(ROOT, "freecad", "mesopack", "__init__.py"))
+    assert os.path.realpath(appdata).startswith(os.path.realpath(home) + os.sep)

@@ -19,16 +19,23 @@ status=0
 echo "== GUI model tests (pytest, no FreeCAD)"
 "$PYTHON" -m pytest -q -p no:cacheprovider "$HERE"/test_model*.py || status=1
 
-# A private HOME: clean FreeCAD settings, and the addon linked into its Mod folders (0.20 and 1.x paths).
-FCHOME="$(mktemp -d /tmp/mesopack-gui-home.XXXXXX)"
-trap 'rm -rf "$FCHOME"' EXIT
-mkdir -p "$FCHOME/.local/share/FreeCAD/Mod" "$FCHOME/.FreeCAD/Mod" "$FCHOME/.config/FreeCAD"
-ln -s "$ROOT" "$FCHOME/.local/share/FreeCAD/Mod/MesoPack"
-ln -s "$ROOT" "$FCHOME/.FreeCAD/Mod/MesoPack"
-
 for tool in "$FREECAD" "$FREECADCMD" xvfb-run; do
   command -v "$tool" >/dev/null 2>&1 || { echo "FAIL: $tool not found (make deps installs freecad, xvfb, xauth)"; exit 1; }
 done
+
+# A private HOME, prepared as a user's first start leaves it (tests/gui/prepare_home.py: the FreeCAD under test
+# makes its own user folders, so 1.1 finds no "previous version" to migrate, and its first-start page is marked
+# answered), with this checkout linked into that version's user Mod folder.
+FCHOME="$(mktemp -d /tmp/mesopack-gui-home.XXXXXX)"
+trap 'rm -rf "$FCHOME"' EXIT
+HOME="$FCHOME" MESOPACK_PREPARE_OUT="$FCHOME/appdata.txt" timeout 120 "$FREECADCMD" "$HERE/prepare_home.py" \
+  >"$OUT/gui_prepare_stdout.txt" 2>&1
+APPDATA="$(head -n 1 "$FCHOME/appdata.txt" 2>/dev/null)"
+if [ -z "$APPDATA" ] || [ ! -d "$APPDATA/Mod" ]; then
+  echo "FAIL: could not prepare a FreeCAD user folder (see $OUT/gui_prepare_stdout.txt)"; exit 1
+fi
+ln -s "$ROOT" "$APPDATA/Mod/MesoPack"
+echo "FreeCAD user folder: $APPDATA (MesoPack linked into its Mod folder)"
 
 echo "== GUI session (FreeCAD under Xvfb)"
 export QTWEBENGINE_CHROMIUM_FLAGS="${QTWEBENGINE_CHROMIUM_FLAGS:---no-sandbox}"
