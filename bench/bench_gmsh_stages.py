@@ -49,7 +49,7 @@ def line(text=""):
 
 def write_inputs(an, work):
     from femmesh.gmshtools import GmshTools
-    tools = GmshTools(gmsh_mesh_of(an), an)
+    tools = GmshTools(gmsh_mesh_of(an))
     tools.update_mesh_data()
     tools.get_tmp_file_paths(work, True)
     tools.get_gmsh_command()

@@ -6,7 +6,7 @@
 For each example: the packing (seed 1; read from DIR/paper_5_x.json when it is there), the FEM analysis
 (``api.make_fem_analysis``), then
   * the group resolution of FreeCAD's ``GmshTools.update_mesh_data()`` on the analysis, timed alone, and for
-    comparison FreeCAD's original search (``fastrefs.ORIGINAL``) for the first 100 aggregate references;
+    comparison FreeCAD's original search (``fastrefs.originals()``) for the first 100 aggregate references;
   * for each requested setting: the estimate, then FEM's own ``GmshTools(mesh).create_mesh()`` (as the Gmsh
     task panel's Apply runs it), timed, with the element count, the per-phase mesh volume against the CAD
     volume, gamma (min / mean), invalid elements, the repair, and a second run's element count when
@@ -39,25 +39,24 @@ def bench_refs(an, skip_original):
     from femmesh.gmshtools import GmshTools
     mesh = gmsh_mesh_of(an)
     t = time.perf_counter()
-    tools = GmshTools(mesh, an)
+    tools = GmshTools(mesh)
     tools.update_mesh_data()
     dt = time.perf_counter() - t
     n = sum(len(v) for v in tools.group_elements.values())
     out = {"group_resolution_s": dt, "resolved": n}
     line(f"  group resolution (GmshTools.update_mesh_data): {dt:.2f} s for {n} solids")
     if not skip_original:
-        from femtools import geomtools
+        find, get = fastrefs.originals()
         fem = mesh.Part if "Part" in mesh.PropertiesList else mesh.Shape
         shape = fem.Shape
         k = min(100, len(shape.Solids) - 1)
         t = time.perf_counter()
         for i in range(2, k + 2):
-            fastrefs.ORIGINAL["find_element_in_shape"](shape, fastrefs.ORIGINAL["get_element"](fem, f"Solid{i}"))
+            find(shape, get(fem, f"Solid{i}"))
         orig = time.perf_counter() - t
         out["original_first_100_s"] = orig
         line(f"  FreeCAD's original search, first {k} aggregates only: {orig:.1f} s "
              f"(it grows with the square of the count)")
-        assert geomtools.find_element_in_shape is fastrefs.find_element_in_shape
     return out
 
 
@@ -79,7 +78,7 @@ def bench_mesh(an, setting, repeat):
     mesh = gmsh_mesh_of(an)
     from freecad.mesopack.fem.sizing import apply_size
     s = apply_size(mesh, setting)
-    tools = GmshTools(mesh, an)
+    tools = GmshTools(mesh)
     stage = {}
     run = tools.run_gmsh_with_geo
 
@@ -100,7 +99,7 @@ def bench_mesh(an, setting, repeat):
            "gmsh_warnings": (err or "").count("Warning"), "gmsh_s": stage.get("gmsh_s"),
            "check_s": rep.get("check_time")}
     if repeat:
-        GmshTools(mesh, an).create_mesh()
+        GmshTools(mesh).create_mesh()
         res["repeat_elements"] = mesh.FemMesh.VolumeCount
         res["repeat_same"] = report(mesh).get("phases") == rep.get("phases")
     ph = ", ".join(f"{k.rsplit('_', 1)[-1]} {v['elements']} el, vol {100 * v.get('volume_error', float('nan')):+.2f} %"

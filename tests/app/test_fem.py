@@ -105,8 +105,9 @@ def test_second_order_default_and_plain_gmshtools(built):
     assert fm.VolumeCount > 0 and fm.NodeCount > fm.VolumeCount  # 10-node tetrahedra
     q = mesh_quality(fm)
     assert q["inverted"] == 0
-    names = {fm.getGroupName(g).rsplit("_", 1)[-1] for g in fm.Groups}
-    assert {"Matrix", "Aggregates"} <= names
+    names = {fm.getGroupName(g) for g in fm.Groups}
+    assert {g.Name for g in mesh.MeshGroupList} <= names  # the groups as FEM's CalculiX writer looks them up
+    assert {n.rsplit("_", 1)[-1] for n in names} >= {"Matrix", "Aggregates"}
 
 
 def test_export_mesh_inp_unv(built, tmp_path):

@@ -24,8 +24,14 @@ def test_fast_references_give_freecads_answers(built):
     meso, m = built
     fem = outputs(meso)["fem"]
     from femtools import geomtools
-    assert fastrefs.install() and geomtools.find_element_in_shape is fastrefs.find_element_in_shape
-    orig_find, orig_get = fastrefs.ORIGINAL["find_element_in_shape"], fastrefs.ORIGINAL["get_element"]
+    orig_find, orig_get = fastrefs.originals()
+    assert geomtools.find_element_in_shape is orig_find and geomtools.get_element is orig_get
+    with fastrefs.scoped():  # FEM's module has the fast functions for the time of the scope only
+        assert geomtools.find_element_in_shape is fastrefs.find_element_in_shape
+        with fastrefs.scoped():
+            assert geomtools.get_element is fastrefs.get_element
+        assert geomtools.get_element is fastrefs.get_element
+    assert geomtools.find_element_in_shape is orig_find and geomtools.get_element is orig_get
     shape = fem.Shape
     names = [f"Solid{k}" for k in range(1, len(shape.Solids) + 1)]
     names += [f"Face{k}" for k in range(1, len(shape.Faces) + 1, 5)] + [f"Edge{k}" for k in (1, 7, 20)]
@@ -51,20 +57,24 @@ def test_fast_references_give_freecads_answers(built):
     assert fastrefs.get_element(fem, f"Solid{len(shape.Solids) + 1}") is None
 
 
-def test_init_hook_patches_fem_in_fresh_freecadcmd(tmp_path, fc_run):
-    """FreeCAD starts, runs MesoPack's Init.py; the FEM workbench's own import then gets the fast functions,
-    without any MesoPack import by the user."""
+def test_init_hook_wraps_gmshtools_in_fresh_freecadcmd(tmp_path, fc_run):
+    """FreeCAD starts, runs MesoPack's Init.py; the FEM workbench's own import of its Gmsh tools then gets
+    MesoPack's wrappers (for MesoPack mesh objects), without any MesoPack import by the user; FEM's geomtools
+    functions are FreeCAD's own (replaced only while a MesoPack mesh's references are resolved)."""
     script = tmp_path / "hook.py"
     script.write_text(
         "import sys\n"
-        "light = {'freecad.mesopack.fem.fastrefs', 'freecad.mesopack.fem.sizing', 'freecad.mesopack.fem.gmshpatch'}\n"
+        "light = {'freecad.mesopack.fem.patches', 'freecad.mesopack.fem.sizing', 'freecad.mesopack.fem.gmshpatch'}\n"
         "assert not any(k.startswith('freecad.mesopack.fem.') and k not in light "
         "for k in sys.modules), sorted(k for k in sys.modules if 'mesopack' in k)\n"
         "from femtools import geomtools\n"
         "from femmesh import gmshtools\n"
-        "assert geomtools.find_element_in_shape.__module__ == 'freecad.mesopack.fem.fastrefs', "
+        "assert geomtools.find_element_in_shape.__module__ == 'femtools.geomtools', "
         "geomtools.find_element_in_shape.__module__\n"
-        "assert getattr(gmshtools.GmshTools, '_mesopack_patched', False)\n"
+        "from freecad.mesopack.fem import patches\n"
+        "st = patches.status()\n"
+        "assert st and all(v == 'wrapped' for k, v in st.items() if k in gmshtools.GmshTools.__dict__), st\n"
+        "assert gmshtools.GmshTools.write_geo._mesopack_original is patches.original('write_geo')\n"
         "print('HOOK_OK')\n")
     r = fc_run(str(script))
     assert r.returncode == 0 and "HOOK_OK" in r.stdout, r.stdout[-2000:] + r.stderr[-2000:]
@@ -102,7 +112,7 @@ def test_fem_create_mesh_repairs_and_reports(built, tmp_path):
     an = api.make_fem_analysis(meso, size="coarse", characteristic_length=15)
     mesh = gmsh_mesh_of(an)
     from femmesh.gmshtools import GmshTools
-    tools = GmshTools(mesh, an)
+    tools = GmshTools(mesh)
     tools.create_mesh()
     fm = mesh.FemMesh
     rep = report(mesh)
@@ -121,7 +131,7 @@ def test_fem_create_mesh_repairs_and_reports(built, tmp_path):
     assert ph["Aggregates"]["cad_volume"] == pytest.approx(agg, rel=1e-9)
     assert ph["Aggregates"]["volume"] + ph["Matrix"]["volume"] == pytest.approx(1e6, rel=1e-9)
     first = json.dumps(rep["phases"], sort_keys=True)
-    GmshTools(mesh, an).create_mesh()
+    GmshTools(mesh).create_mesh()
     assert json.dumps(report(mesh)["phases"], sort_keys=True) == first  # deterministic
 
 

@@ -1,13 +1,14 @@
 """FEM helpers: ``make_fem_analysis`` (Analysis, Gmsh mesh, groups, materials, solver) and Gmsh meshing.
 
-Importing this package (MesoPack's ``Init.py`` does) makes FreeCAD's FEM tools resolve references in linear
-time (:mod:`.fastrefs`) and keeps the named mesh-size setting of MesoPack mesh objects in step with their
-size properties (:mod:`.sizing`).
+Importing this package puts MesoPack's wrappers of FEM's ``GmshTools`` in place for MesoPack mesh objects
+(:mod:`.patches`: linear-time references, the repair and the report; each guarded, and off with a preference)
+and keeps the named mesh-size setting of MesoPack mesh objects in step with their size properties
+(:mod:`.sizing`).
 """
 
-from . import fastrefs as _fastrefs
+from . import patches as _patches
 
-_fastrefs.install_import_hook()
+_patches.install_import_hook()
 try:  # the named mesh-size setting follows edits in the property editor (fem.sizing)
     from .sizing import install_observer as _install_observer
     _install_observer()

@@ -123,10 +123,10 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
     import ObjectsFem
 
     from ..objects.mesostructure import is_mesostructure, outputs, remove_new_objects
-    from . import fastrefs
+    from . import patches
     from .sizing import add_properties, apply_size
 
-    fastrefs.install()
+    patches.install()
     if not is_mesostructure(meso_obj):
         raise TypeError(f"{getattr(meso_obj, 'Name', meso_obj)!r} is not a MesoPack Mesostructure")
     out = outputs(meso_obj)
@@ -154,6 +154,10 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
             mesh.CoherenceMesh = False
         if "OptimizeStd" in mesh.PropertiesList:
             mesh.OptimizeStd = True
+        if "GroupsOfNodes" in mesh.PropertiesList:
+            # element groups only, as FEM's default before 1.1: with node groups too, FreeCAD 1.1 names the
+            # element groups "<group>_Volumes" and the .unv and the FemMesh carry a node set per group
+            mesh.GroupsOfNodes = False
         mesh.ElementDimension = "3D"
         analysis.addObject(mesh)
 

@@ -8,7 +8,9 @@ of the shape for every single reference. Both are linear per reference, so quadr
 aggregates of the paper's Example 5.1, Gmsh never even started (more than 15 minutes), whether from the Gmsh
 task panel's Apply or from ``GmshTools(mesh).create_mesh()``.
 
-:func:`install` replaces both functions in ``femtools.geomtools`` by versions that give the same answers:
+:func:`scoped` gives ``femtools.geomtools`` versions of both functions that give the same answers, for the time
+FEM's ``GmshTools`` resolves the references of a *MesoPack* mesh object (:mod:`.patches`); FreeCAD's own functions
+are back after it:
 
 * ``get_element(part, "SolidN" | "FaceN" | "EdgeN" | "VertexN")`` takes the sub-shape from a list of the
   shape's sub-shapes that is built once per shape (keyed by the shape's hash, checked with ``isSame``);
@@ -17,22 +19,16 @@ task panel's Apply or from ``GmshTools(mesh).create_mesh()``.
   FreeCAD's geometric comparison would have found it too). Anything else goes to FreeCAD's own search,
   unchanged. (FreeCAD's code itself notes that ``isSame`` would do in this case.)
 
-The original functions stay reachable as ``fastrefs.ORIGINAL``. FreeCAD calls these functions through the
-module (``geomtools.find_element_in_shape(...)``), so replacing the module attributes reaches every caller.
-``install`` is called when ``freecad.mesopack.fem`` is imported and, through :func:`install_import_hook`, from
-MesoPack's ``Init.py`` as soon as anything imports ``femtools.geomtools`` (so the FEM workbench's own
-commands are fast in a session that never imported MesoPack's FEM layer). It is idempotent and never raises:
-if FreeCAD's functions are not as expected, nothing is replaced.
+FreeCAD's functions stay reachable as ``fastrefs.ORIGINAL`` (filled at the first use) and :func:`originals`.
+FreeCAD calls them through the module (``geomtools.find_element_in_shape(...)``), so replacing the module
+attributes for the time of the call reaches every caller.
 """
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.util
-import sys
 from collections import OrderedDict
 
-__all__ = ["install", "install_import_hook", "installed", "ORIGINAL", "subshapes", "clear_cache"]
+__all__ = ["scoped", "originals", "ORIGINAL", "subshapes", "clear_cache", "get_element", "find_element_in_shape"]
 
 ORIGINAL = {}
 _TYPES = {"Solid": "Solids", "Face": "Faces", "Edge": "Edges", "Vertex": "Vertexes"}
@@ -75,11 +71,11 @@ def get_element(part, element):
     kind, number = _split(str(element))
     shape = getattr(part, "Shape", None)
     if kind is None or shape is None or shape.isNull():
-        return ORIGINAL["get_element"](part, element)
+        return originals()[1](part, element)
     try:
         subs = subshapes(shape, _TYPES[kind])
     except Exception:  # noqa: BLE001 - never worse than FreeCAD's own lookup
-        return ORIGINAL["get_element"](part, element)
+        return originals()[1](part, element)
     if not 1 <= number <= len(subs):
         import FreeCAD
         FreeCAD.Console.PrintError(
@@ -87,7 +83,7 @@ def get_element(part, element):
             f"{_TYPES[kind].lower()}); the reference is stale\n")
         if kind == "Solid":
             return None  # what FreeCAD's own get_element returns
-        return ORIGINAL["get_element"](part, element)
+        return originals()[1](part, element)
     return subs[number - 1]
 
 
@@ -108,89 +104,42 @@ def find_element_in_shape(aShape, anElement):
                     return kind + str(k + 1)
     except Exception:  # noqa: BLE001 - never worse than FreeCAD's own search
         pass
-    return ORIGINAL["find_element_in_shape"](aShape, anElement)
+    return originals()[0](aShape, anElement)
 
 
-def installed():
-    mod = sys.modules.get("femtools.geomtools")
-    return mod is not None and getattr(mod, "find_element_in_shape", None) is find_element_in_shape
+def scoped():
+    """A context in which ``femtools.geomtools`` has the two functions here; FreeCAD's own are back after it
+    (nested uses are fine). :mod:`.patches` runs FEM's ``GmshTools.update_mesh_data`` in it for MesoPack mesh
+    objects only: nothing is replaced for anything else. (FreeCAD 1.1's task panel prepares the mesh in a worker
+    thread: while it runs, other callers of the two functions get the same answers, found faster.)"""
+    return _Scope()
 
 
-def install():
-    """Replace the two functions in ``femtools.geomtools`` (idempotent). Returns True when they are in place."""
-    try:
+_depth = [0]
+
+
+class _Scope:
+    def __enter__(self):
         from femtools import geomtools
-        from femmesh import gmshtools
-    except Exception:  # noqa: BLE001 - no FEM workbench: nothing to speed up
+        if _depth[0] == 0:
+            ORIGINAL.setdefault("find_element_in_shape", geomtools.find_element_in_shape)
+            ORIGINAL.setdefault("get_element", geomtools.get_element)
+            geomtools.find_element_in_shape = find_element_in_shape
+            geomtools.get_element = get_element
+        _depth[0] += 1
+        return self
+
+    def __exit__(self, *exc):
+        from femtools import geomtools
+        _depth[0] -= 1
+        if _depth[0] == 0:
+            geomtools.find_element_in_shape = ORIGINAL["find_element_in_shape"]
+            geomtools.get_element = ORIGINAL["get_element"]
         return False
-    return _patch(geomtools) and _patch_gmshtools(gmshtools)
 
 
-def _patch(geomtools):
-    if getattr(geomtools, "find_element_in_shape", None) is find_element_in_shape:
-        return True
-    if not (callable(getattr(geomtools, "find_element_in_shape", None))
-            and callable(getattr(geomtools, "get_element", None))):
-        return False
-    ORIGINAL.setdefault("find_element_in_shape", geomtools.find_element_in_shape)
-    ORIGINAL.setdefault("get_element", geomtools.get_element)
-    geomtools.find_element_in_shape = find_element_in_shape
-    geomtools.get_element = get_element
-    return True
-
-
-def _patch_gmshtools(module):
-    from .gmshpatch import patch
-    return patch(module)
-
-
-#: modules patched on import: name -> patch function (module) -> bool
-PATCHES = {"femtools.geomtools": _patch, "femmesh.gmshtools": _patch_gmshtools}
-
-
-class _Hook(importlib.abc.MetaPathFinder, importlib.abc.Loader):
-    """Patches FreeCAD's FEM modules (:data:`PATCHES`) right after the FEM workbench imports them."""
-
-    def find_spec(self, fullname, path=None, target=None):
-        if fullname not in PATCHES:
-            return None
-        for finder in sys.meta_path:
-            if finder is self or not hasattr(finder, "find_spec"):
-                continue
-            try:
-                spec = finder.find_spec(fullname, path, target)
-            except Exception:  # noqa: BLE001
-                spec = None
-            if spec is not None and spec.loader is not None:
-                spec.loader = _Loader(spec.loader, PATCHES[fullname])
-                return spec
-        return None
-
-
-class _Loader(importlib.abc.Loader):
-    def __init__(self, loader, patcher):
-        self._loader, self._patcher = loader, patcher
-
-    def create_module(self, spec):
-        return self._loader.create_module(spec) if hasattr(self._loader, "create_module") else None
-
-    def exec_module(self, module):
-        self._loader.exec_module(module)
-        try:
-            self._patcher(module)
-        except Exception:  # noqa: BLE001 - never break FreeCAD's import
-            pass
-
-
-def install_import_hook():
-    """Patch FreeCAD's FEM modules now where they are loaded, else as soon as they are imported (imports
-    nothing itself: cheap enough for ``Init.py``)."""
-    for name, patcher in PATCHES.items():
-        if name in sys.modules:
-            try:
-                patcher(sys.modules[name])
-            except Exception:  # noqa: BLE001
-                pass
-    if not any(isinstance(f, _Hook) for f in sys.meta_path):
-        sys.meta_path.insert(0, _Hook())
-    return True
+def originals():
+    """FreeCAD's own ``(find_element_in_shape, get_element)``."""
+    from femtools import geomtools
+    return (ORIGINAL.get("find_element_in_shape", geomtools.find_element_in_shape),
+            ORIGINAL.get("get_element", geomtools.get_element))

@@ -5,8 +5,8 @@
 is called and ``cancel`` asked about five times a second, so a GUI keeps processing events, and a cancel
 kills Gmsh and leaves the mesh object as it was. What the FEM workbench does for MesoPack mesh objects
 (linear-time references, one Gmsh thread, the repair of curved elements and the report) is in
-:mod:`.fastrefs` and :mod:`.gmshpatch`; it is the same whether the mesh is made here, by the Gmsh task
-panel's Apply or by ``GmshTools(mesh).create_mesh()``.
+:mod:`.fastrefs` and :mod:`.gmshpatch`, wired into FEM's ``GmshTools`` by :mod:`.patches`; it is the same
+whether the mesh is made here, by the Gmsh task panel's Apply or by ``GmshTools(mesh).create_mesh()``.
 
 :func:`mesh_quality` checks a FemMesh directly (corner tetrahedra: inverted and degenerate elements, volume
 per group, nodes shared by two groups).
@@ -21,7 +21,7 @@ import threading
 import time
 
 
-from .gmshpatch import MeshError, is_mesopack_mesh, report
+from .gmshpatch import MeshError, group_names, is_mesopack_mesh, report
 
 __all__ = ["mesh", "mesh_quality", "parse_gmsh_log", "MeshError", "MeshCancelled", "check_references",
            "gmsh_tools"]
@@ -38,10 +38,15 @@ _STAGES = (("Meshing 1D", 0.05, "meshing curves"), ("Meshing 2D", 0.15, "meshing
 
 
 def gmsh_tools(mesh_obj, analysis=None):
-    """FreeCAD's ``GmshTools`` for ``mesh_obj`` (with MesoPack's fast references installed)."""
-    from . import fastrefs
-    fastrefs.install()
+    """FreeCAD's ``GmshTools`` for ``mesh_obj`` (with MesoPack's wrappers, :mod:`.patches`). FreeCAD 0.20 and
+    1.0 take ``(mesh_obj, analysis)``; 1.1 takes the mesh object alone (its analysis is its parent group)."""
+    import inspect
+
+    from . import patches
     from femmesh.gmshtools import GmshTools
+    patches.install()
+    if len(inspect.signature(GmshTools.__init__).parameters) <= 2:  # (self, obj): FreeCAD 1.1
+        return GmshTools(mesh_obj)
     return GmshTools(mesh_obj, analysis)
 
 
@@ -203,10 +208,10 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
     Returns
     -------
     dict: ``analysis`` and ``mesh_object`` (names), ``time`` and ``times`` (s, per stage), ``nodes``, ``elements``,
-    ``volumes``, ``tetras``, ``groups``
-    ({name: elements}), ``log`` (Gmsh's stderr), ``gmsh`` (:func:`parse_gmsh_log`), ``geo`` (path), and for
-    a MesoPack mesh object its report (``phases`` with mesh and CAD volumes, ``inverted``, ``gamma_min``,
-    ``gamma_mean``, ``repair``). Raises :class:`MeshError` (no mesh, invalid elements, stale references) and
+    ``volumes``, ``tetras``, ``groups`` ({name: elements} of the mesh group objects' groups), ``log`` (Gmsh's
+    stderr), ``gmsh`` (:func:`parse_gmsh_log`), ``geo`` (path), and for a MesoPack mesh object its report
+    (``phases`` with mesh and CAD volumes, ``inverted``, ``gamma_min``, ``gamma_mean``, ``repair``). Raises
+    :class:`MeshError` (no mesh, invalid elements, stale references) and
     :class:`MeshCancelled`; the mesh object is then unchanged.
     """
     mesh_obj, analysis = _resolve(target)
@@ -251,7 +256,10 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
         raise
     times["read"] = time.perf_counter() - t
     fm = mesh_obj.FemMesh
-    groups = {fm.getGroupName(g): len(fm.getGroupElements(g)) for g in fm.Groups}
+    own = group_names(mesh_obj)
+    # the mesh group objects' groups (FreeCAD 1.1 also makes one of every solid, face and edge)
+    groups = {fm.getGroupName(g): len(fm.getGroupElements(g)) for g in fm.Groups
+              if not own or fm.getGroupName(g) in own}
     res = {"analysis": analysis.Name if analysis is not None else None, "mesh_object": mesh_obj.Name,
            "nodes": fm.NodeCount, "elements": fm.VolumeCount, "volumes": fm.VolumeCount,
            "tetras": fm.TetraCount, "groups": groups, "log": log or "", "gmsh": parse_gmsh_log(log or ""),
@@ -265,7 +273,7 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
             if k in rep:
                 res[k] = rep[k]
     if check:
-        q = mesh_quality(fm)
+        q = mesh_quality(fm, groups=own or None)
         res["quality"] = q
         if q["inverted"] or q["degenerate"]:
             raise MeshError(f"{q['inverted']} inverted and {q['degenerate']} degenerate elements in the mesh")
@@ -310,13 +318,14 @@ def parse_gmsh_log(text):
     return out
 
 
-def mesh_quality(fem_mesh, rel_tol=1e-12):
+def mesh_quality(fem_mesh, rel_tol=1e-12, groups=None):
     """Signed volumes of the tetrahedra (corner nodes) of a FemMesh.
 
     Returns {'elements', 'inverted' (elements whose sign differs from the majority), 'degenerate' (|V| at most
     rel_tol times the volume of the regular tetrahedron on the element's longest edge), 'min_volume',
     'total_volume', 'group_volumes' {name: volume}, 'shared_nodes' {pair of group names: count of nodes used by
-    elements of both}}."""
+    elements of both}}. ``groups``: the names of the volume groups to measure (default: all; FreeCAD 1.1 also
+    makes a group of every solid, and the pairs of thousands of groups are millions)."""
     import numpy as np
 
     from ..core import tetmesh
@@ -344,6 +353,8 @@ def mesh_quality(fem_mesh, rel_tol=1e-12):
         if fem_mesh.getGroupElementType(g) != "Volume":
             continue
         name = fem_mesh.getGroupName(g)
+        if groups is not None and name not in groups:
+            continue
         rows = [pos[e] for e in fem_mesh.getGroupElements(g) if e in pos]
         out["group_volumes"][name] = float(av[rows].sum())
         group_nodes[name] = set(np.unique(corners[rows]).tolist())

@@ -2,8 +2,9 @@
 
 A MesoPack mesh object is FreeCAD's own Gmsh mesh object (``ObjectsFem.makeMeshGmsh``) with MesoPack's
 properties added (group "MesoPack", :data:`MARK` among them). The FEM workbench meshes it exactly as any
-other: the Gmsh task panel's Apply, ``GmshTools(mesh).create_mesh()``, a macro. :func:`patch` wraps
-methods of FreeCAD's ``GmshTools`` class; for every other mesh object they do exactly what they did. The
+other: the Gmsh task panel's Apply, ``GmshTools(mesh).create_mesh()``, a macro. :mod:`.patches` wraps
+methods of FreeCAD's ``GmshTools`` class with the functions here; for every other mesh object they do exactly
+what they did. The
 .geo is written by ``write_geo`` in FreeCAD 0.20 and 1.x; the mesh is read by ``read_and_set_new_mesh``
 (0.20, and ``create_mesh`` in 1.x) or by ``update_properties`` (the 1.x task panel, which runs Gmsh in a
 QProcess).
@@ -35,8 +36,8 @@ import os
 import re
 import time
 
-__all__ = ["MARK", "MeshError", "is_mesopack_mesh", "patch", "report", "prepare_read", "finish_read",
-           "mesh_arrays"]
+__all__ = ["MARK", "MeshError", "is_mesopack_mesh", "report", "prepare_read", "finish_read", "mesh_arrays",
+           "rewrite_geo", "wrap_read", "group_names"]
 
 #: the property that marks a MesoPack Gmsh mesh object
 MARK = "MesoPackSize"
@@ -208,7 +209,8 @@ def _box_of(mesh_obj):
     return None if m is None else (m.origin, m.size)
 
 
-def _rewrite_geo(tools):
+def rewrite_geo(tools):
+    """Rewrite the .geo that FreeCAD's ``write_geo`` wrote, for a MesoPack mesh object (see the module)."""
     path = tools.temp_file_geo
     with open(path) as f:
         text = f.read()
@@ -281,6 +283,27 @@ def _rewrite_unv_nodes(path, tags, coords, old):
         f.writelines(lines)
 
 
+def group_names(mesh_obj):
+    """The names of the groups that the mesh object's mesh group objects give the mesh (FEM names a group after
+    the object, or its label with ``UseLabel``)."""
+    return {g.Label if getattr(g, "UseLabel", False) else g.Name for g in (mesh_obj.MeshGroupList or [])}
+
+
+def _own_groups(mesh_obj, tets, phys, names):
+    """The tetrahedra of the mesh group objects' groups alone. FreeCAD 1.1 also makes a physical group of every
+    solid ("Solid1", ...), and Gmsh's .msh 2.2 writes an element once per physical group that holds it: each
+    tetrahedron came twice. Unchanged when the mesh groups do not cover the mesh (or there are none)."""
+    import numpy as np
+    own = group_names(mesh_obj)
+    keep = [t for t, n in names.items() if n in own]
+    if not keep or len(keep) == len(names):
+        return tets, phys, names
+    mask = np.isin(phys, keep)
+    if not mask.any():
+        return tets, phys, names
+    return tets[mask], phys[mask], {t: names[t] for t in keep}
+
+
 def _before_read(tools):
     """Repair and measure the mesh Gmsh wrote (MesoPack mesh objects only); returns the report dict."""
     import numpy as np
@@ -293,6 +316,7 @@ def _before_read(tools):
     if not os.path.exists(msh):
         raise MeshError("Gmsh wrote no mesh (see the Gmsh log in the Report view)")
     tags, nodes, tets, phys, names = tetmesh.read_msh2_tets(msh, names=True)
+    tets, phys, names = _own_groups(mesh_obj, tets, phys, names)
     if not len(tets):
         raise MeshError("Gmsh made no tetrahedra (see the Gmsh log in the Report view)")
     rep = {"gmsh_file": msh, "periodic_mesh": bool(getattr(tools, "_mesopack_periodic", False))}
@@ -383,6 +407,9 @@ def cad_inputs(tools):
     compound (which partitions the box); None when there is nothing to measure."""
     part = _meshed_object(tools.mesh_obj)
     groups = getattr(tools, "group_elements", None) or {}
+    # the mesh group objects' groups only (FreeCAD 1.1 also makes a group of every solid, face and edge)
+    own = group_names(tools.mesh_obj)
+    groups = {k: v for k, v in groups.items() if k in own}
     if part is None or not groups:
         return None
     from .fastrefs import subshapes
@@ -422,7 +449,10 @@ def _cad_volumes(tools):
     return cad_volumes(cad_inputs(tools))
 
 
-def _wrap_read(orig_read):
+def wrap_read(orig_read):
+    """FreeCAD's reader of Gmsh's mesh (``read_and_set_new_mesh``, ``update_properties``) with the repair and the
+    report before it, for MesoPack mesh objects (:mod:`.patches` installs it)."""
+
     def read(self, *args, **kwargs):
         if not is_mesopack_mesh(self.mesh_obj) or getattr(self, "error", False):
             return orig_read(self, *args, **kwargs)
@@ -434,43 +464,4 @@ def _wrap_read(orig_read):
         result = orig_read(self, *args, **kwargs)
         _after_read(self, rep)
         return result
-    read.__doc__ = orig_read.__doc__
-    read._mesopack_original = orig_read
     return read
-
-
-def patch(gmshtools):
-    """Wrap ``GmshTools.write_geo`` and the methods that read Gmsh's mesh (idempotent)."""
-    cls = getattr(gmshtools, "GmshTools", None)
-    if cls is None:
-        return False
-    if getattr(cls, "_mesopack_patched", False):
-        return True
-    orig_write = getattr(cls, "write_geo", None)
-    readers = [n for n in ("read_and_set_new_mesh", "update_properties") if callable(getattr(cls, n, None))]
-    if not callable(orig_write) or not readers:
-        return False
-
-    def write_geo(self, *args, **kwargs):
-        result = orig_write(self, *args, **kwargs)
-        if is_mesopack_mesh(self.mesh_obj):
-            _rewrite_geo(self)
-        return result
-
-    write_geo.__doc__ = orig_write.__doc__
-    cls.write_geo = write_geo
-    orig_run = getattr(cls, "run_gmsh_with_geo", None)
-    if callable(orig_run):
-        def run_gmsh_with_geo(self, *args, **kwargs):
-            err = orig_run(self, *args, **kwargs)
-            if is_mesopack_mesh(self.mesh_obj):
-                again = retry_without_periodic(self, err, lambda: orig_run(self, *args, **kwargs))
-                if again is not None:
-                    return again
-            return err
-        run_gmsh_with_geo.__doc__ = orig_run.__doc__
-        cls.run_gmsh_with_geo = run_gmsh_with_geo
-    for n in readers:
-        setattr(cls, n, _wrap_read(getattr(cls, n)))
-    cls._mesopack_patched = True
-    return True

@@ -94,8 +94,8 @@ def add_properties(mesh_obj):
         mesh_obj.Algorithm2D = ALGORITHM_2D
     _add(mesh_obj, "App::PropertyEnumeration", MARK, "Named mesh-size setting (coarse, default, fine; custom)")
     if list(mesh_obj.getEnumerationsOfProperty(MARK) or []) != SETTINGS:
-        mesh_obj.__setattr__(MARK, SETTINGS)
-        mesh_obj.__setattr__(MARK, "default")
+        setattr(mesh_obj, MARK, SETTINGS)  # (not mesh_obj.__setattr__: on 1.1 that is an extension's)
+        setattr(mesh_obj, MARK, "default")
     _add(mesh_obj, "App::PropertyBool", "MesoPackRepair",
          "Move curved mid-side nodes back towards the straight edge where an element would be invalid")
     if "MesoPackPeriodic" not in mesh_obj.PropertiesList:
