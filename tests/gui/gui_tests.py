@@ -29,7 +29,7 @@ except ImportError:  # not installed in a Mod folder: use this checkout
     import freecad
     freecad.__path__.insert(0, os.path.join(ROOT, "freecad"))
 
-from freecad.mesopack.gui.qt import QtCore, QtGui, QtWidgets  # noqa: E402
+from freecad.mesopack.gui.qt import QAction, QtCore, QtGui, QtWidgets  # noqa: E402
 
 RESULTS = {}
 KEEP = []
@@ -258,7 +258,7 @@ def test_translation_loads():
     before = Gui.getLocale()
 
     def action_texts():
-        return {a.text().replace("&", "") for a in main_window().findChildren(QtWidgets.QAction)}
+        return {a.text().replace("&", "") for a in main_window().findChildren(QAction)}
 
     def panel_buttons():
         Gui.runCommand("MesoPack_New")
@@ -1351,7 +1351,7 @@ def test_mesh_command():
         if "label" not in seen:
             dl = mesh_dialogs()
             seen["label"] = dl[0].labelText() if dl else ""
-            seen["modality"] = int(dl[0].windowModality()) if dl else None
+            seen["modality"] = str(dl[0].windowModality()).rsplit(".", 1)[-1] if dl else None
         if msg.startswith("Gmsh") and "shot" not in seen and mesh_dialogs():
             seen["shot"] = os.path.join(SHOTS, "mesh_progress.png")
             mesh_dialogs()[0].grab().save(seen["shot"])
@@ -1400,7 +1400,8 @@ def test_mesh_command():
           f"active analysis {getattr(active, 'Name', None)}, the command made {analysis.Name}")
     check(commands.mesostructure_of_analysis(analysis) == meso, "the analysis does not mesh the Mesostructure")
     check(gmsh_t, f"no progress while Gmsh ran: {[m for _t, _d, m in marks]}")
-    check(seen.get("modality") == int(QtCore.Qt.WindowModal), f"dialog modality {seen.get('modality')}")
+    check(seen.get("modality") == str(QtCore.Qt.WindowModal).rsplit(".", 1)[-1],
+          f"dialog modality {seen.get('modality')}")
     check("estimate" in seen.get("label", ""), f"no estimate in the dialog label: {seen.get('label')!r}")
     check(gap_gmsh < 0.5, f"the event loop stopped for {gap_gmsh:.2f} s while Gmsh ran")
     # the whole command on this small structure: reading, checking and repairing run in a worker thread
@@ -1861,6 +1862,24 @@ def _panel_geometry(panel):
     return dock, view, tpanel
 
 
+def _in_dock_view(w, view, vp, dock):
+    """``w`` is visible inside the task dock, and inside the scroll view's viewport when it scrolls with the panel
+    (FreeCAD 1.1 puts OK / Cancel in the Tasks dock above the scroll view: always in view)."""
+    if w is None or not w.isVisible():
+        return False
+    g = _global_rect(w)
+    if not _global_rect(dock).contains(g):
+        return False
+    return not view.isAncestorOf(w) or _global_rect(vp).contains(g)
+
+
+def _fresh_dock_width():
+    """The widest task dock of a fresh profile: 0.20/1.0's Combo View at most 300 px; FreeCAD 1.1 shows task panels
+    in a Tasks dock of its own, 388 px wide in a fresh profile with any panel (measured with a one-label panel)."""
+    v = tuple(int(x) for x in FreeCAD.Version()[:2])
+    return 300 if v < (1, 1) else 400
+
+
 def test_panel_fits_default_dock():
     """Issue 8 item 4: in a fresh profile at the default Combo View width the panel is not clipped, its fields
     keep their height, and Run / Cancel / progress / status stay visible while the user scrolls the tables.
@@ -1879,10 +1898,7 @@ def test_panel_fits_default_dock():
     KEEP.extend([vp, ok_btn, cancel_btn])
 
     def inside(w):
-        if w is None or not w.isVisible():
-            return False
-        g = _global_rect(w)
-        return _global_rect(vp).contains(g) and _global_rect(dock).contains(g)
+        return _in_dock_view(w, view, vp, dock)
 
     def measure(tag):
         pump(10)
@@ -1916,7 +1932,8 @@ def test_panel_fits_default_dock():
     STATE["fit"] = []
     m = measure("new panel, default width")
     STATE["fit"].append(m)
-    check(m["dock_width"] <= 300, f"the Combo View is {m['dock_width']} px wide, not a fresh profile's")
+    check(m["dock_width"] <= _fresh_dock_width(), f"the Combo View is {m['dock_width']} px wide, not a fresh "
+          f"profile's (at most {_fresh_dock_width()} px)")
     shot_panel(panel, "fit_default_new")
     check_visible(m)
     tabs = getattr(panel, "tabs", None)
@@ -2068,11 +2085,10 @@ def test_panel_widgets_reachable():
     ok_btn, cancel_btn = panel._dialog_buttons()
     vp = view.viewport()
     KEEP.extend([vp, ok_btn, cancel_btn])
-    check(dock.width() <= 300, f"the Combo View is {dock.width()} px wide")
+    check(dock.width() <= _fresh_dock_width(), f"the Combo View is {dock.width()} px wide")
 
     def in_view(w):
-        return w.isVisible() and _global_rect(vp).contains(_global_rect(w)) and \
-            _global_rect(dock).contains(_global_rect(w))
+        return _in_dock_view(w, view, vp, dock)
 
     problems = []
     checked = [0]
@@ -2214,15 +2230,18 @@ def _grab_image(w):
     return w.grab().toImage()
 
 
-def _dark(img, rect, level=110):
-    """The pixels of ``img`` inside ``rect`` darker than ``level`` (grey 0..255): the arrow glyphs of a spin box."""
-    out = set()
+def _dark(img, rect, contrast=40):
+    """The pixels of ``img`` inside ``rect`` darker by ``contrast`` (grey 0..255) than the lightest tenth there: the
+    arrow glyphs of a spin box (dark on 0.20/1.0, mid-grey in FreeCAD 1.1's light theme)."""
+    lum = {}
     for x in range(max(0, rect.left()), min(img.width(), rect.right() + 1)):
         for y in range(max(0, rect.top()), min(img.height(), rect.bottom() + 1)):
             c = QtGui.QColor(img.pixel(x, y))
-            if 0.299 * c.red() + 0.587 * c.green() + 0.114 * c.blue() < level:
-                out.add((x, y))
-    return out
+            lum[(x, y)] = 0.299 * c.red() + 0.587 * c.green() + 0.114 * c.blue()
+    if not lum:
+        return set()
+    light = sorted(lum.values())[int(0.9 * (len(lum) - 1))]
+    return {p for p, v in lum.items() if v < light - contrast}
 
 
 def _differs(a, b, rect):
@@ -2275,7 +2294,8 @@ def test_panel_small_things():
         check(n_text > 0.3 * g.width() * g.height(), f"{key}: the text field is not marked ({n_text} pixels)")
         # (a border in the style sheet loses them: Qt then draws flat buttons without the arrow glyphs)
         check(len(glyph) >= 8, f"{key}: no arrows to compare ({len(glyph)} dark pixels)")
-        check(not glyph - glyph_marked and len(glyph_marked) <= 2 * len(glyph) + 4,
+        # (a few edge pixels may cross the threshold: the light reference is the area's own lightest tenth)
+        check(len(glyph - glyph_marked) <= len(glyph) // 20 and len(glyph_marked) <= 2 * len(glyph) + 4,
               f"{key}: the red mark changed the arrows ({len(glyph - glyph_marked)} of {len(glyph)} glyph pixels "
               f"lost, {len(glyph_marked)} dark pixels)")
         panel.set_values(**{key: SMALL_FULLER[key]})
@@ -2674,6 +2694,18 @@ def test_preference_page():
               d["min_gap"] == 0.25 and d["class_colors"] == ["#ff0000", "#00ff00", "#0000ff"], f"saved {d}")
         p = FreeCAD.ParamGet(preferences.PARAMS)
         check(p.GetFloat("MatrixE") == 31000.0 and p.GetString("MeshSize") == "coarse", "not in user.cfg")
+        # FEM's Gmsh tools: MesoPack's wrappers off at once when the box is cleared, on again when it is ticked
+        from femmesh import gmshtools
+        from freecad.mesopack.fem import patches
+        check(page.wrap_fem.isChecked() and patches.status().get("write_geo") == "wrapped", "wrappers on")
+        page.wrap_fem.setChecked(False)
+        page.saveSettings()
+        check(not p.GetBool("WrapFemTools", True) and
+              not hasattr(gmshtools.GmshTools.write_geo, "_mesopack_original"), "wrappers not off")
+        page.wrap_fem.setChecked(True)
+        page.saveSettings()
+        check(p.GetBool("WrapFemTools", False) and hasattr(gmshtools.GmshTools.write_geo, "_mesopack_original"),
+              "wrappers not on again")
         # a new mix in the task panel offers the preferred minimum gap
         from freecad.mesopack.gui.task_panel import MesostructureTaskPanel
         fresh = MesostructureTaskPanel(doc=FreeCAD.newDocument("GuiPrefsGap"))

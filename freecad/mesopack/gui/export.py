@@ -47,7 +47,9 @@ os._exit(0)
 def freecadcmd():
     """The ``freecadcmd`` of this FreeCAD (next to its binary), else the first on PATH."""
     home = FreeCAD.getHomePath()
-    for name in ("freecadcmd", "FreeCADCmd", "freecadcmd-daily", "FreeCADCmd.exe", "freecadcmd.exe"):
+    # (Debian's FreeCAD 1.1 has its binaries in <home>/bin as freecad-python3 and freecadcmd-python3)
+    for name in ("freecadcmd", "FreeCADCmd", "freecadcmd-python3", "freecadcmd-daily", "FreeCADCmd.exe",
+                 "freecadcmd.exe"):
         p = os.path.join(home, "bin", name)
         if os.path.isfile(p) and os.access(p, os.X_OK):
             return p

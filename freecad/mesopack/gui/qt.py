@@ -1,5 +1,6 @@
 """Qt names for FreeCAD 0.20 and 1.x: the ``PySide`` shim of 0.20 has no ``QtWidgets`` (widgets live in
-``PySide.QtGui`` there); 1.x has both."""
+``PySide.QtGui`` there); 1.x has both. FreeCAD 1.1 runs PySide6 (Qt 6): ``QAction`` lives in ``QtGui``, and
+enum flags are Python enums that ``int()`` refuses (:func:`flags`)."""
 
 from PySide import QtCore, QtGui
 
@@ -7,6 +8,21 @@ try:
     from PySide import QtWidgets
 except ImportError:  # FreeCAD 0.20
     QtWidgets = QtGui
+
+#: QAction: QtWidgets in Qt 5 (PySide2), QtGui in Qt 6 (PySide6)
+QAction = getattr(QtGui, "QAction", None) or QtWidgets.QAction
+
+
+def flags(*values):
+    """The values or-ed together, as FreeCAD takes them from Python: an int with PySide2, the flag itself with
+    PySide6 (whose enums ``int()`` refuses), e.g. a task panel's ``getStandardButtons``."""
+    out = values[0]
+    for v in values[1:]:
+        out = out | v
+    try:
+        return int(out)
+    except TypeError:
+        return out
 
 
 def translate(text, context="MesoPack"):

@@ -39,7 +39,7 @@ from .model import ALL_CLASSES, PanelModel, parse_table_text
 from .panel_widgets import (FittingTabs, PasteTable, ResultsWidget, dense_raw, dense_target, fill_readonly,
                             form_layout, quantity_box, qvalue, readonly_table, set_qvalue)
 from .plot import GradingPlot, Series
-from .qt import QtCore, QtGui, QtWidgets, is_alive, translate
+from .qt import QtCore, QtGui, QtWidgets, flags, is_alive, translate
 
 __all__ = ["MesostructureTaskPanel", "ResultsWidget", "mix_to_source"]
 
@@ -967,7 +967,7 @@ class MesostructureTaskPanel:
 
     # ------------------------------------------------------------------ FreeCAD task dialog interface
     def getStandardButtons(self):  # noqa: N802 - FreeCAD
-        return int(QtWidgets.QDialogButtonBox.Ok | QtWidgets.QDialogButtonBox.Cancel)
+        return flags(QtWidgets.QDialogButtonBox.Ok, QtWidgets.QDialogButtonBox.Cancel)
 
     def isAllowedAlterDocument(self):  # noqa: N802 - FreeCAD
         return True
