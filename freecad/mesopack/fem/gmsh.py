@@ -219,10 +219,25 @@ def mesh(target, size=None, progress=None, cancel=None, working_dir=None, check=
         from .sizing import apply_size
         apply_size(mesh_obj, size, **size_kw)
     times = {}
-    t_all = t = time.perf_counter()
+    t_all = time.perf_counter()
     if progress:
         progress(0.0, "checking references")
     check_references(mesh_obj)
+    # FreeCAD 1.1's GmshTools sets the mesh object's Tool to itself: put back when the mesh is not made
+    tool_before = mesh_obj.Tool if "Tool" in mesh_obj.PropertiesList else _NO_TOOL
+    try:
+        return _mesh(mesh_obj, analysis, progress, cancel, working_dir, check, times, t_all)
+    except BaseException:
+        if tool_before is not _NO_TOOL and mesh_obj.Tool is not tool_before:
+            mesh_obj.Tool = tool_before
+        raise
+
+
+_NO_TOOL = object()
+
+
+def _mesh(mesh_obj, analysis, progress, cancel, working_dir, check, times, t_all):
+    t = t_all
     tools = gmsh_tools(mesh_obj, analysis)
     tools.update_mesh_data()
     times["references"] = time.perf_counter() - t
