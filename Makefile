@@ -13,7 +13,7 @@ RUFF_VERSION ?= 0.17.7
 RUFF_DIR ?= $(HOME)/.cache/mesopack/ruff-$(RUFF_VERSION)
 RUFF = $(RUFF_DIR)/bin/ruff
 
-.PHONY: deps install demo lint test test-core test-app test-gui test-fc1 test-fc11 bench clean
+.PHONY: deps install demo lint test test-core test-app test-gui test-roots test-fc1 test-fc11 bench clean
 
 # Install the Debian packages that are missing (needs root or sudo; skipped when all are present).
 deps:
@@ -43,7 +43,7 @@ demo: deps install
 	MESOPACK_OUT=$(CURDIR)/$(OUT) $(PYTHON) tests/fc_run.py examples/macro_paper_5_1.FCMacro
 	@echo "results in $(CURDIR)/$(OUT)/"
 
-test: deps install lint test-core test-app test-gui test-fc1 test-fc11
+test: deps install lint test-core test-app test-gui test-roots
 
 # Style and static checks (ruff.toml): pyflakes, pycodestyle, bugbear, naming, no stale noqa.
 lint:
@@ -69,6 +69,10 @@ test-gui:
 FC11ROOT ?= /var/cache/mesopack/forky
 FC1_PARTS ?= core,app,gui
 FC11_PARTS ?= core,app,gui
+# both, as `make test` runs them: the roots' core and app tests side by side, then their GUI tests one by one
+test-roots:
+	@FC1ROOT=$(FC1ROOT) FC11ROOT=$(FC11ROOT) OUT=$(CURDIR)/$(OUT) bash tools/test_roots.sh
+
 test-fc1:
 	@if [ -n "$(SKIP_FC1)" ]; then echo "FreeCAD 1.0 tests skipped (SKIP_FC1)"; else \
 	  MESOPACK_OUT=$(CURDIR)/$(OUT)/fc1 bash tools/test_in_root.sh trixie $(FC1ROOT) $(FC1_PARTS); fi

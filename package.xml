@@ -11,6 +11,7 @@
   <url type="readme">https://github.com/mesopack/MesoPack/blob/main/README.md</url>
   <icon>resources/icons/MesoPack.svg</icon>
   <freecadmin>0.20.0</freecadmin>
+  <pythonmin>3.11</pythonmin>
   <depend type="python">numpy</depend>
   <depend type="python">scipy</depend>
   <tag>concrete</tag>
@@ -24,6 +25,7 @@
       <subdirectory>./</subdirectory>
       <icon>resources/icons/MesoPack.svg</icon>
       <freecadmin>0.20.0</freecadmin>
+      <pythonmin>3.11</pythonmin>
     </workbench>
   </content>
 </package>

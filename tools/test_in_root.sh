@@ -18,18 +18,22 @@ V=$("$HERE/fc1run.sh" "$ROOT" freecadcmd -c "import FreeCAD; print('FCVER', '.'.
     | sed -n 's/^FCVER //p' | tail -n 1)
 PY=$("$HERE/fc1run.sh" "$ROOT" python3 -c "import sys, numpy; print(sys.version.split()[0], 'numpy', numpy.__version__)")
 run() { "$HERE/fc1run.sh" "$ROOT" env PYTHONDONTWRITEBYTECODE=1 "$@"; }
+# a pytest folder of its own (/tmp is shared with the host and the other root: test_roots.sh runs two at once)
+TMPB=/tmp/mesopack-pytest-$SUITE
 status=0
 for part in ${PARTS//,/ }; do
     t0=$(date +%s)
     case "$part" in
         core)
             echo "== FreeCAD $V ($SUITE root $ROOT; Python $PY): core tests and the core's doctests"
-            run python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning tests/core || status=1
+            run python3 -m pytest -q -p no:cacheprovider --basetemp="$TMPB" -W ignore::DeprecationWarning tests/core \
+                || status=1
             run PATH_TO_FREECAD_LIBDIR=/usr/lib/freecad-python3/lib \
                 python3 -m pytest -q -p no:cacheprovider --doctest-modules freecad/mesopack/core || status=1 ;;
         app)
             echo "== FreeCAD $V ($SUITE root): app tests"
-            run python3 -m pytest -q -p no:cacheprovider -W ignore::DeprecationWarning tests/app || status=1 ;;
+            run python3 -m pytest -q -p no:cacheprovider --basetemp="$TMPB" -W ignore::DeprecationWarning tests/app \
+                || status=1 ;;
         gui)
             echo "== FreeCAD $V ($SUITE root): GUI tests (FreeCAD window under Xvfb, in the same root)"
             if [ -x "$ROOT/usr/bin/freecad" ] && [ -x "$ROOT/usr/bin/xvfb-run" ]; then

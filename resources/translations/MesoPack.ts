@@ -409,6 +409,16 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/preferences.py"/>
+        <source>MesoPack meshes through FEM's own Gmsh tools</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/preferences.py"/>
+        <source>FEM's Gmsh task panel and GmshTools resolve the references of a MesoPack mesh in linear time, repair its curved elements and report its quality (MesoPack wraps four methods of FEM's GmshTools, for MesoPack meshes only). Off: FEM's own tools, unchanged</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/preferences.py"/>
         <source>Colours of the aggregate classes (largest class first)</source>
         <translation type="unfinished"></translation>
     </message>

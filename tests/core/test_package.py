@@ -45,3 +45,14 @@ def test_package_xml_date_icons_and_workbench_class():
     classes = {n.name for n in ast.parse(open(os.path.join(ROOT, "InitGui.py")).read()).body
                if isinstance(n, ast.ClassDef)}
     assert classname in classes
+
+
+def test_package_xml_states_the_supported_versions():
+    """The Addon Manager reads freecadmin and pythonmin: the oldest FreeCAD and Python that CI tests (FreeCAD 0.20.2
+    on Debian 12, Python 3.11); this Python is not older than what is claimed."""
+    import sys
+    pkg = _package()
+    for where in (pkg, pkg.find("p:content/p:workbench", NS)):
+        assert where.find("p:freecadmin", NS).text.strip() == "0.20.0"
+        assert where.find("p:pythonmin", NS).text.strip() == "3.11"
+    assert sys.version_info[:2] >= (3, 11)

@@ -9,7 +9,10 @@ invalid; the GUI code takes its defaults from it:
   *Create FEM analysis* command passes to ``api.make_fem_analysis`` (recorded in the macro with the values, so a
   replay headless makes the same analysis);
 * ``auto_repack`` (``AutoRepackMaxInclusions``, read by :func:`.runner.auto_repack_limit`);
-* ``min_gap`` (mm): the minimum gap offered for a new mix.
+* ``min_gap`` (mm): the minimum gap offered for a new mix;
+* ``wrap_fem`` (``WrapFemTools``, read by :mod:`freecad.mesopack.fem.patches`): MesoPack's wrappers of FEM's Gmsh
+  tools for MesoPack mesh objects (fast references, the repair and the report); off: FreeCAD's own Gmsh tools,
+  unchanged (applied at once, and at every start).
 
 Headless code (``api``, the document objects) never reads preferences: scripts give the same results everywhere.
 
@@ -41,7 +44,7 @@ def builtin_defaults():
     from . import runner, view
     return {"matrix": dict(MATRIX_DEFAULT), "aggregate": dict(AGGREGATE_DEFAULT),
             "mesh_size": "default", "min_gap": 0.1, "class_colors": list(view.CLASS_COLORS),
-            "auto_repack": int(runner.AUTO_REPACK_DEFAULT)}
+            "auto_repack": int(runner.AUTO_REPACK_DEFAULT), "wrap_fem": True}
 
 
 def class_colors():
@@ -88,6 +91,7 @@ def defaults():
     n = p.GetInt("AutoRepackMaxInclusions", b["auto_repack"])
     if n >= 0:
         out["auto_repack"] = int(n)
+    out["wrap_fem"] = bool(p.GetBool("WrapFemTools", b["wrap_fem"]))
     return out
 
 
@@ -124,8 +128,24 @@ def save(values):
         if n < 0:
             raise ValueError(translate("the automatic re-pack limit must be at least 0"))
         todo.append((p.SetInt, "AutoRepackMaxInclusions", n))
+    if "wrap_fem" in values:
+        todo.append((p.SetBool, "WrapFemTools", bool(values["wrap_fem"])))
     for setter, name, value in todo:
         setter(name, value)
+    if "wrap_fem" in values:
+        _apply_wrap_fem()
+
+
+def _apply_wrap_fem():
+    """Put FEM's Gmsh tools' wrappers in place or take them out, as the preference now says."""
+    import sys
+    if "femmesh.gmshtools" not in sys.modules:
+        return  # FEM's import puts them in place or not (the preference is read then)
+    from ..fem import patches
+    if patches.enabled():
+        patches.install()
+    else:
+        patches.uninstall()
 
 
 def reset():
@@ -133,7 +153,8 @@ def reset():
     p = FreeCAD.ParamGet(PARAMS)
     for rm, name in ((p.RemFloat, "MatrixE"), (p.RemFloat, "MatrixNu"), (p.RemFloat, "AggregateE"),
                      (p.RemFloat, "AggregateNu"), (p.RemString, "MeshSize"), (p.RemFloat, "MinGap"),
-                     (p.RemString, "ClassColors"), (p.RemInt, "AutoRepackMaxInclusions")):
+                     (p.RemString, "ClassColors"), (p.RemInt, "AutoRepackMaxInclusions"),
+                     (p.RemBool, "WrapFemTools")):
         rm(name)
 
 
@@ -189,6 +210,13 @@ class PreferencePage:
         g.addRow(translate("Mesh size"), self.mesh_size)
         g.addRow(translate("Minimum gap"), self.min_gap)
         g.addRow(translate("Automatic re-pack up to"), self.auto_repack)
+        self.wrap_fem = QtWidgets.QCheckBox(translate("MesoPack meshes through FEM's own Gmsh tools"))
+        tip = translate("FEM's Gmsh task panel and GmshTools resolve the references of a MesoPack mesh in linear "
+                        "time, repair its curved elements and report its quality (MesoPack wraps four methods of "
+                        "FEM's GmshTools, for MesoPack meshes only). Off: FEM's own tools, unchanged")
+        self.wrap_fem.setToolTip(tip)
+        self.wrap_fem.setWhatsThis(tip)
+        g.addRow(self.wrap_fem)
         lay.addWidget(pk)
         col = QtWidgets.QGroupBox(translate("Colours of the aggregate classes (largest class first)"))
         g = QtWidgets.QVBoxLayout(col)
@@ -223,7 +251,7 @@ class PreferencePage:
                 "aggregate": {"E": self.agg_e.value(), "nu": self.agg_nu.value()},
                 "mesh_size": self.mesh_size.currentData() or MESH_SIZES[self.mesh_size.currentIndex()],
                 "min_gap": self.min_gap.value(), "auto_repack": self.auto_repack.value(),
-                "class_colors": self.colors.text()}
+                "class_colors": self.colors.text(), "wrap_fem": self.wrap_fem.isChecked()}
 
     def loadSettings(self):  # noqa: N802 - FreeCAD API
         d = defaults()
@@ -234,6 +262,7 @@ class PreferencePage:
         self.mesh_size.setCurrentIndex(MESH_SIZES.index(d["mesh_size"]))
         self.min_gap.setValue(d["min_gap"])
         self.auto_repack.setValue(d["auto_repack"])
+        self.wrap_fem.setChecked(d["wrap_fem"])
         self.colors.setText(", ".join(d["class_colors"]))
         self._preview()
 
