@@ -28,8 +28,9 @@ CCX_PKG=calculix-ccx
 CCX_FALLBACK_SUITE=bookworm
 GUI_PKGS=(freecad)
 # what a user's `apt install freecad` brings with its recommends (this root is made without them): the SVG icon
-# engine and image plug-in of Qt 6 (FreeCAD 1.1 draws no SVG icon without them); absent suites skip it
-GUI_RECOMMENDED=(qt6-svg-plugins)
+# engine and image plug-in of Qt 6 (FreeCAD 1.1 draws no SVG icon without them) and VTK (FEM 1.1's CalculiX solver
+# object and its results need it); a suite without one skips it
+GUI_RECOMMENDED=(qt6-svg-plugins python3-vtk9)
 
 log() { printf '[fc1root %s] %s\n' "$(date +%H:%M:%S)" "$*" >&2; }
 die() { log "ERROR: $*"; exit 1; }

@@ -152,7 +152,11 @@ def test_ccx_writer_takes_materials_from_groups(built, tmp_path, monkeypatch):
         raise AssertionError("the CalculiX writer fell back to searching the geometry")
     monkeypatch.setattr(meshtools, "get_femelement_sets", no_search)
     fea.write_inp_file()
-    text = open(fea.inp_file_name).read()
+    _check_material_sets(open(fea.inp_file_name).read(), res)
+
+
+def _check_material_sets(text, res):
+    """The material element sets of a CalculiX input split the mesh's elements as the mesh groups do."""
     sets = {}
     cur = None
     for ln in text.splitlines():
@@ -166,6 +170,31 @@ def test_ccx_writer_takes_materials_from_groups(built, tmp_path, monkeypatch):
     mat_sets = {k: v for k, v in sets.items() if k.startswith("M") and "Solid" in k or k.startswith("MaterialSolid")}
     assert sum(mat_sets.values()) == res["elements"], sets
     assert sorted(mat_sets.values()) == sorted(res["groups"].values())
+
+
+def test_new_calculix_solver_object_takes_materials_from_groups(built, tmp_path, monkeypatch):
+    """FreeCAD 1.1's CalculiX solver object (``ObjectsFem.makeSolverCalculiX``, run by ``CalculiXTools``) on a
+    MesoPack analysis: its input writer takes each material's elements from the mesh groups as the CcxTools one
+    does (no geometric search)."""
+    tools_mod = pytest.importorskip("femsolver.calculix.calculixtools",
+                                    reason="FreeCAD without the CalculiX solver object of 1.1")
+    import ObjectsFem
+    meso, m = built
+    an = api.make_fem_analysis(meso, characteristic_length=15, order="1st", solver=False)
+    res = api.mesh(an)
+    solver = ObjectsFem.makeSolverCalculiX(meso.Document, "NewCalculiX")
+    an.addObject(solver)
+    solver.WorkingDirectory = str(tmp_path / "ccx_new")
+    os.makedirs(solver.WorkingDirectory)
+    from femmesh import meshtools
+
+    def no_search(*args, **kwargs):
+        raise AssertionError("the CalculiX writer fell back to searching the geometry")
+    monkeypatch.setattr(meshtools, "get_femelement_sets", no_search)
+    tools = tools_mod.CalculiXTools(solver)
+    tools.prepare()
+    assert os.path.isfile(tools.model_file), tools.model_file
+    _check_material_sets(open(tools.model_file).read(), res)
 
 
 def test_rebuild_updates_references_and_empties_mesh(doc, tmp_path):
