@@ -121,3 +121,23 @@ def test_wrapper_keeps_freecads_signature(name):
         pytest.skip(f"GmshTools.{name} is not wrapped on FreeCAD {patches.series()}")
     assert f.__name__ == name and f.__doc__ == f._mesopack_original.__doc__
     assert list(inspect.signature(f._mesopack_original).parameters)[0] == "self"
+
+
+def test_mesopacks_own_meshing_needs_no_wrapper(built):
+    """With every wrapper taken out (the preference off), ``api.mesh`` still makes MesoPack's mesh: references by
+    identity, the .msh copy, the repair and the report are its own code path's."""
+    from freecad.mesopack import api
+    from freecad.mesopack.fem.gmshpatch import mesh_arrays, report
+    meso, m = built
+    an = api.make_fem_analysis(meso, characteristic_length=15)
+    patches.uninstall()
+    try:
+        assert not any(hasattr(f, "_mesopack_original") for f in vars(_cls()).values())
+        res = api.mesh(an)
+        mesh = [o for o in an.Group if o.isDerivedFrom("Fem::FemMeshObject")][0]
+        rep = report(mesh)
+        assert res["elements"] > 0 and rep["inverted"] == 0 and "repair" in rep
+        assert {k.rsplit("_", 1)[-1] for k in rep["phases"]} == {"Matrix", "Aggregates"}
+        assert mesh_arrays(mesh) is not None
+    finally:
+        patches.install()

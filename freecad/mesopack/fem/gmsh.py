@@ -238,8 +238,12 @@ _NO_TOOL = object()
 
 def _mesh(mesh_obj, analysis, progress, cancel, working_dir, check, times, t_all):
     t = t_all
+    from .fastrefs import scoped
     tools = gmsh_tools(mesh_obj, analysis)
-    tools.update_mesh_data()
+    ours = is_mesopack_mesh(mesh_obj)
+    # MesoPack's own path does its work itself, wrappers of FEM's GmshTools (fem.patches) or not
+    with scoped():
+        tools.update_mesh_data()
     times["references"] = time.perf_counter() - t
     t = time.perf_counter()
     if working_dir:
@@ -251,10 +255,13 @@ def _mesh(mesh_obj, analysis, progress, cancel, working_dir, check, times, t_all
     if progress:
         progress(0.05, "writing the geometry for Gmsh")
     tools.write_gmsh_input_files()
+    if ours and not hasattr(type(tools).__dict__.get("write_geo"), "_mesopack_original"):
+        from .gmshpatch import rewrite_geo
+        rewrite_geo(tools)
     times["write_input"] = time.perf_counter() - t
     t = time.perf_counter()
     log = _run_gmsh(tools, progress, cancel)
-    if is_mesopack_mesh(mesh_obj):
+    if ours:
         from .gmshpatch import retry_without_periodic
         again = retry_without_periodic(tools, log, lambda: _run_gmsh(tools, progress, cancel))
         log = log if again is None else again
