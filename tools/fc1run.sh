@@ -49,6 +49,16 @@ if [ "$(readlink "$MODDIR/MesoPack" 2>/dev/null)" != "$REPO" ]; then
     rm -rf "$MODDIR/MesoPack"
     ln -s "$REPO" "$MODDIR/MesoPack"
 fi
+# FreeCAD 1.1 keeps its user data in a folder per version (~/.local/share/FreeCAD/v1-1) once it has made one: the
+# checkout is linked into each such folder's Mod too (the tests themselves run with a private user folder)
+for v in "$DIR"/root/.local/share/FreeCAD/v[0-9]*-[0-9]*; do
+    [ -d "$v" ] || continue
+    mkdir -p "$v/Mod"
+    if [ "$(readlink "$v/Mod/MesoPack" 2>/dev/null)" != "$REPO" ]; then
+        rm -rf "$v/Mod/MesoPack"
+        ln -s "$REPO" "$v/Mod/MesoPack"
+    fi
+done
 
 WD=/root
 case "$PWD/" in "$REPO"/*|/tmp/*) WD=$PWD;; esac
