@@ -3,8 +3,8 @@
     /usr/bin/python3 bench/bench_gui.py [--mix examples/paper_5_1.toml] [--no-step] [--out DIR]
 
 One command: it packs the mix headless twice (seeds 1 and 2, plain python3, ``python3 -m freecad.mesopack pack``),
-then starts FreeCAD under Xvfb (as ``tests/gui/run.sh`` does: a private HOME with MesoPack linked into its Mod
-folders) with this same file as the macro. Inside FreeCAD it
+then starts FreeCAD under Xvfb (as ``tests/gui/run.sh`` does: a private HOME prepared by
+``tests/gui/prepare_home.py``, MesoPack linked into its Mod folder) with this same file as the macro. Inside FreeCAD it
 
 * writes the objects of the first packing into a new document as the GUI does (``proxy.run(obj, meso=...)`` with
   the Re-pack command's progress dialog and the runner's frozen views), then the second packing over them (the
@@ -231,10 +231,14 @@ def main(argv):
                                   env=dict(os.environ, PYTHONPATH=ROOT))
         packings.append(p)
     home = tempfile.mkdtemp(prefix="mesopack-bench-gui-home.")
-    for mod in (".local/share/FreeCAD/Mod", ".FreeCAD/Mod"):
-        os.makedirs(os.path.join(home, mod), exist_ok=True)
-        os.symlink(ROOT, os.path.join(home, mod, "MesoPack"))
-    os.makedirs(os.path.join(home, ".config", "FreeCAD"), exist_ok=True)
+    # the user folder made by the FreeCAD under test, as a first start leaves it (tests/gui/prepare_home.py: no
+    # first-start page or migration dialog on 1.1), with the checkout in its Mod folder
+    where = os.path.join(home, "appdata.txt")
+    subprocess.run([os.environ.get("FREECADCMD", "freecadcmd"), os.path.join(ROOT, "tests", "gui", "prepare_home.py")],
+                   env=dict(os.environ, HOME=home, MESOPACK_PREPARE_OUT=where), stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, timeout=300)
+    with open(where) as f:
+        os.symlink(ROOT, os.path.join(f.read().strip(), "Mod", "MesoPack"))
     res_path = os.path.join(out, "bench_gui.json")
     if os.path.exists(res_path):
         os.remove(res_path)

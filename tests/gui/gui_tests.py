@@ -1656,6 +1656,7 @@ def check_results_window(res, label):
     dlg = commands.ElasticResults.last_dialog
     check(dlg is not None and dlg.isVisible() and not dlg.isModal(), "no (non-modal) results window")
     check(dlg.objectName() == "MesoPackElasticResults", dlg.objectName())
+    dlg.grab().save(os.path.join(SHOTS, "elastic_results_window.png"))
     text = dlg.summary.text()
     check(f"{res['E']:,.0f} MPa" in text and f"{res['nu']:.4f}" in text and label in text, text)
     check("Hashin-Shtrikman" in text and "Mori-Tanaka" in text, text)
