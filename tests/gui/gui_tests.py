@@ -2638,8 +2638,10 @@ def _preferences_dialog_pages(found):
             return
         KEEP.append(dlg)
         found["dialog"] = dlg.metaObject().className()
-        # the group list on the left: select MesoPack so that its page is shown
-        for lw in dlg.findChildren(QtWidgets.QListWidget) + dlg.findChildren(QtWidgets.QListView):
+        # the group list on the left (a tree in FreeCAD 1.1): select MesoPack so that its page is shown
+        views = dlg.findChildren(QtWidgets.QListWidget) + dlg.findChildren(QtWidgets.QListView)
+        views += [w for w in dlg.findChildren(QtWidgets.QTreeView) if w not in views]
+        for lw in views:
             KEEP.append(lw)
             if isinstance(lw, QtWidgets.QListWidget):
                 items = lw.findItems("MesoPack", QtCore.Qt.MatchExactly)
@@ -2650,7 +2652,12 @@ def _preferences_dialog_pages(found):
                 model = lw.model()
                 for r in range(model.rowCount()):
                     if model.index(r, 0).data() == "MesoPack":
-                        lw.setCurrentIndex(model.index(r, 0))
+                        idx = model.index(r, 0)
+                        if model.rowCount(idx):  # FreeCAD 1.1's tree: the group's first page
+                            lw.expand(idx)
+                            idx = model.index(0, 0, idx)
+                        lw.setCurrentIndex(idx)
+                        lw.clicked.emit(idx)
                         found["group"] = True
         pump(10)
         pages = [w for w in dlg.findChildren(QtWidgets.QWidget) if w.objectName() == "MesoPackPreferences"]
