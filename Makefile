@@ -63,7 +63,7 @@ test-gui:
 	@if [ -x tests/gui/run.sh ]; then tests/gui/run.sh; fi
 
 # The core, app and GUI tests again on FreeCAD 1.0 (Debian 13 "trixie") and 1.1 (Debian testing "forky"): Debian
-# roots made (once, then reused) by tools/fc1root.sh (about 2 minutes and 2.6 GB each the first time; set FC1ROOT /
+# roots made (once, then reused) by tools/fc1root.sh (about 2 minutes and 3 GB each the first time; set FC1ROOT /
 # FC11ROOT to place them elsewhere, SKIP_FC1=1 / SKIP_FC11=1 to skip one), run by tools/test_in_root.sh.
 # FC1_PARTS / FC11_PARTS choose the parts (core, app, gui; default all three).
 FC11ROOT ?= /var/cache/mesopack/forky
