@@ -45,19 +45,18 @@ mkdir -p "$MODDIR"
 if [ -n "${FC1_IN_NS:-}" ] && mount -t tmpfs -o size=1m mesopack-mod "$MODDIR" 2>/dev/null; then
     MOUNTED+=("$MODDIR")
 fi
-if [ "$(readlink "$MODDIR/MesoPack" 2>/dev/null)" != "$REPO" ]; then
-    rm -rf "$MODDIR/MesoPack"
-    ln -s "$REPO" "$MODDIR/MesoPack"
-fi
+link_into() {   # link the checkout as MesoPack into the Mod folder $1
+    mkdir -p "$1"
+    if [ "$(readlink "$1/MesoPack" 2>/dev/null)" != "$REPO" ]; then
+        rm -rf "$1/MesoPack"
+        ln -s "$REPO" "$1/MesoPack"
+    fi
+}
+link_into "$MODDIR"
 # FreeCAD 1.1 keeps its user data in a folder per version (~/.local/share/FreeCAD/v1-1) once it has made one: the
 # checkout is linked into each such folder's Mod too (the tests themselves run with a private user folder)
 for v in "$DIR"/root/.local/share/FreeCAD/v[0-9]*-[0-9]*; do
-    [ -d "$v" ] || continue
-    mkdir -p "$v/Mod"
-    if [ "$(readlink "$v/Mod/MesoPack" 2>/dev/null)" != "$REPO" ]; then
-        rm -rf "$v/Mod/MesoPack"
-        ln -s "$REPO" "$v/Mod/MesoPack"
-    fi
+    if [ -d "$v" ]; then link_into "$v/Mod"; fi
 done
 
 WD=/root

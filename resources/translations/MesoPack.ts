@@ -414,7 +414,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/preferences.py"/>
-        <source>FEM's Gmsh task panel and GmshTools resolve the references of a MesoPack mesh in linear time, repair its curved elements and report its quality (MesoPack wraps four methods of FEM's GmshTools, for MesoPack meshes only). Off: FEM's own tools, unchanged</source>
+        <source>FEM's Gmsh task panel and GmshTools resolve the references of a MesoPack mesh in linear time, repair its curved elements and report its quality (MesoPack wraps five methods of FEM's GmshTools, for MesoPack meshes only). Off: FEM's own tools, unchanged</source>
         <translation type="unfinished"></translation>
     </message>
     <message>

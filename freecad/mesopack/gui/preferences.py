@@ -212,7 +212,7 @@ class PreferencePage:
         g.addRow(translate("Automatic re-pack up to"), self.auto_repack)
         self.wrap_fem = QtWidgets.QCheckBox(translate("MesoPack meshes through FEM's own Gmsh tools"))
         tip = translate("FEM's Gmsh task panel and GmshTools resolve the references of a MesoPack mesh in linear "
-                        "time, repair its curved elements and report its quality (MesoPack wraps four methods of "
+                        "time, repair its curved elements and report its quality (MesoPack wraps five methods of "
                         "FEM's GmshTools, for MesoPack meshes only). Off: FEM's own tools, unchanged")
         self.wrap_fem.setToolTip(tip)
         self.wrap_fem.setWhatsThis(tip)
