@@ -224,7 +224,8 @@ def estimate_mesh(target, size=None, **kw):
 
 
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
-                  size=None, progress=None, cancel=None, work_dir=None, solver="auto", memory_limit=None):
+                  size=None, progress=None, cancel=None, work_dir=None, solver="auto", memory_limit=None,
+                  results=True, json_path=None):
     """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
     ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume
     fraction of the mesh), ``elements``, ``times`` (s per stage), ``json`` (the result written as a JSON file
@@ -245,7 +246,15 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     "SPOOLES" or "ITERATIVE CHOLESKY"; with "auto" a direct solve that runs out of memory is done again with
     the iterative solver (said in ``warnings``). ``memory_limit``: CalculiX's memory limit in MB (default: the
     environment's ``MESOPACK_CCX_MEMORY``, else 90 % of the memory available; 0 = none), so that a solve too
-    large fails cleanly instead of swapping. See :mod:`freecad.mesopack.fem.elastic`."""
+    large fails cleanly instead of swapping.
+
+    ``results``: put the fields of every load case into FEM result objects of the analysis (one per case, on a
+    result mesh; von Mises, principal stresses, FEM's colour maps; MesoPack's homogenised values as their
+    properties, see :mod:`freecad.mesopack.fem.results`); ``res["results"]`` names them, ``res["statistics"]``
+    holds the per-phase distributions of the von Mises and first principal stress (when the solve printed the
+    element fields). ``json_path``: where the JSON goes; default beside the saved document
+    (``<document>_<analysis>_elastic_<bc>.json``), for an unsaved one in ``work_dir`` (a temporary folder when
+    not given). See :mod:`freecad.mesopack.fem.elastic`."""
     import time
     from FreeCAD import Units
 
@@ -258,9 +267,17 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     an = _analysis_for(obj)
     mesh_obj = gmsh_mesh_of(an)
     arrays = mesh_arrays(mesh_obj)
-    if arrays is None or characteristic_length or size is not None:
+    remesh = arrays is None or characteristic_length or size is not None
+    solve_progress = progress
+    if remesh and progress is not None:  # one bar that never goes back: the mesh first, then the solve
+        def solve_progress(done, message):
+            progress(0.4 + 0.6 * done, message)
+    if remesh:
         kw = {"characteristic_length": characteristic_length} if characteristic_length else {}
-        mesh(an, size=size, progress=progress, cancel=cancel, **kw)
+
+        def mesh_progress(done, message):
+            progress(0.4 * done, message)
+        mesh(an, size=size, progress=mesh_progress if progress is not None else None, cancel=cancel, **kw)
         arrays = mesh_arrays(mesh_obj)
         if arrays is None:
             raise ElasticError(f"{mesh_obj.Label}: no mesh arrays after meshing")
@@ -297,8 +314,8 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         for base in {b for b, _ in split.values()}:
             materials.pop(base, None)
             labels.pop(base, None)
-    res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir, progress=progress,
-                cancel=cancel, solver=solver, memory_limit=memory_limit)
+    res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir,
+                progress=solve_progress, cancel=cancel, solver=solver, memory_limit=memory_limit, fields=results)
     rep = report(mesh_obj)
     agg = sum(v["volume"] for k, v in rep.get("phases", {}).items() if roles.get(k) == "aggregates")
     res["fraction"] = float(agg / float(m.size.prod()))
@@ -310,11 +327,48 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         res["phases"] = {by_set.get(k, k): v for k, v in res["phases"].items()}
     res["times"] = dict(times, **res["times"])
     res["mesostructure"] = obj.Label
-    res["json"] = os.path.join(res["work_dir"], f"elastic_{bc}.json")
+    res["analysis"] = an.Label
+    res["json"] = json_path or _result_json_path(an, bc, res["work_dir"], work_dir is not None)
+    from .fem.elastic import _set_name
+    set_labels = {_set_name(k): labels[k] for k in materials}
+    if res.get("element_fields"):
+        from .fem.results import field_statistics
+        res["statistics"] = field_statistics(res, arrays, set_labels)
+    fields = res.pop("fields", None)
+    element_fields = res.pop("element_fields", None)
+    if results:
+        if cancel is not None and cancel():
+            raise ElasticError("cancelled")
+        from .fem.results import add_results
+        t = time.perf_counter()
+        doc = an.Document
+        doc.openTransaction("MesoPack: elastic results")
+        try:
+            made = add_results(an, mesh_obj, arrays, dict(res, fields=fields, element_fields=element_fields),
+                               labels=set_labels,
+                               progress=None if progress is None else (lambda d, msg: progress(0.97 + 0.03 * d, msg)))
+            doc.recompute()
+        except BaseException:
+            doc.abortTransaction()
+            raise
+        doc.commitTransaction()
+        res["results"] = [o.Name for o in made]
+        res["times"]["results"] = time.perf_counter() - t
     import json
-    with open(res["json"], "w") as f:  # the result as a file beside CalculiX's (E, nu, C, phases, times...)
+    os.makedirs(os.path.dirname(os.path.abspath(res["json"])), exist_ok=True)
+    with open(res["json"], "w") as f:  # the result as a file (E, nu, C, phases, statistics, times...)
         json.dump(res, f, indent=1, default=float)
     return res
+
+
+def _result_json_path(analysis, bc, work, given):
+    """The default place of a solve's JSON: in ``work`` when the user gave that folder, else beside the saved
+    document, else in ``work`` (a temporary folder)."""
+    doc_file = getattr(analysis.Document, "FileName", "")
+    if given or not doc_file:
+        return os.path.join(work, f"elastic_{bc}.json")
+    stem = os.path.splitext(doc_file)[0]
+    return f"{stem}_{analysis.Name}_elastic_{bc}.json"
 
 
 def _material(m, what):

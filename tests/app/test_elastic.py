@@ -105,7 +105,7 @@ def test_phase_averages(meshed, tmp_path):
     for case in range(6):
         mean = sum(np.array(c["phases"][r][case]["stress"]) * c["phases"][r][case]["volume"]
                    for r in ("matrix", "aggregates")) / V
-        np.testing.assert_allclose(mean[ccx_order], C[:, case] * eps, rtol=0, atol=5e-3 * abs(C[case, case]) * eps)
+        np.testing.assert_allclose(mean[ccx_order], C[:, case] * eps, rtol=0, atol=1e-6 * abs(C[case, case]) * eps)
     s_agg = c["phases"]["aggregates"][0]["stress"][0]
     s_mor = c["phases"]["matrix"][0]["stress"][0]
     assert s_agg > s_mor > 0

@@ -102,10 +102,11 @@ def solver_for(n_nodes, solver="auto"):
     return "ITERATIVE CHOLESKY" if 3 * n_nodes > ITERATIVE_ABOVE else "SPOOLES"
 
 
-def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", phase_averages=False):
+def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", phase_averages=False, fields=False):
     """Write the CalculiX input. ``materials``: {group name: (E MPa, nu)}; ``solver``: "auto" (see
     :func:`solver_for`), "SPOOLES" or "ITERATIVE CHOLESKY"; ``phase_averages``: also print every element's
-    integration-point stresses and strains and its volume, per phase. Returns the node sets used."""
+    integration-point stresses and strains and its volume, per phase; ``fields``: also write the nodal
+    displacement, stress and strain fields of every step to the ``.frd`` file. Returns the node sets used."""
     tags, nodes, tets, phys, names = (arrays[k] for k in ("tags", "nodes", "tets", "phys", "names"))
     quad = tets.shape[1] == 10
     faces = box_faces(nodes, origin, size)
@@ -139,6 +140,8 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", 
     if phase_averages:
         for lab in np.unique(phys):
             el_print += [f"*EL PRINT, ELSET={_set_name(names.get(int(lab), f'PHASE{int(lab)}'))}", "S, E, EVOL"]
+    if fields:
+        el_print += ["*NODE FILE", "U", "*EL FILE", "S, E"]
     if bc == "uniaxial":
         z0 = faces["z0"]
         base = nodes[z0]
@@ -234,38 +237,66 @@ def _read_dat_blocks(path, what):
     return blocks
 
 
-def _read_phase_averages(path, set_names):
-    """Volume averages per element set and step from ``*EL PRINT`` S, E, EVOL blocks of a .dat file:
-    {set name: [{"volume": V, "stress": (6,), "strain": (6,)} per step]} (stress and strain in the order
-    xx, yy, zz, xy, xz, yz as CalculiX prints them: tensor shear strains). An element's value is the mean
-    of its integration points (exact for straight elements, whose Jacobian is constant)."""
+def _read_elements(path, set_names, arrays):
+    """The element fields of the ``*EL PRINT`` S, E, EVOL blocks of a .dat file, one dict per step:
+    {"ids": element numbers (m,), "set": index into "sets" (m,), "sets": set names, "volume": (m,),
+    "evol": CalculiX's element volumes (m,), "stress": (m, 6), "strain": (m, 6)} (order xx, yy, zz, xy, xz, yz as
+    CalculiX prints them: tensor shear strains). An element's stress and strain are the exact volume averages
+    of its integration-point values, weighted by CalculiX's quadrature (:func:`.fields.ip_weights`, also for
+    curved elements); "volume" is the sum of those weights."""
+    from .fields import ip_weights
     want = {n.upper(): n for n in set_names}
-    acc = {}  # (set, step) -> {kind: array}
-    step_of = {}
+    per = {}
+    count = {}
     for head, rows in _dat_sections(path):
         m = re.match(r"(stresses|strains|volume) \(.*\) for set (\S+) and time", head)
         if not m or m.group(2).upper() not in want:
             continue
         kind, name = m.group(1), want[m.group(2).upper()]
-        step_of[(name, kind)] = step = step_of.get((name, kind), -1) + 1
-        t = _table(rows, 2 if kind == "volume" else 8)
-        acc.setdefault((name, step), {})[kind] = t
-    out = {}
-    for (name, _step), d in sorted(acc.items(), key=lambda kv: kv[0][1]):
-        vt = d["volume"]
-        ids = vt[:, 0].astype(np.int64)
-        order = np.argsort(ids)
-        ids, vol = ids[order], vt[order, 1]
-        means = {}
+        count[(name, kind)] = step = count.get((name, kind), -1) + 1
+        per.setdefault(step, {}).setdefault(kind, []).append((name, _table(rows, 2 if kind == "volume" else 8)))
+    tets = arrays["tets"]
+    conn = tets[:, _GMSH_TO_CCX10] if tets.shape[1] == 10 else tets
+    out, w, w_ids = [], None, None
+    for step in sorted(per):
+        d = per[step]
+        if set(d) != {"stresses", "strains", "volume"}:
+            raise ElasticError(f"incomplete element output in {path} (step {step + 1})")
+        sets = [n for n, _ in d["volume"]]
+        vt = np.concatenate([t for _, t in d["volume"]])
+        order = np.argsort(vt[:, 0], kind="stable")
+        ids = vt[order, 0].astype(np.int64)
+        set_of = np.concatenate([np.full(len(t), k) for k, (_, t) in enumerate(d["volume"])])[order]
+        if len(ids) and (ids[0] < 1 or ids[-1] > len(conn)):
+            raise ElasticError(f"{path} names elements that are not in the mesh")
+        if w is None or not np.array_equal(ids, w_ids):
+            w, w_ids = ip_weights(arrays["nodes"], conn[ids - 1]), ids
+        res = {"ids": ids, "set": set_of, "sets": sets, "volume": w.sum(axis=1), "evol": vt[order, 1]}
         for kind in ("stresses", "strains"):
-            t = d[kind]
+            t = np.concatenate([t for _, t in d[kind]])
             pos = np.searchsorted(ids, t[:, 0].astype(np.int64))
-            sums = np.zeros((len(ids), 6))
-            np.add.at(sums, pos, t[:, 2:8])
-            means[kind] = sums / np.bincount(pos, minlength=len(ids))[:, None]
-        out.setdefault(name, []).append({"volume": float(vol.sum()),
-                                         "stress": (vol @ means["stresses"] / vol.sum()).tolist(),
-                                         "strain": (vol @ means["strains"] / vol.sum()).tolist()})
+            ip = t[:, 1].astype(np.int64) - 1
+            if len(t) != w.size or ip.min(initial=0) < 0 or ip.max(initial=0) >= w.shape[1]:
+                raise ElasticError(f"{path}: {len(t)} integration points for {len(ids)} elements of "
+                                   f"{w.shape[1]} points each")
+            vals = np.zeros(w.shape + (6,))
+            vals[pos, ip] = t[:, 2:8]
+            key = "stress" if kind == "stresses" else "strain"
+            res[key] = (w[..., None] * vals).sum(axis=1) / res["volume"][:, None]
+        out.append(res)
+    return out
+
+
+def _phase_averages(elements):
+    """{set name: [{"volume": V, "stress": (6,), "strain": (6,)} per step]} of the element fields."""
+    out = {}
+    for e in elements:
+        for k, name in enumerate(e["sets"]):
+            sel = e["set"] == k
+            v = e["volume"][sel]
+            out.setdefault(name, []).append({"volume": float(v.sum()),
+                                             "stress": (v @ e["stress"][sel] / v.sum()).tolist(),
+                                             "strain": (v @ e["strain"][sel] / v.sum()).tolist()})
     return out
 
 
@@ -325,8 +356,14 @@ def _limit_text(limit):
     return f"limit {limit:,.0f} MB" if limit else "no memory limit"
 
 
-def _run_ccx(stem, work, env, limit, progress, cancel, t0):
-    """Run CalculiX on ``stem.inp``; None when it succeeded, else ("memory" | "error", one-line message)."""
+#: progress shares of the stages of :func:`solve` (writing the input, CalculiX, reading its results)
+_WRITE, _CCX, _READ = 0.05, 0.90, 0.95
+_STEP_LINE = re.compile(r"^\s*STEP\s+(\d+)\s*$", re.M)
+
+
+def _run_ccx(stem, work, env, limit, progress, cancel, t0, steps=1):
+    """Run CalculiX on ``stem.inp``; None when it succeeded, else ("memory" | "error", one-line message).
+    ``progress`` is told the load case CalculiX works on (from the ``STEP n`` lines of its output) and the time."""
     def preexec():
         if limit:
             import resource
@@ -334,17 +371,25 @@ def _run_ccx(stem, work, env, limit, progress, cancel, t0):
             resource.setrlimit(resource.RLIMIT_AS, (b, b))
     # CalculiX's output goes to the log file, not to a pipe: a pipe that nobody reads while CalculiX runs fills
     # up (64 kB) and blocks it for good (the iterative solver's output on a 68,900-element PBC run did)
-    with open(stem + ".log", "w") as log:
+    with open(stem + ".log", "w") as log, open(stem + ".log", errors="replace") as tail:
         proc = subprocess.Popen([ccx_binary(), "-i", os.path.basename(stem)], cwd=work, stdout=log,
                                 stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL, env=env,
                                 preexec_fn=preexec if limit and os.name == "posix" else None)
+        step, rest = 0, ""
         while proc.poll() is None:
             if cancel is not None and cancel():
                 proc.kill()
                 proc.wait()
                 raise ElasticError("cancelled")
             if progress:
-                progress(0.5, f"CalculiX ({time.perf_counter() - t0:.0f} s)")
+                text = rest + tail.read()
+                cut = text.rfind("\n") + 1
+                found = [int(n) for n in _STEP_LINE.findall(text[:cut])]
+                rest = text[cut:][-200:]
+                step = max([step] + found)
+                case = f"load case {max(step, 1)} of {steps}, " if steps > 1 else ""
+                done = _WRITE + (_CCX - _WRITE) * max(step - 1, 0) / steps
+                progress(done, f"CalculiX: {case}{time.perf_counter() - t0:.0f} s")
             time.sleep(0.2)
     with open(stem + ".log", errors="replace") as f:
         out = f.read()
@@ -357,9 +402,11 @@ def _run_ccx(stem, work, env, limit, progress, cancel, t0):
     return "error", f"CalculiX failed (exit {proc.returncode}): {err[0][:300] if err else ''} (see {stem}.log)"
 
 
-def _polled(fn, progress, message, poll=0.1):
-    """``fn()`` in a worker thread while this thread calls ``progress`` (a GUI keeps processing events: the
-    worker is Python code, which gives up the interpreter lock every few milliseconds)."""
+def _polled(fn, progress, message, done=_READ, cancel=None, poll=0.1):
+    """``fn()`` in a worker thread while this thread calls ``progress(done, message)`` (a GUI keeps processing
+    events: the worker is Python code, which gives up the interpreter lock every few milliseconds). A
+    ``cancel()`` that turns true raises "cancelled" at once (the worker, which only reads or writes files of
+    the working folder, finishes in the background)."""
     import threading
     box = {}
 
@@ -372,7 +419,9 @@ def _polled(fn, progress, message, poll=0.1):
     th = threading.Thread(target=work, name="MesoPack CalculiX results", daemon=True)
     th.start()
     while th.is_alive():
-        progress(0.95, message)
+        if cancel is not None and cancel():
+            raise ElasticError("cancelled")
+        progress(done, message)
         th.join(poll)
     if "error" in box:
         raise box["error"]
@@ -380,8 +429,11 @@ def _polled(fn, progress, message, poll=0.1):
 
 
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=None, progress=None,
-          cancel=None, solver="auto", phase_averages=None, memory_limit=None):
+          cancel=None, solver="auto", phase_averages=None, memory_limit=None, fields=False):
     """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}.
+    ``phase_averages``: the element fields (``"element_fields"``, per step) and per-phase averages
+    (``"phases"``), default up to :data:`PHASE_AVERAGES_UP_TO` elements; ``fields``: the nodal fields of every
+    step (``"fields"``, see :func:`.fields.read_frd`).
     ``threads``: CalculiX's threads (default: the environment's ``MESOPACK_CCX_THREADS``, else 2).
     ``memory_limit``: CalculiX's address-space limit in MB (see :func:`memory_limit_mb`); with ``solver="auto"``
     a direct solve that runs out of it is done again with the iterative solver (a warning in ``"warnings"``)."""
@@ -397,8 +449,9 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
         phase_averages = len(arrays["tets"]) <= min(PHASE_AVERAGES_UP_TO, PHASE_AVERAGES_CASES // cases)
 
     def write():
-        return write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages)
-    sets = write() if progress is None else _polled(write, progress, "writing the CalculiX input")
+        return write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages, fields)
+    sets = write() if progress is None else _polled(write, progress, "writing the CalculiX input", 0.0, cancel)
+    steps = 1 if bc == "uniaxial" else 6
     times["write_input"] = time.perf_counter() - t
     if threads is None:  # one per Dask worker in a study (study.run_task sets MESOPACK_CCX_THREADS=1)
         threads = int(os.environ.get("MESOPACK_CCX_THREADS", "2") or 2)
@@ -408,7 +461,7 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
         env.setdefault("MALLOC_ARENA_MAX", "2")
     used = solver_for(len(arrays["nodes"]), solver)
     t = time.perf_counter()
-    fail = _run_ccx(stem, work, env, limit, progress, cancel, t)
+    fail = _run_ccx(stem, work, env, limit, progress, cancel, t, steps)
     if fail and fail[0] == "memory" and used == "SPOOLES" and solver == "auto":
         # the direct solver ran out of memory: the iterative one needs a fraction of it (same input otherwise)
         warnings.append(f"the direct solver (SPOOLES) ran out of memory ({_limit_text(limit)}) after "
@@ -420,7 +473,7 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
             f.write(text.replace("*STATIC, SOLVER=SPOOLES", "*STATIC, SOLVER=ITERATIVE CHOLESKY"))
         used = "ITERATIVE CHOLESKY"
         t = time.perf_counter()
-        fail = _run_ccx(stem, work, env, limit, progress, cancel, t)
+        fail = _run_ccx(stem, work, env, limit, progress, cancel, t, steps)
     times["ccx"] = time.perf_counter() - t
     if fail:
         kind, msg = fail
@@ -469,7 +522,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
                     tri, tmid = _face_triangles(tets, ids)
                     means.append(_face_mean(u[:, k], nodes, tri, tmid))
                 lat.append((means[1] - means[0]) / L[k])
-            res.update(E=float(e_app), nu=float(-0.5 * (lat[0] + lat[1]) / strain), C=None)
+            res.update(E=float(e_app), nu=float(-0.5 * (lat[0] + lat[1]) / strain), C=None,
+                       stresses=[[0.0, 0.0, float(fz / (L[0] * L[1])), 0.0, 0.0, 0.0]])
         else:
             blocks = _read_dat_blocks(stem + ".dat", "RF")
             if len(blocks) != 6:
@@ -481,15 +535,25 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
                 sig = rf.T @ x / volume
                 sig = 0.5 * (sig + sig.T)
                 C[:, col] = [sig[i, j] for i, j in VOIGT]
+            res["stresses"] = C.T.tolist()  # per load case, Voigt order (MPa)
             C /= strain
             C = 0.5 * (C + C.T)
             from ..core.micromech import isotropic_fit
             fit = isotropic_fit(C)
             res.update(E=float(fit["E"]), nu=float(fit["nu"]), C=C.tolist(), isotropic=fit)
         if phase_averages:
-            res["phases"] = _read_phase_averages(stem + ".dat", set(_set_name(n) for n in materials))
+            res["element_fields"] = _read_elements(stem + ".dat", [_set_name(n) for n in materials], arrays)
+            res["phases"] = _phase_averages(res["element_fields"])
+        if fields:
+            from .fields import FrdError, read_frd
+            try:
+                res["fields"] = read_frd(stem + ".frd")
+            except (OSError, FrdError) as e:
+                raise ElasticError(f"CalculiX's fields in {stem}.frd: {e}") from None
+            if len(res["fields"]) != (1 if bc == "uniaxial" else 6):
+                raise ElasticError(f"{stem}.frd holds {len(res['fields'])} result steps")
         return res
 
     if progress is None:
         return results()
-    return _polled(results, progress, "reading CalculiX's results")
+    return _polled(results, progress, "reading CalculiX's results", _CCX, cancel)

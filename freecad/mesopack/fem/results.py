@@ -1,0 +1,213 @@
+"""The fields of a MesoPack elastic solve as FEM result objects of the analysis.
+
+:func:`add_results` puts one FEM mechanical result object per load case (``Fem::FemResultObjectPython`` made by
+FEM's own ``ObjectsFem.makeResultMechanical``, the kind FEM's CalculiX run makes) into the analysis, on one
+result mesh (``Fem::MeshResult``, a copy of the analysis' mesh). Each holds FEM's nodal fields (displacements,
+stress and strain components, von Mises, principal stresses, FEM's ``Stats``), so that FEM's result task panel,
+its colour maps and, on FreeCAD 1.x, the post-processing pipeline work on it, and MesoPack's own properties
+(group "MesoPack"):
+
+=====================  =================================================================================
+``BoundaryCondition``  "uniaxial", "kubc" or "pbc"
+``LoadCase``           "zz" (uniaxial) or the unit strain of the case: "xx", "yy", "zz", "yz", "xz", "xy"
+``MacroStrain``        the imposed macroscopic strain, Voigt order xx, yy, zz, yz, xz, xy, engineering shear
+``MacroStress``        the homogenised stress of the case (MPa, same order): from the boundary reactions
+                       (KUBC, PBC); uniaxial: the top reaction over the top area in zz only
+``YoungsModulus``,     the solve's E (isotropic fit for KUBC/PBC) and nu
+``PoissonRatio``
+``Stiffness``          the 6x6 stiffness (MPa, 36 values row by row, Voigt order; empty for uniaxial)
+``AggregateFraction``  the aggregate volume fraction of the mesh
+``Summary``            the solve's result as JSON (E, nu, C, phases, materials, times, the field statistics)
+``ResultFile``         where that JSON was written
+``ElementStress``      per element (when the solve printed element fields): its volume average of the
+``ElementVolume``      integration-point stresses (6 values, xx, yy, zz, xy, xz, yz, MPa), its volume (mm^3)
+``ElementPhase``       and its phase (index into ``PhaseNames``); hidden
+=====================  =================================================================================
+
+The objects are saved with the document. A new solve with the same boundary condition replaces its
+predecessors (FEM's own Run, which purges every result of the analysis, removes them too).
+"""
+
+from __future__ import annotations
+
+import json
+
+import FreeCAD
+import numpy as np
+
+__all__ = ["add_results", "results_of", "CASES", "field_statistics"]
+
+#: load-case names of the six KUBC/PBC steps, in the order of :data:`.elastic.VOIGT`
+CASES = ("xx", "yy", "zz", "yz", "xz", "xy")
+#: FEM/CalculiX component order (xx, yy, zz, xy, xz, yz) -> Voigt (xx, yy, zz, yz, xz, xy)
+_TO_VOIGT = [0, 1, 2, 5, 4, 3]
+
+
+def _role_name(bc):
+    return f"result_{bc}"
+
+
+def results_of(analysis, bc=None):
+    """MesoPack's result objects in ``analysis`` (of one boundary condition ``bc``, or all), in load-case order."""
+    out = [o for o in analysis.Group if o.isDerivedFrom("Fem::FemResultObject")
+           and str(getattr(o, "MesoPackRole", "")).startswith("result_")
+           and (bc is None or o.MesoPackRole == _role_name(bc))]
+    order = {c: k for k, c in enumerate(CASES)}
+    return sorted(out, key=lambda o: (o.MesoPackRole, order.get(getattr(o, "LoadCase", ""), 0)))
+
+
+def _remove_old(analysis, bc):
+    doc = analysis.Document
+    meshes = set()
+    for o in results_of(analysis, bc):
+        m = getattr(o, "Mesh", None)
+        if m is not None:
+            meshes.add(m.Name)
+        doc.removeObject(o.Name)
+    for name in meshes:
+        m = doc.getObject(name)
+        if m is not None and not [x for x in m.InList if x.isDerivedFrom("Fem::FemResultObject")]:
+            doc.removeObject(name)
+
+
+def _add(obj, kind, name, doc, mode=1):
+    if name not in obj.PropertiesList:
+        obj.addProperty(kind, name, "MesoPack", doc)
+        obj.setEditorMode(name, mode)
+
+
+def _result_mesh(doc, name, mesh_obj, arrays):
+    """A FEM result mesh of the analysis' mesh: a copy of its FemMesh when its nodes are the solve's nodes,
+    else one made of the mesh arrays (node numbers = the solve's)."""
+    import ObjectsFem
+    fm = mesh_obj.FemMesh
+    tags = arrays["tags"]
+    if not (fm.NodeCount == len(tags) and fm.VolumeCount == len(arrays["tets"])
+            and fm.getNodeById(int(tags[0])) is not None and fm.getNodeById(int(tags[-1])) is not None):
+        import Fem
+        fm = Fem.FemMesh()
+        for t, p in zip(tags.tolist(), arrays["nodes"].tolist()):
+            fm.addNode(p[0], p[1], p[2], t)
+        for row in tags[arrays["tets"]].tolist():
+            fm.addVolume(row)
+    res_mesh = ObjectsFem.makeMeshResult(doc, name)
+    res_mesh.FemMesh = fm
+    return res_mesh
+
+
+def field_statistics(res, arrays, labels=None):
+    """Per load case, phase (and size class) the volume-weighted distributions of the von Mises stress and the
+    first principal stress over the elements (:func:`.fields.distribution`), one bin axis per case, with the
+    peak's location (element centroid, mm), keyed by ``labels`` ({element set: phase name}). Needs the solve's
+    element fields."""
+    from .fields import distribution, principal, von_mises
+    out = []
+    tets, nodes = arrays["tets"], arrays["nodes"]
+    for e in res.get("element_fields") or []:
+        vm = von_mises(e["stress"])
+        p1 = principal(e["stress"])[:, 0]
+        centre = nodes[tets[e["ids"] - 1, :4]].mean(axis=1)
+        case = {}
+        for what, v in (("von_mises", vm), ("principal_max", p1)):
+            edges = np.linspace(float(v.min()), float(v.max()) if v.max() > v.min() else float(v.min()) + 1.0, 41)
+            case[what] = {}
+            for k, name in enumerate(e["sets"]):
+                sel = e["set"] == k
+                case[what][(labels or {}).get(name, name)] = distribution(v[sel], e["volume"][sel], edges=edges,
+                                                                          points=centre[sel])
+            for d in case[what].values():
+                d.pop("peak", None)
+        out.append(case)
+    return out
+
+
+def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
+    """One FEM result object per load case of the elastic solve ``res`` (:func:`.elastic.solve` with
+    ``fields=True``) in ``analysis``, on a result mesh of ``mesh_obj``; ``labels``: {element set: phase
+    name}. Replaces the analysis' earlier MesoPack results of the same boundary condition. Returns the objects."""
+    import ObjectsFem
+    from femresult import resulttools
+
+    from .analysis import _role
+    from .fields import principal, von_mises
+    doc = analysis.Document
+    bc = res["bc"]
+    steps = res.get("fields") or []
+    if not steps:
+        raise ValueError("the solve has no fields (solve(..., fields=True))")
+    _remove_old(analysis, bc)
+    base = f"{analysis.Name}_{bc.upper()}"
+    res_mesh = _result_mesh(doc, f"{base}_ResultMesh", mesh_obj, arrays)
+    res_mesh.Label = f"{bc.upper()} result mesh"
+    analysis.addObject(res_mesh)
+    summary = {k: v for k, v in res.items() if k not in ("fields", "element_fields")}
+    text = json.dumps(summary, default=float)
+    C = res.get("C")
+    strain = float(res["strain"])
+    cases = ("zz",) if bc == "uniaxial" else CASES
+    out = []
+    for k, step in enumerate(steps):
+        if progress is not None:
+            progress(k / len(steps), f"FEM result objects: {bc.upper()} {cases[k]}")
+        obj = ObjectsFem.makeResultMechanical(doc, f"{base}_{cases[k]}")
+        obj.Label = f"{bc.upper()} {cases[k]} results" if bc != "uniaxial" else "Uniaxial results"
+        obj.Mesh = res_mesh
+        analysis.addObject(obj)
+        ids, u, s, e = step["nodes"], step["U"], step["S"], step["E"]
+        obj.NodeNumbers = ids.tolist()
+        obj.DisplacementVectors = [FreeCAD.Vector(*row) for row in u.tolist()]
+        for c, name in enumerate(("XX", "YY", "ZZ", "XY", "XZ", "YZ")):
+            setattr(obj, f"NodeStress{name}", s[:, c].tolist())
+            setattr(obj, f"NodeStrain{name}", e[:, c].tolist())
+        obj.DisplacementLengths = np.linalg.norm(u, axis=1).tolist()
+        obj.vonMises = von_mises(s).tolist()
+        p = principal(s)
+        obj.PrincipalMax, obj.PrincipalMed, obj.PrincipalMin = p[:, 0].tolist(), p[:, 1].tolist(), p[:, 2].tolist()
+        obj.MaxShear = (0.5 * (p[:, 0] - p[:, 2])).tolist()
+        resulttools.fill_femresult_stats(obj)
+        _role(obj, _role_name(bc))
+        _add(obj, "App::PropertyString", "BoundaryCondition", "The boundary condition of the solve")
+        _add(obj, "App::PropertyString", "LoadCase", "The load case: the unit strain imposed (Voigt component)")
+        _add(obj, "App::PropertyFloatList", "MacroStrain",
+             "Imposed macroscopic strain (xx, yy, zz, yz, xz, xy; engineering shear)")
+        _add(obj, "App::PropertyFloatList", "MacroStress",
+             "Homogenised stress of the load case, MPa (xx, yy, zz, yz, xz, xy): from the boundary reactions "
+             "(uniaxial: the top reaction over the top area, zz only)")
+        _add(obj, "App::PropertyPressure", "YoungsModulus", "Apparent Young's modulus of the solve")
+        _add(obj, "App::PropertyFloat", "PoissonRatio", "Apparent Poisson's ratio of the solve")
+        _add(obj, "App::PropertyFloatList", "Stiffness", "6x6 stiffness, MPa, row by row (Voigt order); "
+             "empty for uniaxial")
+        _add(obj, "App::PropertyFloat", "AggregateFraction", "Aggregate volume fraction of the mesh")
+        _add(obj, "App::PropertyString", "Summary", "The solve's result (JSON)", 2)
+        _add(obj, "App::PropertyString", "ResultFile", "The JSON file of the solve's result")
+        obj.BoundaryCondition = bc
+        obj.LoadCase = cases[k]
+        eps = np.zeros(6)
+        if bc == "uniaxial":
+            eps[2] = strain
+        else:
+            eps[k] = strain
+        obj.MacroStrain = eps.tolist()
+        obj.MacroStress = [float(v) for v in res["stresses"][k]]
+        obj.YoungsModulus = f"{float(res['E']):.12g} MPa"
+        obj.PoissonRatio = float(res["nu"])
+        obj.Stiffness = [float(v) for row in C for v in row] if C is not None else []
+        obj.AggregateFraction = float(res.get("fraction", 0.0))
+        obj.Summary = text
+        obj.ResultFile = str(res.get("json", ""))
+        el = (res.get("element_fields") or [None] * len(steps))[k]
+        if el is not None:
+            _add(obj, "App::PropertyFloatList", "ElementStress",
+                 "Per element: volume average of its integration-point stresses, MPa (xx, yy, zz, xy, xz, yz)", 2)
+            _add(obj, "App::PropertyFloatList", "ElementVolume", "Per element: its volume, mm^3", 2)
+            _add(obj, "App::PropertyIntegerList", "ElementPhase", "Per element: its phase (index in PhaseNames)", 2)
+            _add(obj, "App::PropertyIntegerList", "ElementNumbers", "Per element: its number in the solve's "
+                 "input (row + 1 of the mesh's tetrahedra)", 2)
+            _add(obj, "App::PropertyStringList", "PhaseNames", "The phases of ElementPhase", 2)
+            obj.ElementStress = el["stress"].ravel().tolist()
+            obj.ElementVolume = el["volume"].tolist()
+            obj.ElementPhase = el["set"].astype(int).tolist()
+            obj.ElementNumbers = el["ids"].astype(int).tolist()
+            obj.PhaseNames = [(labels or {}).get(n, n) for n in el["sets"]]
+        out.append(obj)
+    return out
