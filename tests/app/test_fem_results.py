@@ -135,3 +135,44 @@ def test_no_results_when_asked_so(meshed, tmp_path):
     r = api.solve_elastic(meshed, bc="uniaxial", mortar=MORTAR, aggregate=AGG, work_dir=str(tmp_path / "n"),
                           results=False)
     assert "results" not in r and not results_of(find_analysis(meshed)[-1])
+
+
+def test_fem_vtk_export_and_post_pipeline_take_the_results(meshed, tmp_path):
+    """FEM's VTK tools (what FEM's post-processing pipeline loads a result object with) export a MesoPack result
+    object with its fields: the von Mises range of the result object. On FreeCAD 1.x FEM's pipeline is made
+    from it (on 1.1 also from the six load cases as the steps of one pipeline) and recomputes without error."""
+    import Fem
+    import ObjectsFem
+    if not hasattr(Fem, "writeResult"):
+        pytest.skip("this FreeCAD's FEM is built without VTK")
+    r = api.solve_elastic(meshed, bc="kubc", mortar=MORTAR, aggregate=AGG, work_dir=str(tmp_path / "p"))
+    doc = meshed.Document
+    objs = [doc.getObject(n) for n in r["results"]]
+    path = str(tmp_path / "xx.vtu")
+    Fem.writeResult(path, objs[0])
+    vtk = pytest.importorskip("vtkmodules.vtkIOXML")
+    reader = vtk.vtkXMLUnstructuredGridReader()
+    reader.SetFileName(path)
+    reader.Update()
+    data = reader.GetOutput()
+    assert data.GetNumberOfPoints() == len(objs[0].NodeNumbers)
+    pd = data.GetPointData()
+    names = [pd.GetArrayName(i) for i in range(pd.GetNumberOfArrays())]
+    vm = [n for n in names if "mises" in n.lower()]
+    assert vm, names
+    lo, hi = pd.GetArray(vm[0]).GetRange()
+    scale = hi / max(objs[0].vonMises)  # FreeCAD 1.x's VTK export writes SI units (Pa)
+    assert scale == pytest.approx(1.0, rel=1e-6) or scale == pytest.approx(1e6, rel=1e-6)
+    assert lo == pytest.approx(scale * min(objs[0].vonMises), rel=1e-6)
+    if not hasattr(ObjectsFem, "makePostVtkResult"):
+        return
+    import inspect
+    multi = "result_data" in inspect.signature(ObjectsFem.makePostVtkResult).parameters
+    pipes = [ObjectsFem.makePostVtkResult(doc, [objs[0]] if multi else objs[0], "MesoPackXX")]
+    if multi:
+        import FreeCAD
+        pipes.append(ObjectsFem.makePostVtkResult(doc, [objs, [float(k) for k in range(1, 7)], FreeCAD.Units.Unit(),
+                                                        "load case"], "MesoPackAll"))
+    doc.recompute()
+    for p in pipes:
+        assert "Invalid" not in p.State, (p.Name, p.State)
