@@ -314,6 +314,9 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         for base in {b for b, _ in split.values()}:
             materials.pop(base, None)
             labels.pop(base, None)
+    if results:
+        from .fem.results import warm_up
+        warm_up()
     res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir,
                 progress=solve_progress, cancel=cancel, solver=solver, memory_limit=memory_limit, fields=results)
     rep = report(mesh_obj)
@@ -332,8 +335,13 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     from .fem.elastic import _set_name
     set_labels = {_set_name(k): labels[k] for k in materials}
     if res.get("element_fields"):
+        from .fem.elastic import _polled
         from .fem.results import field_statistics
-        res["statistics"] = field_statistics(res, arrays, set_labels)
+
+        def stats():
+            return field_statistics(res, arrays, set_labels)
+        res["statistics"] = stats() if progress is None else _polled(
+            stats, progress, "stress statistics per phase", 0.96, cancel)
     fields = res.pop("fields", None)
     element_fields = res.pop("element_fields", None)
     if results:

@@ -469,6 +469,11 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>volume share per bin [%]</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
         <source>MesoPack: Elastic results - {label}</source>
         <translation type="unfinished"></translation>
     </message>
@@ -495,6 +500,11 @@
     <message>
         <location filename="../../freecad/mesopack/gui/results.py"/>
         <source>Phases</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>Stresses</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -575,6 +585,56 @@
     <message>
         <location filename="../../freecad/mesopack/gui/results.py"/>
         <source>The load case whose averages the table shows</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>uniaxial</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>von Mises stress</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>first principal stress</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>Volume share of each phase per stress bin (element averages of the integration-point stresses); dashed: the 99th percentile</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>mean</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>max</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>peak at (mm)</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>Volume-weighted percentiles per phase, MPa; the peak element's centre</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>Colour the mesh by von Mises stress</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/results.py"/>
+        <source>Show the load case's FEM result object in the 3D view, coloured by von Mises stress (FEM's result colouring; FEM's result task panel offers the other fields)</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -1308,7 +1368,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/commands.py"/>
-        <source>Show the results of an elastic analysis: the last one of this session, or a result file (elastic_&lt;bc&gt;.json) chosen from disk</source>
+        <source>Show the results of an elastic analysis: of the selected FEM result object, else the last one of this session, else the newest in the document, or a result file (elastic_&lt;bc&gt;.json) chosen from disk</source>
         <translation type="unfinished"></translation>
     </message>
 </context>

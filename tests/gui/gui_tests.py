@@ -1593,7 +1593,12 @@ def test_elastic_command():
     check(Gui.isCommandActive("MesoPack_Elastic"), "Elastic not active with a Mesostructure selected")
     console_before = console_text()
     marks = []
-    commands.elastic_with_progress.hook = lambda done, msg, state: marks.append((time.monotonic(), msg))
+    dones = []
+
+    def hook(done, msg, state):
+        marks.append((time.monotonic(), msg))
+        dones.append((done, msg))
+    commands.elastic_with_progress.hook = hook
     commands.ElasticAnalysis.last_result = None
     gaps = EventGaps(50).start()
     try:
@@ -1604,6 +1609,8 @@ def test_elastic_command():
     pump(5)
     res = commands.ElasticAnalysis.last_result
     check(res is not None, f"the Elastic command failed: {report_text()[-400:]!r}")
+    back = [(a, b) for a, b in zip(dones, dones[1:]) if b[0] < a[0] - 1e-9]
+    check(not back, f"the progress bar went back: {back[:3]}")
     ccx_t = [t for t, m in marks if m.startswith("CalculiX")]
     check(ccx_t, f"no progress while CalculiX ran: {[m for _t, m in marks][:10]}")
     gap_ccx = gaps.largest(ccx_t[0], ccx_t[-1])
@@ -1634,11 +1641,21 @@ def test_elastic_command():
     check(reading, f"no 'checking and reading the mesh' progress: {[m for _t, m in marks][:20]}")
     after = [t for t, m in marks if t > reading[-1]]
     r0, r1 = reading[0], after[0] if after else gaps.ticks[-1]
-    gap_out = max(gaps.largest(gaps.ticks[0], r0), gaps.largest(r1, gaps.ticks[-1]))
+    # the FEM result mesh: FreeCAD's copy of the mesh and its view provider's build of it, between the last mark
+    # before the result objects and the first of them
+    made = [t for t, m in marks if m.startswith("FEM result objects")]
+    check(made, f"no 'FEM result objects' progress: {[m for _t, m in marks][-10:]}")
+    m0 = max(t for t, _m in marks if t < made[0])
+    mesh_s = float(res["times"].get("result_mesh", 0.0))
+    gap_out = max(gaps.largest(gaps.ticks[0], r0), gaps.largest(r1, m0), gaps.largest(made[0], gaps.ticks[-1]))
     gap_read = gaps.largest(r0, r1)
-    log(f"elastic command: largest gap outside the mesh read {gap_out:.3f} s, during it {gap_read:.3f} s")
+    gap_res = gaps.largest(m0, made[0])
+    log(f"elastic command: largest gap outside the mesh read {gap_out:.3f} s, during it {gap_read:.3f} s; "
+        f"while the result mesh was made {gap_res:.3f} s (FreeCAD's copy and view {mesh_s:.3f} s)")
     check(gap_out < 0.5, f"the event loop stopped for {gap_out:.2f} s during the elastic command (outside "
-          f"FreeCAD's mesh read and copy)")
+          f"FreeCAD's mesh read and copies)")
+    check(gap_res < 0.5 + mesh_s, f"the event loop stopped for {gap_res:.2f} s while the result mesh was made "
+          f"(FreeCAD's copy and view {mesh_s:.2f} s)")
     check(gap_read < 0.5 + max(copy_s, read_s), f"the event loop stopped for {gap_read:.2f} s while the mesh was "
           f"read (FreeCAD's Fem.read {read_s:.2f} s, FemMesh copy {copy_s:.2f} s)")
     new_console = console_text()[len(console_before):]
@@ -1646,7 +1663,56 @@ def test_elastic_command():
     check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")
     check("Traceback" not in report_text(), "traceback in the report view")
     check_results_window(res, meso.Label)
-    FreeCAD.closeDocument(doc.Name)
+    check_result_objects(doc, res)
+
+
+def check_result_objects(doc, res):
+    """The FEM result objects of the solve: the Stresses tab colours the specimen by von Mises stress with FEM's
+    own colouring (a screenshot), and after save and reopen the Elastic results command on the selected result
+    object shows the same result."""
+    from freecad.mesopack.gui import commands
+    objs = [doc.getObject(n) for n in res.get("results") or []]
+    check(len(objs) == 6 and all(o is not None and o.isDerivedFrom("Fem::FemResultObject") for o in objs),
+          f"result objects {res.get('results')}")
+    dlg = commands.ElasticResults().Activated(res["json"])
+    check(dlg.stresses is not None, "no Stresses tab")
+    dlg.tabs.setCurrentWidget(dlg.stresses)
+    dlg.stress_case.setCurrentIndex(0)
+    pump(3)
+    check(set(dlg.histogram.dist) == {"matrix", "aggregates"}, f"histogram phases {list(dlg.histogram.dist)}")
+    check(dlg.stress_table.rowCount() == 2, "stress table rows")
+    dlg.grab().save(os.path.join(SHOTS, "elastic_results_stresses.png"))
+    # the results window keeps the result's document: colour the xx case
+    check(dlg.result_object(0) is objs[0], "the window does not find the result object")
+    check(dlg.colour_mesh(), "colouring failed")
+    pump(5)
+    Gui.SendMsgToActiveView("ViewFit")
+    pump(3)
+    shot_3d("fem_result_von_mises")
+    colours = objs[0].Mesh.ViewObject.NodeColor if hasattr(objs[0].Mesh.ViewObject, "NodeColor") else None
+    if colours is not None:
+        check(len(colours) > 0, "the result mesh has no node colours")
+    dlg.close()
+    path = os.path.join(OUT, "gui_elastic_results.FCStd")
+    doc.saveAs(path)
+    name = doc.Name
+    FreeCAD.closeDocument(name)
+    pump(3)
+    d2 = FreeCAD.openDocument(path)
+    pump(5)
+    again = [o for o in d2.Objects if o.isDerivedFrom("Fem::FemResultObject")]
+    check(len(again) == 6, f"{len(again)} result objects after reopening")
+    objs_nodes = again[0].NodeNumbers
+    check(len(again[0].vonMises) == len(objs_nodes) > 0, "no fields after reopening")
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(again[2])
+    commands.ElasticAnalysis.last_result = None
+    win = commands.ElasticResults().Activated()
+    check(win is not None and f"{res['E']:,.0f} MPa" in win.summary.text(), "reopened results differ")
+    win.grab().save(os.path.join(SHOTS, "elastic_results_reopened.png"))
+    log(f"result objects: 6 load cases, {len(objs_nodes)} nodes each; reopened and shown")
+    win.close()
+    FreeCAD.closeDocument(d2.Name)
 
 
 def check_results_window(res, label):

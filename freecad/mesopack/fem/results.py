@@ -35,7 +35,7 @@ import json
 import FreeCAD
 import numpy as np
 
-__all__ = ["add_results", "results_of", "CASES", "field_statistics"]
+__all__ = ["add_results", "results_of", "CASES", "field_statistics", "warm_up"]
 
 #: load-case names of the six KUBC/PBC steps, in the order of :data:`.elastic.VOIGT`
 CASES = ("xx", "yy", "zz", "yz", "xz", "xy")
@@ -121,6 +121,32 @@ def field_statistics(res, arrays, labels=None):
     return out
 
 
+def warm_up():
+    """FreeCAD GUI: load what FEM's result objects need before they are made, so that making them does not stop
+    the event loop: ``FemGui`` here, and in a background thread matplotlib's pyplot (FEM's result view provider
+    imports it: 0.9 s here), pure Python and C extensions that create no Qt objects. Returns the thread or
+    None."""
+    if not FreeCAD.GuiUp:
+        return None
+    import sys
+    import threading
+    try:
+        import FemGui  # noqa: F401 - loaded in the GUI thread: it registers FreeCAD GUI types
+    except ImportError:
+        return None
+    if "matplotlib.pyplot" in sys.modules:
+        return None
+
+    def load():
+        try:
+            import matplotlib.pyplot  # noqa: F401
+        except Exception:  # noqa: BLE001 - FEM's own import will then report it
+            pass
+    th = threading.Thread(target=load, name="MesoPack FEM result modules", daemon=True)
+    th.start()
+    return th
+
+
 def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
     """One FEM result object per load case of the elastic solve ``res`` (:func:`.elastic.solve` with
     ``fields=True``) in ``analysis``, on a result mesh of ``mesh_obj``; ``labels``: {element set: phase
@@ -137,7 +163,11 @@ def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
         raise ValueError("the solve has no fields (solve(..., fields=True))")
     _remove_old(analysis, bc)
     base = f"{analysis.Name}_{bc.upper()}"
+    import time
+    t = time.perf_counter()
     res_mesh = _result_mesh(doc, f"{base}_ResultMesh", mesh_obj, arrays)
+    # FreeCAD's copy of the mesh and its view provider's build of it (C++, GUI thread): measured, as for the mesh
+    timing = {"result_mesh": time.perf_counter() - t}
     res_mesh.Label = f"{bc.upper()} result mesh"
     analysis.addObject(res_mesh)
     summary = {k: v for k, v in res.items() if k not in ("fields", "element_fields")}
@@ -210,4 +240,6 @@ def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
             obj.ElementNumbers = el["ids"].astype(int).tolist()
             obj.PhaseNames = [(labels or {}).get(n, n) for n in el["sets"]]
         out.append(obj)
+    if isinstance(res.get("times"), dict):
+        res["times"].update(timing)
     return out

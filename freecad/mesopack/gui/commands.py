@@ -556,15 +556,24 @@ class ElasticResults(_Command):
     name = "MesoPack_ElasticResults"
     pixmap = "MesoPack_ElasticResults"
     menu = "Elastic results..."
-    tip = ("Show the results of an elastic analysis: the last one of this session, or a result file "
-           "(elastic_<bc>.json) chosen from disk")
+    tip = ("Show the results of an elastic analysis: of the selected FEM result object, else the last one of "
+           "this session, else the newest in the document, or a result file (elastic_<bc>.json) chosen from disk")
 
     def IsActive(self):  # noqa: N802
         return True
 
     def Activated(self, path=None):  # noqa: N802
-        from .results import open_json, show_results
-        res = ElasticAnalysis.last_result
+        from .results import open_json, results_in, show_results
+        res = None
+        if path is None:
+            for o in Gui.Selection.getSelection():
+                res = results_in(o)
+                if res is not None:
+                    break
+        if res is None:
+            res = ElasticAnalysis.last_result
+        if res is None and path is None and FreeCAD.ActiveDocument is not None:
+            res = results_in(FreeCAD.ActiveDocument)
         if path is None and res is None:
             path, _f = QtWidgets.QFileDialog.getOpenFileName(Gui.getMainWindow(), tr("Elastic results"), "",
                                                              tr("MesoPack elastic results (elastic_*.json)"))

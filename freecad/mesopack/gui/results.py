@@ -1,6 +1,8 @@
 """The results of an elastic analysis in a window: E and nu, the 6x6 stiffness with its isotropic fit, the
-volume averages per phase and load case, and a plot of E against the aggregate fraction between the
-Hashin-Shtrikman bounds, with Mori-Tanaka for spheres.
+volume averages per phase and load case, a plot of E against the aggregate fraction between the
+Hashin-Shtrikman bounds, with Mori-Tanaka for spheres, and the distributions of the von Mises and the first
+principal stress per phase (and size class) with their percentiles and peaks; a button colours the FEM result
+object of the chosen load case by von Mises stress in the 3D view (FEM's own colouring).
 
 Non-modal: the user keeps working while it is open. ``show_results(res)`` opens one for a result dict of
 ``api.solve_elastic``, ``open_json(path)`` for the JSON file it wrote (``elastic_<bc>.json``).
@@ -13,7 +15,10 @@ import os
 from .plot import Series, draw_legend, draw_series
 from .qt import QtCore, QtGui, QtWidgets, translate
 
-__all__ = ["ElasticResultsDialog", "BoundsPlot", "bound_curves", "show_results", "open_json", "result_text"]
+__all__ = ["ElasticResultsDialog", "BoundsPlot", "HistogramPlot", "bound_curves", "show_results", "open_json",
+           "result_text", "results_in"]
+#: colours of the phases in the histograms (matrix first)
+PHASE_COLOURS = ((120, 120, 120), (200, 60, 40), (40, 110, 200), (20, 150, 60), (200, 140, 20), (140, 60, 170))
 
 #: Voigt order of the 6x6 stiffness and of the averaged tensors
 COMPONENTS = ("xx", "yy", "zz", "yz", "xz", "xy")
@@ -70,6 +75,16 @@ def result_text(res, label=""):
             lines.append(f"{name} [{case}] volume {st['volume']:,.1f} mm3; stress "
                          + " ".join(f"{v:.4g}" for v in st["stress"]) + "; strain "
                          + " ".join(f"{v:.4g}" for v in st["strain"]))
+    for k, case in enumerate(res.get("statistics") or []):
+        for name, d in (case.get("von_mises") or {}).items():
+            if d.get("mean") is None:
+                continue
+            label_case = CASES[k] if len(res["statistics"]) == 6 else "uniaxial"
+            lines.append(f"{name} [{label_case}] von Mises MPa: mean {d['mean']:.4g}, p50 {d['p50']:.4g}, "
+                         f"p99 {d['p99']:.4g}, max {d['max']:.4g} at "
+                         + ", ".join(f"{x:.1f}" for x in d.get("peak_at") or []))
+    if res.get("results"):
+        lines.append("FEM result objects: " + ", ".join(res["results"]))
     lines.append("times (s): " + ", ".join(f"{k} {v:.1f}" for k, v in (res.get("times") or {}).items()))
     if res.get("json"):
         lines.append(f"file: {res['json']}")
@@ -178,6 +193,85 @@ class BoundsPlot(QtWidgets.QWidget):
         p.end()
 
 
+class HistogramPlot(QtWidgets.QWidget):
+    """Volume share of each phase per stress bin (one step line per phase, shared bins), the 99th percentiles
+    as dashed ticks."""
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.dist = {}
+        self.title = ""
+        self.setMinimumSize(240, 180)
+        self.setSizePolicy(QtWidgets.QSizePolicy.Expanding, QtWidgets.QSizePolicy.Expanding)
+
+    def sizeHint(self):  # noqa: N802 - Qt
+        return QtCore.QSize(420, 260)
+
+    def set_distributions(self, dist, title=""):
+        self.dist = {k: v for k, v in (dist or {}).items() if v.get("histogram")}
+        self.title = title
+        self.update()
+
+    def paintEvent(self, _event):  # noqa: N802 - Qt
+        p = QtGui.QPainter(self)
+        p.setRenderHint(QtGui.QPainter.Antialiasing, True)
+        pal = self.palette()
+        p.fillRect(self.rect(), pal.color(QtGui.QPalette.Base))
+        text = pal.color(QtGui.QPalette.Text)
+        fm = p.fontMetrics()
+        left, right, top, bottom = fm.horizontalAdvance("00.00") + 12, 12, 10, 2 * fm.height() + 10
+        w, h = self.width() - left - right, self.height() - top - bottom
+        if w < 40 or h < 40 or not self.dist:
+            p.end()
+            return
+        edges = next(iter(self.dist.values()))["histogram"]["edges"]
+        x0, x1 = edges[0], edges[-1]
+        y1 = max(max(v["histogram"]["share"]) for v in self.dist.values()) * 100.0 or 1.0
+
+        def X(v):  # noqa: N802
+            return left + (v - x0) / ((x1 - x0) or 1.0) * w
+
+        def Y(v):  # noqa: N802
+            return top + (1.0 - v / y1) * h
+        p.setPen(QtGui.QPen(text, 1))
+        p.drawRect(QtCore.QRectF(left, top, w, h))
+        for v in (0.0, y1 / 2, y1):
+            p.drawText(QtCore.QRectF(0, Y(v) - fm.height() / 2, left - 4, fm.height()),
+                       QtCore.Qt.AlignRight | QtCore.Qt.AlignVCenter, f"{v:.3g}")
+        xstep = _nice_step((x1 - x0) / 5.0)
+        k = math.ceil(x0 / xstep)
+        while k * xstep <= x1 + 1e-12:
+            x = X(k * xstep)
+            p.drawLine(QtCore.QPointF(x, top + h), QtCore.QPointF(x, top + h + 4))
+            lab = f"{k * xstep:g}"
+            p.drawText(QtCore.QPointF(x - fm.horizontalAdvance(lab) / 2, top + h + 4 + fm.ascent()), lab)
+            k += 1
+        p.drawText(QtCore.QRectF(left, top + h + fm.height() + 6, w, fm.height() + 2), QtCore.Qt.AlignCenter,
+                   self.title + " [MPa]; " + tr("volume share per bin [%]"))
+        ly = top + 6
+        for n, (name, d) in enumerate(self.dist.items()):
+            colour = QtGui.QColor(*PHASE_COLOURS[n % len(PHASE_COLOURS)])
+            share = d["histogram"]["share"]
+            e = d["histogram"]["edges"]
+            pts = [QtCore.QPointF(X(e[0]), Y(0.0))]
+            for i, sh in enumerate(share):
+                pts += [QtCore.QPointF(X(e[i]), Y(sh * 100.0)), QtCore.QPointF(X(e[i + 1]), Y(sh * 100.0))]
+            pts.append(QtCore.QPointF(X(e[-1]), Y(0.0)))
+            p.setPen(QtGui.QPen(colour, 1.5))
+            p.drawPolyline(QtGui.QPolygonF(pts))
+            if d.get("p99") is not None:
+                p.setPen(QtGui.QPen(colour, 1.0, QtCore.Qt.DashLine))
+                p.drawLine(QtCore.QPointF(X(d["p99"]), top), QtCore.QPointF(X(d["p99"]), top + h))
+            p.setPen(QtGui.QPen(colour, 2.0))
+            p.drawLine(QtCore.QPointF(left + w - 130, ly + fm.height() / 2), QtCore.QPointF(left + w - 112,
+                                                                                          ly + fm.height() / 2))
+            p.setPen(QtGui.QPen(text, 1))
+            p.drawText(QtCore.QPointF(left + w - 106, ly + fm.ascent()), fm.elidedText(name, QtCore.Qt.ElideRight,
+                                                                                       100))
+            ly += fm.height()
+        p.end()
+
+
 def _nice_step(raw):
     if raw <= 0 or not math.isfinite(raw):
         return 1.0
@@ -231,6 +325,9 @@ class ElasticResultsDialog(QtWidgets.QDialog):
                 v.addWidget(self.case)
             v.addWidget(self.phases)
             self.tabs.addTab(box, tr("Phases"))
+        self.stresses = self._stress_widgets()
+        if self.stresses is not None:
+            self.tabs.addTab(self.stresses, tr("Stresses"))
         lay.addWidget(self.tabs, 1)
         buttons = QtWidgets.QDialogButtonBox(QtWidgets.QDialogButtonBox.Close)
         self.copy_button = buttons.addButton(tr("Copy"), QtWidgets.QDialogButtonBox.ActionRole)
@@ -334,6 +431,97 @@ class ElasticResultsDialog(QtWidgets.QDialog):
                 t.setItem(row, 7 + j, _item(f"{st['strain'][j]:.4g}"))
         t.resizeColumnsToContents()
 
+    def _stress_widgets(self):
+        """The Stresses tab: load case and quantity, the histogram, a table of the percentiles and peaks per
+        phase, and the button that colours the load case's FEM result object by von Mises stress."""
+        stats = self.res.get("statistics") or []
+        if not stats:
+            return None
+        w = QtWidgets.QWidget()
+        v = QtWidgets.QVBoxLayout(w)
+        v.setContentsMargins(0, 0, 0, 0)
+        row = QtWidgets.QHBoxLayout()
+        self.stress_case = QtWidgets.QComboBox()
+        self.stress_case.setObjectName("stress_case")
+        names = CASES if len(stats) == 6 else (tr("uniaxial"),)
+        self.stress_case.addItems([tr("load case {case}").format(case=c) for c in names[:len(stats)]])
+        self.stress_kind = QtWidgets.QComboBox()
+        self.stress_kind.setObjectName("stress_kind")
+        self.stress_kind.addItem(tr("von Mises stress"), "von_mises")
+        self.stress_kind.addItem(tr("first principal stress"), "principal_max")
+        row.addWidget(self.stress_case)
+        row.addWidget(self.stress_kind)
+        v.addLayout(row)
+        self.histogram = HistogramPlot()
+        self.histogram.setObjectName("histogram")
+        self.histogram.setToolTip(tr("Volume share of each phase per stress bin (element averages of the "
+                                     "integration-point stresses); dashed: the 99th percentile"))
+        v.addWidget(self.histogram, 1)
+        self.stress_table = QtWidgets.QTableWidget(0, 6)
+        self.stress_table.setObjectName("stress_table")
+        self.stress_table.setHorizontalHeaderLabels([tr("mean"), "p50", "p90", "p99", tr("max"), tr("peak at (mm)")])
+        self.stress_table.setToolTip(tr("Volume-weighted percentiles per phase, MPa; the peak element's centre"))
+        v.addWidget(self.stress_table)
+        self.colour_button = QtWidgets.QPushButton(tr("Colour the mesh by von Mises stress"))
+        self.colour_button.setObjectName("colour_button")
+        self.colour_button.setToolTip(tr("Show the load case's FEM result object in the 3D view, coloured by von "
+                                         "Mises stress (FEM's result colouring; FEM's result task panel offers "
+                                         "the other fields)"))
+        self.colour_button.setEnabled(bool(self.res.get("results")))
+        self.colour_button.clicked.connect(self.colour_mesh)
+        v.addWidget(self.colour_button)
+        self.stress_case.currentIndexChanged.connect(self._fill_stresses)
+        self.stress_kind.currentIndexChanged.connect(self._fill_stresses)
+        self._fill_stresses()
+        return w
+
+    def _fill_stresses(self, *_args):
+        stats = self.res.get("statistics") or []
+        k = max(self.stress_case.currentIndex(), 0)
+        kind = self.stress_kind.currentData() or "von_mises"
+        dist = stats[min(k, len(stats) - 1)].get(kind) or {}
+        dist = {n: dist[n] for n in sorted(dist, key=lambda n: (n != "matrix", n))}  # the matrix first, in grey
+        self.histogram.set_distributions(dist, self.stress_kind.currentText())
+        t = self.stress_table
+        t.setRowCount(len(dist))
+        t.setVerticalHeaderLabels(list(dist))
+        for r, d in enumerate(dist.values()):
+            for c, key in enumerate(("mean", "p50", "p90", "p99", "max")):
+                t.setItem(r, c, _item("" if d.get(key) is None else f"{d[key]:.4g}"))
+            at = d.get("peak_at")
+            t.setItem(r, 5, _item(", ".join(f"{x:.1f}" for x in at) if at else ""))
+        t.resizeColumnsToContents()
+
+    def result_object(self, k=None):
+        """The FEM result object of load case ``k`` (default: the one chosen) in its document, or None."""
+        names = self.res.get("results") or []
+        if not names:
+            return None
+        if k is None:
+            k = max(self.stress_case.currentIndex(), 0) if hasattr(self, "stress_case") else 0
+        import FreeCAD
+        for d in FreeCAD.listDocuments().values():
+            o = d.getObject(names[min(k, len(names) - 1)])
+            if o is not None and o.isDerivedFrom("Fem::FemResultObject"):
+                return o
+        return None
+
+    def colour_mesh(self):
+        """Colour the result mesh of the chosen load case by von Mises stress (FEM's ``show_result``)."""
+        import FreeCAD
+        o = self.result_object()
+        if o is None or o.Mesh is None:
+            FreeCAD.Console.PrintWarning("MesoPack: the result object of this load case is not in an open "
+                                         "document\n")
+            return False
+        from femresult import resulttools
+        for other in o.Document.Objects:
+            if other.isDerivedFrom("Fem::FemMeshObject") and other is not o.Mesh and other.ViewObject is not None:
+                other.ViewObject.Visibility = False
+        o.Mesh.ViewObject.Visibility = True
+        resulttools.show_result(o, "Sabs")
+        return True
+
     def copy(self):
         QtWidgets.QApplication.clipboard().setText(result_text(self.res))
 
@@ -352,6 +540,16 @@ def show_results(res, label="", parent=None):
     dlg = ElasticResultsDialog(res, label, parent)
     dlg.show()
     return dlg
+
+
+def results_in(doc_or_obj):
+    """The result dict stored in a MesoPack FEM result object (its ``Summary``), or that of the newest MesoPack
+    result object of a document; None when there is none."""
+    objs = [doc_or_obj] if hasattr(doc_or_obj, "isDerivedFrom") else list(getattr(doc_or_obj, "Objects", []))
+    objs = [o for o in objs if o.isDerivedFrom("Fem::FemResultObject") and getattr(o, "Summary", "")]
+    if not objs:
+        return None
+    return json.loads(objs[-1].Summary)
 
 
 def open_json(path, parent=None):
