@@ -141,3 +141,59 @@ def test_mesopacks_own_meshing_needs_no_wrapper(built):
         assert mesh_arrays(mesh) is not None
     finally:
         patches.install()
+
+
+GMSH_LOG = """Info    : Done meshing 3D (Wall 0.2s, CPU 0.3s)
+Warning : Surface mesh: worst distortion = -1.02541 (avg = 0.9785, 1 elements with jac. < 0); worst gamma = 0.042
+Warning : Volume mesh: worst distortion = -1.70065 (avg = 0.963775, 9 elements with jac. < 0)
+Warning : ------------------------------
+Warning : Mesh generation error summary
+Warning :     2 warnings
+Warning :     0 errors
+Warning : Check the full log for details
+"""
+
+
+def test_jacobian_warnings_are_taken_out_and_answered():
+    """Gmsh's negative-Jacobian warnings (the text of Gmsh 4's log) leave what FEM's task panel shows in red, with
+    the error summary when nothing else is left; other warnings stay; the answer names the counts and what is
+    left after the repair."""
+    from freecad.mesopack.fem.gmshpatch import jacobian_note, split_jacobian_warnings
+    rest, found = split_jacobian_warnings(GMSH_LOG)
+    assert found == [("Surface", 1), ("Volume", 9)]
+    assert "jac" not in rest and "summary" not in rest and "Done meshing" in rest
+    other = "Warning : Gmsh must be compiled with ANN support for finding closest nodes\n"
+    rest, found = split_jacobian_warnings(GMSH_LOG.replace("Info    : Done meshing 3D (Wall 0.2s, CPU 0.3s)\n", other))
+    assert rest.startswith(other.strip()) and "summary" in rest  # another warning: the summary stays true
+    assert split_jacobian_warnings("Info    : 0 elements\n") == ("Info    : 0 elements\n", [])
+    ok = jacobian_note(found, {"inverted": 0, "repair": {"invalid_before": 10, "moved": 31}})
+    assert "1 (surface mesh), 9 (volume mesh)" in ok and "none is left" in ok and "31 mid-side nodes" in ok
+    bad = jacobian_note(found, {"inverted": 3, "repair": {}})
+    assert "3 invalid elements are left" in bad
+    assert jacobian_note([], {}) is None
+
+
+def test_fem_gmsh_run_shows_no_jacobian_alarm_for_a_repaired_mesh(doc, tmp_path):
+    """FEM's own GmshTools(mesh).create_mesh() on a MesoPack mesh whose curved elements Gmsh flags: what it
+    returns (the task panel's red text) has no negative-Jacobian warning, and the mesh set has no invalid
+    element (0.20 and 1.0; 1.1 runs Gmsh through its compute path, which MesoPack leaves as it is)."""
+    import FreeCAD
+    from femmesh.gmshtools import GmshTools
+    from lattice import lattice
+
+    from freecad.mesopack import api
+    from freecad.mesopack.fem.analysis import gmsh_mesh_of
+    from freecad.mesopack.fem.gmshpatch import report
+    if patches.series() not in ("0.20", "1.0"):
+        pytest.skip(f"FreeCAD {FreeCAD.Version()[0]}.{FreeCAD.Version()[1]} runs Gmsh through compute")
+    m = lattice(3, seed=5)
+    p = tmp_path / "lat.json"
+    m.save(str(p))
+    meso = api.build(doc, str(p))
+    mesh_obj = gmsh_mesh_of(api.make_fem_analysis(meso))
+    tools = GmshTools(mesh_obj)
+    err = tools.create_mesh()
+    flagged = getattr(tools, "_mesopack_jacobian", [])
+    assert flagged, "Gmsh flagged no element: this case no longer tests the answer"
+    assert "jac. < 0" not in (err or "")
+    assert mesh_obj.FemMesh.VolumeCount > 0 and report(mesh_obj)["inverted"] == 0

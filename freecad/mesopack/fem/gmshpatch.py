@@ -449,6 +449,43 @@ def _cad_volumes(tools):
     return cad_volumes(cad_inputs(tools))
 
 
+_JACOBIAN = re.compile(r"^.*Warning\s*:\s*(\w+) mesh: worst distortion = \S+ \(.*?(\d+) elements with jac\. < 0\).*$",
+                       re.M)
+_SUMMARY = re.compile(r"^\s*Warning\s*:\s*(-{5,}|Mesh generation error summary|\d+ warnings?|0 errors?|"
+                      r"Check the full log for details)\s*$")
+
+
+def split_jacobian_warnings(text):
+    """Gmsh's stderr without its warnings about curved elements with a negative Jacobian (``Volume mesh: worst
+    distortion = -1.7 (avg = 0.96, 9 elements with jac. < 0)``), which MesoPack's repair then removes, and
+    without the error summary when no other warning or error is left: (the rest, [(what, count)])."""
+    text = text or ""
+    found = [(m.group(1), int(m.group(2))) for m in _JACOBIAN.finditer(text)]
+    if not found:
+        return text, []
+    rest = [ln for ln in _JACOBIAN.sub("", text).splitlines() if ln.strip()]
+    if not [ln for ln in rest if not _SUMMARY.match(ln) and re.match(r"\s*(Warning|Error)", ln)]:
+        rest = [ln for ln in rest if not _SUMMARY.match(ln)]
+    return "\n".join(rest) + ("\n" if rest else ""), found
+
+
+def jacobian_note(found, rep):
+    """The Report-view line that answers Gmsh's negative-Jacobian warnings after the repair (``rep``: the mesh
+    report; None when Gmsh gave none)."""
+    if not found:
+        return None
+    said = ", ".join(f"{n:,} ({what.lower()} mesh)" for what, n in found)
+    r = rep.get("repair") or {}
+    left = int(rep.get("inverted", 0) or 0)
+    if left:
+        return (f"MesoPack: Gmsh reported elements with jac. < 0: {said}; after MesoPack's repair {left:,} "
+                "invalid elements are left: the mesh is not used")
+    fixed = int(r.get("invalid_before", 0) or 0)
+    return (f"MesoPack: Gmsh reported elements with jac. < 0: {said}; MesoPack's repair of the curved "
+            f"mid-side nodes made every element valid ({fixed:,} invalid before it, "
+            f"{int(r.get('moved', 0) or 0):,} mid-side nodes moved): none is left")
+
+
 def wrap_read(orig_read):
     """FreeCAD's reader of Gmsh's mesh (``read_and_set_new_mesh``, ``update_properties``) with the repair and the
     report before it, for MesoPack mesh objects (:mod:`.patches` installs it)."""
@@ -459,9 +496,16 @@ def wrap_read(orig_read):
         if not os.path.exists(getattr(self, "temp_file_mesh", "")):
             return orig_read(self, *args, **kwargs)  # Gmsh failed: FreeCAD reports it
         rep = _before_read(self)
+        note = jacobian_note(getattr(self, "_mesopack_jacobian", None), rep)
         if rep.get("inverted"):
+            if note:
+                import FreeCAD
+                FreeCAD.Console.PrintWarning(note + "\n")
             _after_read(self, rep)  # stores the report and raises: an invalid mesh is never set
         result = orig_read(self, *args, **kwargs)
         _after_read(self, rep)
+        if note:
+            import FreeCAD
+            FreeCAD.Console.PrintMessage(note + "\n")
         return result
     return read

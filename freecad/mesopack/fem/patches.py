@@ -16,8 +16,10 @@ for every other mesh object it calls FreeCAD's own method with the same argument
 ``write_geo``               one Gmsh thread (the same mesh on every run), a curve-integration tolerance, opposite
                             box faces meshed alike, small cut faces sized, and a copy of the mesh as ``.msh``
                             (:func:`.gmshpatch.rewrite_geo`)
-``run_gmsh_with_geo``       Gmsh run again without the periodic pairs when it could not mesh them (0.20 and 1.0's
-                            ``create_mesh``; 1.1 runs Gmsh through ``compute``, where a failure is reported as is)
+``run_gmsh_with_geo``       Gmsh run again without the periodic pairs when it could not mesh them; Gmsh's warnings
+                            about curved elements with jac. < 0 taken out of what the task panel shows in red and
+                            answered after the repair (:func:`.gmshpatch.split_jacobian_warnings`) (0.20 and 1.0's
+                            ``create_mesh``; 1.1 runs Gmsh through ``compute``, where both are reported as they are)
 ``read_and_set_new_mesh``,  curved elements repaired, the mesh measured, an invalid mesh refused before it is set
 ``update_properties``       (:func:`.gmshpatch.wrap_read`)
 ==========================  ====================================================================================
@@ -81,14 +83,18 @@ def _wrap_write_geo(orig):
 
 
 def _wrap_run_gmsh_with_geo(orig):
-    from .gmshpatch import is_mesopack_mesh, retry_without_periodic
+    from .gmshpatch import is_mesopack_mesh, retry_without_periodic, split_jacobian_warnings
 
     def run_gmsh_with_geo(self, *args, **kwargs):
         err = orig(self, *args, **kwargs)
-        if is_mesopack_mesh(getattr(self, "mesh_obj", None)):
+        mesh_obj = getattr(self, "mesh_obj", None)
+        if is_mesopack_mesh(mesh_obj):
             again = retry_without_periodic(self, err, lambda: orig(self, *args, **kwargs))
             if again is not None:
-                return again
+                err = again
+            if bool(getattr(mesh_obj, "MesoPackRepair", True)):
+                # Gmsh's negative-Jacobian warnings are answered after the repair (read_and_set_new_mesh)
+                err, self._mesopack_jacobian = split_jacobian_warnings(err)
         return err
     return run_gmsh_with_geo
 

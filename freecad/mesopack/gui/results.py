@@ -515,8 +515,10 @@ class ElasticResultsDialog(QtWidgets.QDialog):
                                          "document\n")
             return False
         from femresult import resulttools
-        for other in o.Document.Objects:
-            if other.isDerivedFrom("Fem::FemMeshObject") and other is not o.Mesh and other.ViewObject is not None:
+        for other in o.Document.Objects:  # the other meshes and the solids (which would hide the colours)
+            if other is o.Mesh or getattr(other, "ViewObject", None) is None:
+                continue
+            if other.isDerivedFrom("Fem::FemMeshObject") or other.isDerivedFrom("Part::Feature"):
                 other.ViewObject.Visibility = False
         o.Mesh.ViewObject.Visibility = True
         resulttools.show_result(o, "Sabs")
