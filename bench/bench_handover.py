@@ -7,7 +7,7 @@
 
 ``api.generate`` (pack and build) -> ``api.make_fem_analysis(meso, size=...)`` -> FEM's own
 ``GmshTools(mesh).create_mesh()`` (as the Gmsh task panel's Apply and scripts run it) -> ``api.solve_elastic(meso,
-bc=...)`` on that mesh (CalculiX), then the headless macro (``examples/macro_paper_5_1.FCMacro`` with
+bc=...)`` on that mesh (CalculiX, with its FEM result objects), the document saved, then the headless macro (``examples/macro_paper_5_1.FCMacro`` with
 ``MESOPACK_MIX`` = the mix, in a fresh ``freecadcmd`` through ``tests/fc_run.py``). ``--cube`` replaces the
 specimen by a cube of that edge (mm). Prints the FreeCAD version, the load average, and per stage its time; writes
 DIR/bench_handover_<version>.json.
@@ -85,6 +85,16 @@ def main(argv=None):
         out["solve_times"] = r.get("times")
         line(f"  api.solve_elastic(bc={a.bc!r}): E = {r['E']:.0f} MPa, nu = {r['nu']:.4f}, aggregate fraction "
              f"{r['fraction']:.4f}: {t_['solve_elastic']:.1f} s")
+        st = r.get("times") or {}
+        out["result_objects"] = len(r.get("results") or [])
+        line(f"    of which CalculiX {st.get('ccx', 0):.1f} s, FEM result objects ({out['result_objects']}) "
+             f"{st.get('results', 0):.1f} s (result mesh {st.get('result_mesh', 0):.1f} s)")
+        path = os.path.join(a.out, f"handover_{version}.FCStd")
+        t = time.perf_counter()
+        doc.saveAs(path)
+        t_["save"] = time.perf_counter() - t
+        out["document_mb"] = os.path.getsize(path) / 1e6
+        line(f"  document saved with mesh and results: {out['document_mb']:.1f} MB: {t_['save']:.1f} s")
     finally:
         FreeCAD.closeDocument(doc.Name)
     if not a.no_macro:
