@@ -512,8 +512,9 @@ def _solve_task(task, folder, times):
     for bc in task["bc"]:
         work = os.path.join(folder, f"ccx_{bc}")
         t = time.perf_counter()
+        # no FEM result objects: the study keeps numbers, not the document
         r = api.solve_elastic(meso, bc=bc, mortar=mats.get("mortar"), aggregate=mats.get("aggregate"),
-                              work_dir=work)
+                              work_dir=work, results=False)
         times[bc] = time.perf_counter() - t
         out["fraction"] = r["fraction"]
         out["elastic"][bc] = {k: r[k] for k in ("E", "nu", "C", "isotropic", "solver", "times", "materials",
