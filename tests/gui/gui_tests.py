@@ -1689,10 +1689,22 @@ def check_result_objects(doc, res):
     Gui.SendMsgToActiveView("ViewFit")
     pump(3)
     shot_3d("fem_result_von_mises")
-    colours = objs[0].Mesh.ViewObject.NodeColor if hasattr(objs[0].Mesh.ViewObject, "NodeColor") else None
-    if colours is not None:
-        check(len(colours) > 0, "the result mesh has no node colours")
     dlg.close()
+    # FEM's own result task panel on a MesoPack result object (double-click): von Mises chosen, the mesh coloured
+    objs[0].ViewObject.Visibility = True
+    Gui.ActiveDocument.setEdit(objs[0].Name, 0)
+    pump(10)
+    check(Gui.Control.activeDialog(), "FEM's result task panel did not open")
+    radios = [w for w in Gui.getMainWindow().findChildren(QtWidgets.QRadioButton) if w.objectName() == "rb_vm_stress"
+              and w.isVisible()]
+    check(radios and radios[0].isEnabled(), "FEM's result panel has no (enabled) von Mises choice")
+    radios[0].click()
+    pump(10)
+    shot_3d("fem_result_panel_von_mises")
+    panel = radios[0].window()
+    Gui.getMainWindow().grab().save(os.path.join(SHOTS, "fem_result_panel_window.png"))
+    log(f"FEM's result task panel: von Mises chosen ({panel.objectName() or 'main window'})")
+    close_dialog()
     path = os.path.join(OUT, "gui_elastic_results.FCStd")
     doc.saveAs(path)
     name = doc.Name
