@@ -7,10 +7,10 @@
 
 ``api.generate`` (pack and build) -> ``api.make_fem_analysis(meso, size=...)`` -> FEM's own
 ``GmshTools(mesh).create_mesh()`` (as the Gmsh task panel's Apply and scripts run it) -> ``api.solve_elastic(meso,
-bc=...)`` on that mesh (CalculiX, with its FEM result objects), the document saved, then the headless macro (``examples/macro_paper_5_1.FCMacro`` with
-``MESOPACK_MIX`` = the mix, in a fresh ``freecadcmd`` through ``tests/fc_run.py``). ``--cube`` replaces the
-specimen by a cube of that edge (mm). Prints the FreeCAD version, the load average, and per stage its time; writes
-DIR/bench_handover_<version>.json.
+bc=...)`` on that mesh (CalculiX, with its FEM result objects), the document saved, then the headless macro
+(``examples/macro_paper_5_1.FCMacro`` with ``MESOPACK_MIX`` = the mix, in a fresh ``freecadcmd`` through
+``tests/fc_run.py``). ``--cube`` replaces the specimen by a cube of that edge (mm). Prints the FreeCAD version,
+the load average, and per stage its time; writes DIR/bench_handover_<version>.json.
 """
 
 import argparse

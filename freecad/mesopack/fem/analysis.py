@@ -3,24 +3,40 @@
 The analysis holds a Gmsh mesh object whose shape is the Mesostructure's FEM compound (``<Name>_FEM``: Solid1 =
 matrix, Solid2.. = aggregates), two mesh groups (labels ``Matrix`` and ``Aggregates``, exported as physical
 volumes named after the materials), two solid materials (mortar, aggregate) whose references select the
-right solids, and a CalculiX solver. When the Mesostructure is rebuilt, the objects with a ``MesoPackRole``
-get references to the new compound and the mesh is emptied (it needs a remesh). Nothing is fragmented: the
-compound already shares every interface face, so Gmsh meshes each interface once, node to node
-(``CoherenceMesh`` is off, so a non-conforming geometry would show up as duplicate nodes instead of being
+right solids, a CalculiX solver and (``load="uniaxial"``, the default) four FEM displacement constraints for the
+uniaxial test, so that FEM's own solver run solves it as it is. When the Mesostructure is rebuilt, the objects
+with a ``MesoPackRole`` get references to the new compound and the mesh is emptied (it needs a remesh). Nothing
+is fragmented: the compound already shares every interface face, so Gmsh meshes each interface once, node to
+node (``CoherenceMesh`` is off, so a non-conforming geometry would show up as duplicate nodes instead of being
 hidden).
 """
 
 from __future__ import annotations
 
+import math
+
 import FreeCAD
 
-__all__ = ["make_fem_analysis", "DEFAULT_MORTAR", "DEFAULT_AGGREGATE", "set_mesh_shape", "mesh_shape",
+__all__ = ["make_fem_analysis", "DEFAULT_MORTAR", "DEFAULT_AGGREGATE", "LOADS", "set_mesh_shape", "mesh_shape",
            "default_characteristic_length", "find_analysis", "gmsh_mesh_of", "activate"]
 
 DEFAULT_MORTAR = {"Name": "Mortar", "YoungsModulus": "25000 MPa", "PoissonRatio": "0.2",
                   "Density": "2100 kg/m^3"}
 DEFAULT_AGGREGATE = {"Name": "Aggregate", "YoungsModulus": "60000 MPa", "PoissonRatio": "0.25",
                      "Density": "2650 kg/m^3"}
+
+#: the loads ``make_fem_analysis`` can add (None: no constraints)
+LOADS = ("uniaxial", None)
+
+#: the uniaxial test as FEM displacement constraints, MesoPack's own boundary conditions
+#: (``fem.elastic.write_inp``, ``bc="uniaxial"``): (MesoPackRole, name suffix, label, {axis: value}); an axis not
+#: given is free, "top" is ``strain * Lz`` (mm)
+_UNIAXIAL = (
+    ("load_base", "LoadBase", "Base (z0): uz = 0", {"z": 0.0}),
+    ("load_corner_xy", "LoadCornerXY", "Base corner (x0, y0): ux = uy = 0", {"x": 0.0, "y": 0.0}),
+    ("load_corner_y", "LoadCornerY", "Base corner (x1, y0): uy = 0", {"y": 0.0}),
+    ("load_top", "LoadTop", "Top (z1): uz = {strain:g} x Lz", {"z": "top"}),
+)
 
 
 def set_mesh_shape(mesh, part_obj):
@@ -72,6 +88,40 @@ def _role(obj, role):
     obj.MesoPackRole = role
 
 
+def _uniaxial_supports(meso_obj, fem, strain):
+    """[(role, name suffix, label, element names, {axis: value})] of the uniaxial test on the FEM compound
+    ``fem``; raises ValueError when its ``Boundaries`` lack a face side or no corner vertex can be found."""
+    from ..objects.mesostructure import LOAD_ROLES, load_ref_names
+    m = meso_obj.Proxy.mesostructure(meso_obj)
+    box = ([float(v) for v in m.origin], [float(v) for v in m.size])
+    out = []
+    for role, suffix, label, values in _UNIAXIAL:
+        names = load_ref_names(fem, role, box)
+        if not names:
+            raise ValueError(f"{fem.Label} names no {LOAD_ROLES[role]} (property Boundaries): rerun "
+                             f"{meso_obj.Label} (obj.Proxy.run(obj))")
+        values = {ax: strain * box[1][2] if v == "top" else v for ax, v in values.items()}
+        out.append((role, suffix, label.format(strain=strain), names, values))
+    return out
+
+
+def _make_displacement(doc, name, label, fem, names, values):
+    """A FEM displacement constraint on ``names`` of ``fem``: each axis in ``values`` held at its value (mm),
+    the others free. FreeCAD 0.20 has ``xFix`` besides ``xFree`` (a fixed axis writes "set, 1"); 1.x only
+    ``xFree`` and a Quantity ``xDisplacement``."""
+    import ObjectsFem
+    c = ObjectsFem.makeConstraintDisplacement(doc, name)
+    c.Label = label
+    c.References = [(fem, tuple(names))]
+    for ax in "xyz":
+        v = values.get(ax)
+        setattr(c, f"{ax}Free", v is None)
+        if f"{ax}Fix" in c.PropertiesList:
+            setattr(c, f"{ax}Fix", v == 0.0)
+        setattr(c, f"{ax}Displacement", float(v or 0.0))
+    return c
+
+
 def _make_solver(doc, name):
     import ObjectsFem
     for factory in ("makeSolverCalculiXCcxTools", "makeSolverCalculixCcxTools", "makeSolverCalculiX",
@@ -96,7 +146,8 @@ def activate(analysis):
 
 
 def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None, min_length=None, order=None,
-                      curvature=None, curved=None, mortar=None, aggregate=None, solver=True, activate_it=True):
+                      curvature=None, curved=None, mortar=None, aggregate=None, solver=True, activate_it=True,
+                      load="uniaxial", strain=1e-4):
     """Add a FEM Analysis for the Mesostructure ``meso_obj`` (which must have been run).
 
     Parameters
@@ -111,6 +162,12 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
         :data:`DEFAULT_AGGREGATE` (``YoungsModulus``, ``PoissonRatio``, ...)
     solver : bool; add a CalculiX solver object (default True)
     activate_it : bool; make the analysis the active one (GUI)
+    load : "uniaxial" | None; "uniaxial" (default) adds FEM displacement constraints with MesoPack's uniaxial
+        boundary conditions (those of ``api.solve_elastic(bc="uniaxial")``): the base (z = z0) held in z, the
+        base corner (x0, y0, z0) in x and y, the base corner (x1, y0, z0) in y, the top (z = z1) displaced in z
+        by ``strain * Lz``, the sides free; FEM's own CalculiX run then solves the test, and its ``.dat`` holds
+        the top's total reaction (``*NODE PRINT ... TOTALS=ONLY``): E = Fz / (Lx Ly) / strain. None adds none.
+    strain : float; the uniaxial strain (positive: tension), default 1e-4
 
     Returns
     -------
@@ -118,7 +175,11 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
     Gmsh mesh with MesoPack's properties) with the mesh groups ``<name>_Mortar_Matrix`` (label "Matrix") and
     ``<name>_Aggregate_Aggregates`` (label "Aggregates"), named after the materials so that FreeCAD's CalculiX
     writer takes each material's elements from its group instead of searching the geometry; the materials
-    ``<name>_Mortar`` and ``<name>_Aggregate``; the CalculiX solver ``<name>_CalculiX``.
+    ``<name>_Mortar`` and ``<name>_Aggregate``; with ``load="uniaxial"`` the displacement constraints
+    ``<name>_LoadBase``, ``<name>_LoadCornerXY``, ``<name>_LoadCornerY`` and ``<name>_LoadTop`` (MesoPackRole
+    "load_base", "load_corner_xy", "load_corner_y", "load_top"; the top one keeps the strain in
+    ``MesoPackStrain``: when the Mesostructure is rebuilt they reference the new compound's faces and corners and
+    the top displacement follows its height); the CalculiX solver ``<name>_CalculiX``.
     """
     import ObjectsFem
 
@@ -141,6 +202,17 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
                "curvature": curvature, "curved": curved}
     from .sizing import resolve
     resolve(size, meso_obj, **size_kw)  # a bad setting fails before the document is touched
+    if load not in LOADS:
+        raise ValueError(f"unknown load {load!r}: use 'uniaxial' or None")
+    supports = []
+    if load == "uniaxial":
+        try:
+            strain = float(strain)
+        except (TypeError, ValueError):
+            raise ValueError(f"strain must be a number, got {strain!r}") from None
+        if not (math.isfinite(strain) and strain != 0.0):
+            raise ValueError(f"strain must be a finite number other than 0, got {strain!r}")
+        supports = _uniaxial_supports(meso_obj, fem, strain)
 
     before = {o.Name for o in doc.Objects}
     doc.openTransaction("MesoPack: FEM analysis")
@@ -188,6 +260,16 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
             g_agg.Label = "Aggregates"
             g_agg.References = [(fem, agg_names)]
             _role(g_agg, "aggregates")
+        for role, suffix, label, names, values in supports:
+            c = _make_displacement(doc, f"{name}_{suffix}", label, fem, names, values)
+            _role(c, role)
+            if role == "load_top":
+                c.addProperty("App::PropertyFloat", "MesoPackStrain", "MesoPack",
+                              "The uniaxial strain: when the Mesostructure is rebuilt, MesoPack sets zDisplacement "
+                              "to MesoPackStrain times the new height")
+                c.setEditorMode("MesoPackStrain", 1)
+                c.MesoPackStrain = strain
+            analysis.addObject(c)
         if solver:
             sol = _make_solver(doc, f"{name}_CalculiX")
             if sol is not None:

@@ -925,16 +925,81 @@ def _ref_names(role, n_solids):
     return None
 
 
+#: MesoPackRole of the uniaxial test's displacement constraints -> the named boundary (``Boundaries`` key) each
+#: one holds: the base (z0) in z, the base corner c000 in x and y, the base corner c100 in y, the top (z1)
+#: displaced in z (``fem.analysis.make_fem_analysis(load="uniaxial")``)
+LOAD_ROLES = {"load_base": "z0", "load_top": "z1", "load_corner_xy": "c000", "load_corner_y": "c100"}
+_ROLES = ("matrix", "aggregates") + tuple(LOAD_ROLES)
+
+
+def _box(fem_obj):
+    """(origin, size) of the stored packing of the Mesostructure the FEM compound belongs to, or None."""
+    src = source_of(fem_obj)
+    meso = src.Proxy.mesostructure(src) if src is not None else None
+    if meso is None:
+        return None
+    return [float(v) for v in meso.origin], [float(v) for v in meso.size]
+
+
+def _nearest_base_vertex(fem_obj, key, box):
+    """The name of the vertex of the base faces (z0) nearest to the base corner ``key`` ("c000", "c100"), for a
+    compound that has no vertex at that corner; None when there is no base face or box."""
+    faces = boundary_elements(fem_obj, "z0")
+    if box is None or not faces:
+        return None
+    origin, size = box
+    corner = FreeCAD.Vector(*(o + int(c) * s for o, c, s in zip(origin, key[1:], size)))
+    shape = fem_obj.Shape
+    best = min((v for f in faces for v in shape.getElement(f).Vertexes), key=lambda v: (v.Point - corner).Length)
+    from ..fem.fastrefs import find_element_in_shape
+    name = find_element_in_shape(shape, best)
+    if not name:
+        return None
+    p = best.Point
+    FreeCAD.Console.PrintWarning(
+        f"MesoPack: {fem_obj.Label} has no vertex at the corner {key} ({corner.x:g}, {corner.y:g}, {corner.z:g}): "
+        f"the support is put on {name} at ({p.x:g}, {p.y:g}, {p.z:g}), the base vertex nearest to it\n")
+    return name
+
+
+def load_ref_names(fem_obj, role, box=None):
+    """The element names of the FEM compound that the displacement constraint of a ``load_*`` role references
+    (:data:`LOAD_ROLES`, from the compound's ``Boundaries``): the box face's faces, or the corner's vertex; a
+    corner that ``Boundaries`` does not name (an aggregate cut through it) is replaced by the base vertex nearest
+    to it, with a warning. ``box``: (origin, size), default the Mesostructure's. None for another role; an empty
+    tuple when the compound has no such face or vertex."""
+    key = LOAD_ROLES.get(role)
+    if key is None:
+        return None
+    names = boundary_elements(fem_obj, key)
+    if names or not key.startswith("c"):
+        return names
+    name = _nearest_base_vertex(fem_obj, key, box if box is not None else _box(fem_obj))
+    return (name,) if name else ()
+
+
+def _follow_top(o, box):
+    """The top constraint's displacement after a rebuild: ``MesoPackStrain`` times the new height."""
+    strain = getattr(o, "MesoPackStrain", None)
+    if strain is None or box is None or "zDisplacement" not in o.PropertiesList:
+        return
+    value = float(strain) * box[1][2]
+    old = o.zDisplacement
+    if not _close(float(getattr(old, "Value", old)), value):
+        o.zDisplacement = value
+
+
 def detach_role_references(fem_obj):
-    """Before the FEM compound ``fem_obj`` gets a new shape: take the references of MesoPack's mesh groups and
-    materials (``MesoPackRole``) to it off; :func:`follow_fem_compound` sets them again (pass it what this
-    returns). FreeCAD 1.x updates every element reference to a shape that is replaced: with 216 aggregates the
-    assignment took 8.4 s with the references on, 0.03 s without (and 0.17 s to set them again).
+    """Before the FEM compound ``fem_obj`` gets a new shape: take the references of MesoPack's mesh groups,
+    materials and load constraints (``MesoPackRole``) to it off; :func:`follow_fem_compound` sets them again
+    (pass it what this returns). FreeCAD 1.x updates every element reference to a shape that is replaced: with
+    216 aggregates the assignment took 8.4 s with the references on, 0.03 s without (and 0.17 s to set them
+    again).
 
     Returns [(object, its references before)]."""
     detached = []
     for o in list(dict.fromkeys(fem_obj.InList)):
-        if getattr(o, "MesoPackRole", "") not in ("matrix", "aggregates"):
+        if getattr(o, "MesoPackRole", "") not in _ROLES:
             continue
         refs = list(getattr(o, "References", None) or [])
         others = [r for r in refs if r[0] != fem_obj]
@@ -946,15 +1011,18 @@ def detach_role_references(fem_obj):
 
 def follow_fem_compound(fem_obj, detached=()):
     """After the FEM compound ``fem_obj`` got a new shape: point the references of every object with a
-    ``MesoPackRole`` (MesoPack's mesh groups and materials) to the solids of the new compound (also those
-    :func:`detach_role_references` took off: ``detached``), empty the meshes of the Gmsh mesh objects that mesh
-    it (they need a remesh: their mesh is of the old geometry), and warn, naming them, about other objects whose
-    references name solids the new compound does not have.
+    ``MesoPackRole`` to the new compound (also those :func:`detach_role_references` took off: ``detached``):
+    MesoPack's mesh groups and materials to its solids, the load constraints to the faces and corners its
+    ``Boundaries`` names (set before this is called; :func:`load_ref_names`), and the top constraint's
+    displacement to its ``MesoPackStrain`` times the new height; empty the meshes of the Gmsh mesh objects that
+    mesh it (they need a remesh: their mesh is of the old geometry), and warn, naming them, about other objects
+    whose references name solids the new compound does not have.
 
     Returns {"updated": [names], "emptied": [names], "stale": [names]}."""
     n = fem_obj.Shape.countElement("Solid")
     out = {"updated": [], "emptied": [], "stale": []}
     detached_objs = [o for o, _refs in detached]
+    box = []  # the Mesostructure's (origin, size), read once when a load constraint needs it
     for o in list(dict.fromkeys(list(fem_obj.InList) + detached_objs)):
         if o.isDerivedFrom("Fem::FemMeshObject"):
             try:
@@ -971,6 +1039,15 @@ def follow_fem_compound(fem_obj, detached=()):
         refs = list(refs or [])
         role = getattr(o, "MesoPackRole", "")
         names = _ref_names(role, n)
+        if names is None and role in LOAD_ROLES:
+            if not box:
+                box.append(_box(fem_obj))
+            names = load_ref_names(fem_obj, role, box[0])
+            if not names:
+                FreeCAD.Console.PrintWarning(f"MesoPack: {fem_obj.Label} names no {LOAD_ROLES[role]}: {o.Label} "
+                                             "references nothing\n")
+            if role == "load_top":
+                _follow_top(o, box[0])
         if names is not None:
             others = [r for r in refs if r[0] != fem_obj]
             o.References = others + ([(fem_obj, names)] if names else [])
