@@ -342,6 +342,7 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
             return field_statistics(res, arrays, set_labels)
         res["statistics"] = stats() if progress is None else _polled(
             stats, progress, "stress statistics per phase", 0.96, cancel)
+        _peaks_near_inclusions(res["statistics"], m)
     fields = res.pop("fields", None)
     element_fields = res.pop("element_fields", None)
     if results:
@@ -367,6 +368,21 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     with open(res["json"], "w") as f:  # the result as a file (E, nu, C, phases, statistics, times...)
         json.dump(res, f, indent=1, default=float)
     return res
+
+
+def _peaks_near_inclusions(statistics, meso):
+    """Where each peak of the field statistics lies relative to the packing: the nearest inclusion's index
+    (``peak_inclusion``) and the peak's normalised radius in it (``peak_rho``: < 1 inside, 1 on its surface)."""
+    import numpy as np
+
+    from .core.locate import locate
+    found = [d for case in statistics for kind in case.values() for d in kind.values() if d.get("peak_at")]
+    if not found or not len(meso):
+        return
+    idx, rho = locate(meso, np.array([d["peak_at"] for d in found]))
+    for d, i, r in zip(found, idx.tolist(), rho.tolist()):
+        d["peak_inclusion"] = int(i)
+        d["peak_rho"] = float(r) if np.isfinite(r) else None
 
 
 def _result_json_path(analysis, bc, work, given):

@@ -624,7 +624,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/results.py"/>
-        <source>Volume-weighted percentiles per phase, MPa; the peak element's centre</source>
+        <source>Volume-weighted percentiles per phase, MPa; the peak element's centre and its normalised radius r/R in the nearest aggregate (1: on its surface)</source>
         <translation type="unfinished"></translation>
     </message>
     <message>

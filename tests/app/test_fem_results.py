@@ -85,6 +85,9 @@ def test_kubc_results_are_fem_result_objects_with_exact_fields(meshed, tmp_path)
     assert st["aggregates"]["mean"] > st["matrix"]["mean"] > 0
     assert sum(st["matrix"]["histogram"]["share"]) == pytest.approx(1.0)
     assert st["matrix"]["p99"] <= st["matrix"]["max"]
+    # where the peaks are: the aggregates' inside an aggregate (an element's corners lie in the convex inclusion),
+    # the matrix's not deep inside one
+    assert st["aggregates"]["peak_rho"] <= 1.0 + 1e-6 and st["matrix"]["peak_rho"] > 0.8
     assert json.load(open(r["json"]))["results"] == r["results"]
 
 

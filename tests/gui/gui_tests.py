@@ -1723,7 +1723,18 @@ def check_result_objects(doc, res):
     check(win is not None and f"{res['E']:,.0f} MPa" in win.summary.text(), "reopened results differ")
     win.grab().save(os.path.join(SHOTS, "elastic_results_reopened.png"))
     log(f"result objects: 6 load cases, {len(objs_nodes)} nodes each; reopened and shown")
+    # the reopened document's result in FEM's panel, coloured by von Mises stress
+    check(win.colour_mesh(), "colouring the reopened result failed")
     win.close()
+    Gui.ActiveDocument.setEdit(again[0].Name, 0)
+    pump(10)
+    radios = [w for w in Gui.getMainWindow().findChildren(QtWidgets.QRadioButton) if w.objectName() == "rb_vm_stress"
+              and w.isVisible()]
+    check(radios and radios[0].isEnabled(), "FEM's result panel on the reopened result has no von Mises choice")
+    radios[0].click()
+    pump(10)
+    shot_3d("reopened_result_von_mises")
+    close_dialog()
     FreeCAD.closeDocument(d2.Name)
 
 

@@ -460,7 +460,8 @@ class ElasticResultsDialog(QtWidgets.QDialog):
         self.stress_table = QtWidgets.QTableWidget(0, 6)
         self.stress_table.setObjectName("stress_table")
         self.stress_table.setHorizontalHeaderLabels([tr("mean"), "p50", "p90", "p99", tr("max"), tr("peak at (mm)")])
-        self.stress_table.setToolTip(tr("Volume-weighted percentiles per phase, MPa; the peak element's centre"))
+        self.stress_table.setToolTip(tr("Volume-weighted percentiles per phase, MPa; the peak element's centre and "
+                                        "its normalised radius r/R in the nearest aggregate (1: on its surface)"))
         v.addWidget(self.stress_table)
         self.colour_button = QtWidgets.QPushButton(tr("Colour the mesh by von Mises stress"))
         self.colour_button.setObjectName("colour_button")
@@ -489,7 +490,10 @@ class ElasticResultsDialog(QtWidgets.QDialog):
             for c, key in enumerate(("mean", "p50", "p90", "p99", "max")):
                 t.setItem(r, c, _item("" if d.get(key) is None else f"{d[key]:.4g}"))
             at = d.get("peak_at")
-            t.setItem(r, 5, _item(", ".join(f"{x:.1f}" for x in at) if at else ""))
+            text = ", ".join(f"{x:.1f}" for x in at) if at else ""
+            if at and d.get("peak_rho") is not None:
+                text += f" (r/R {d['peak_rho']:.2f})"
+            t.setItem(r, 5, _item(text))
         t.resizeColumnsToContents()
 
     def result_object(self, k=None):
