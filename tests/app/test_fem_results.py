@@ -121,7 +121,7 @@ res = [o for o in d.Objects if o.isDerivedFrom("Fem::FemResultObject")]
 o = res[0]
 print("RESULT", json.dumps({{"n": len(res), "nodes": len(o.NodeNumbers), "vm": max(o.vonMises),
       "E": o.YoungsModulus.getValueAs("MPa").Value, "mesh": o.Mesh.FemMesh.NodeCount,
-      "summary": json.loads(o.Summary)["E"]}}))
+      "summary": json.loads(o.Summary)["E"], "names": json.loads(o.Summary)["results"]}}))
 """
     sp = tmp_path / "reopen.py"
     sp.write_text(script)
@@ -131,6 +131,7 @@ print("RESULT", json.dumps({{"n": len(res), "nodes": len(o.NodeNumbers), "vm": m
     got = json.loads(line[len("RESULT"):])
     assert got["n"] == 1 and got["nodes"] == len(o.NodeNumbers) == got["mesh"]
     assert got["E"] == pytest.approx(r2["E"]) and got["summary"] == pytest.approx(r2["E"])
+    assert got["names"] == r2["results"]
     assert got["vm"] == pytest.approx(max(o.vonMises))
 
 

@@ -1666,6 +1666,40 @@ def test_elastic_command():
     check_result_objects(doc, res)
 
 
+def close_result_panel():
+    """Leave FEM's result task panel as its Close button does (the view provider's unsetEdit)."""
+    Gui.ActiveDocument.resetEdit()
+    pump(10)
+    close_dialog()
+
+
+#: FreeCAD 1.1.3 crashes (SIGSEGV in ~View3DInventorViewer) when a document is closed after FEM's result task
+#: panel coloured a result, also FEM's own ccxtools result on a plain FEM analysis (tried; 1.0 closes it; with
+#: the panel opened and no field chosen 1.1 closes it too): there the test opens the panel without choosing
+FEM_PANEL_COLOUR_CRASHES = tuple(FreeCAD.Version()[:2]) == ("1", "1")
+
+
+def fem_result_panel(obj, name):
+    """FEM's own result task panel on ``obj`` (as a double-click opens it): von Mises offered and enabled; chosen
+    (the mesh coloured, screenshot ``name``) where FreeCAD survives it."""
+    Gui.ActiveDocument.setEdit(obj.Name, 0)
+    pump(10)
+    check(Gui.Control.activeDialog(), "FEM's result task panel did not open")
+    radios = [w for w in Gui.getMainWindow().findChildren(QtWidgets.QRadioButton) if w.objectName() == "rb_vm_stress"
+              and w.isVisible()]
+    check(radios and radios[0].isEnabled(), "FEM's result panel has no (enabled) von Mises choice")
+    if FEM_PANEL_COLOUR_CRASHES:
+        log(f"FEM's result task panel on {obj.Name}: von Mises offered; not chosen on FreeCAD 1.1 (it crashes when "
+            "the document is closed after that, FEM's own results too)")
+    else:
+        radios[0].click()
+        pump(10)
+        shot_3d(name)
+        log(f"FEM's result task panel on {obj.Name}: von Mises chosen")
+    Gui.getMainWindow().grab().save(os.path.join(SHOTS, f"{name}_window.png"))
+    close_result_panel()
+
+
 def check_result_objects(doc, res):
     """The FEM result objects of the solve: the Stresses tab colours the specimen by von Mises stress with FEM's
     own colouring (a screenshot), and after save and reopen the Elastic results command on the selected result
@@ -1692,19 +1726,7 @@ def check_result_objects(doc, res):
     dlg.close()
     # FEM's own result task panel on a MesoPack result object (double-click): von Mises chosen, the mesh coloured
     objs[0].ViewObject.Visibility = True
-    Gui.ActiveDocument.setEdit(objs[0].Name, 0)
-    pump(10)
-    check(Gui.Control.activeDialog(), "FEM's result task panel did not open")
-    radios = [w for w in Gui.getMainWindow().findChildren(QtWidgets.QRadioButton) if w.objectName() == "rb_vm_stress"
-              and w.isVisible()]
-    check(radios and radios[0].isEnabled(), "FEM's result panel has no (enabled) von Mises choice")
-    radios[0].click()
-    pump(10)
-    shot_3d("fem_result_panel_von_mises")
-    panel = radios[0].window()
-    Gui.getMainWindow().grab().save(os.path.join(SHOTS, "fem_result_panel_window.png"))
-    log(f"FEM's result task panel: von Mises chosen ({panel.objectName() or 'main window'})")
-    close_dialog()
+    fem_result_panel(objs[0], "fem_result_panel_von_mises")
     path = os.path.join(OUT, "gui_elastic_results.FCStd")
     doc.saveAs(path)
     name = doc.Name
@@ -1724,17 +1746,11 @@ def check_result_objects(doc, res):
     win.grab().save(os.path.join(SHOTS, "elastic_results_reopened.png"))
     log(f"result objects: 6 load cases, {len(objs_nodes)} nodes each; reopened and shown")
     # the reopened document's result in FEM's panel, coloured by von Mises stress
-    check(win.colour_mesh(), "colouring the reopened result failed")
+    check(win.result_object(0) is again[0] and win.colour_mesh(), "colouring the reopened result failed")
     win.close()
-    Gui.ActiveDocument.setEdit(again[0].Name, 0)
-    pump(10)
-    radios = [w for w in Gui.getMainWindow().findChildren(QtWidgets.QRadioButton) if w.objectName() == "rb_vm_stress"
-              and w.isVisible()]
-    check(radios and radios[0].isEnabled(), "FEM's result panel on the reopened result has no von Mises choice")
-    radios[0].click()
-    pump(10)
-    shot_3d("reopened_result_von_mises")
-    close_dialog()
+    pump(5)
+    shot_3d("reopened_result_coloured")
+    fem_result_panel(again[0], "reopened_result_panel_von_mises")
     FreeCAD.closeDocument(d2.Name)
 
 

@@ -170,8 +170,6 @@ def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
     timing = {"result_mesh": time.perf_counter() - t}
     res_mesh.Label = f"{bc.upper()} result mesh"
     analysis.addObject(res_mesh)
-    summary = {k: v for k, v in res.items() if k not in ("fields", "element_fields")}
-    text = json.dumps(summary, default=float)
     C = res.get("C")
     strain = float(res["strain"])
     cases = ("zz",) if bc == "uniaxial" else CASES
@@ -223,7 +221,6 @@ def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
         obj.PoissonRatio = float(res["nu"])
         obj.Stiffness = [float(v) for row in C for v in row] if C is not None else []
         obj.AggregateFraction = float(res.get("fraction", 0.0))
-        obj.Summary = text
         obj.ResultFile = str(res.get("json", ""))
         el = (res.get("element_fields") or [None] * len(steps))[k]
         if el is not None:
@@ -242,4 +239,9 @@ def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
         out.append(obj)
     if isinstance(res.get("times"), dict):
         res["times"].update(timing)
+    summary = {k: v for k, v in res.items() if k not in ("fields", "element_fields")}
+    summary["results"] = [o.Name for o in out]
+    text = json.dumps(summary, default=float)
+    for obj in out:
+        obj.Summary = text
     return out
