@@ -1675,7 +1675,8 @@ def close_result_panel():
 
 #: FreeCAD 1.1.3 crashes (SIGSEGV in ~View3DInventorViewer) when a document is closed after FEM's result task
 #: panel coloured a result, also FEM's own ccxtools result on a plain FEM analysis (tried; 1.0 closes it; with
-#: the panel opened and no field chosen 1.1 closes it too): there the test opens the panel without choosing
+#: the panel opened and no field chosen 1.1 closes it too, choosing None after von Mises does not help): there
+#: the test opens the panel without choosing
 FEM_PANEL_COLOUR_CRASHES = tuple(FreeCAD.Version()[:2]) == ("1", "1")
 
 
