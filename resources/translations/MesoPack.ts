@@ -469,7 +469,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/results.py"/>
-        <source>volume share per bin [%]</source>
+        <source>{quantity} [MPa]; volume share per bin [%]</source>
         <translation type="unfinished"></translation>
     </message>
     <message>

@@ -247,7 +247,7 @@ class HistogramPlot(QtWidgets.QWidget):
             p.drawText(QtCore.QPointF(x - fm.horizontalAdvance(lab) / 2, top + h + 4 + fm.ascent()), lab)
             k += 1
         p.drawText(QtCore.QRectF(left, top + h + fm.height() + 6, w, fm.height() + 2), QtCore.Qt.AlignCenter,
-                   self.title + " [MPa]; " + tr("volume share per bin [%]"))
+                   tr("{quantity} [MPa]; volume share per bin [%]").format(quantity=self.title))
         ly = top + 6
         for n, (name, d) in enumerate(self.dist.items()):
             colour = QtGui.QColor(*PHASE_COLOURS[n % len(PHASE_COLOURS)])

@@ -951,8 +951,7 @@ def _nearest_base_vertex(fem_obj, key, box):
     corner = FreeCAD.Vector(*(o + int(c) * s for o, c, s in zip(origin, key[1:], size)))
     shape = fem_obj.Shape
     best = min((v for f in faces for v in shape.getElement(f).Vertexes), key=lambda v: (v.Point - corner).Length)
-    from ..fem.fastrefs import find_element_in_shape
-    name = find_element_in_shape(shape, best)
+    name = next((f"Vertex{k}" for k, v in enumerate(shape.Vertexes, 1) if v.isSame(best)), None)
     if not name:
         return None
     p = best.Point
