@@ -27,15 +27,21 @@ class _Terminated(BaseException):
 
 
 class _Bar:
-    """A one-line progress bar on a terminal (stderr); silent when stderr is not a terminal."""
+    """A one-line progress bar on a terminal (stderr); in a log (stderr not a terminal) one line per stage and
+    at most one every 5 s (:class:`.core.progress.ProgressLog`)."""
 
     def __init__(self, stream=None):
         self.stream = stream or sys.stderr
         self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
         self.last = 0.0
+        self.log = None
+        if not self.tty:
+            from .core.progress import ProgressLog
+            self.log = ProgressLog(lambda line: print(f"mesopack: {line}", file=self.stream, flush=True))
 
     def __call__(self, done, msg):
         if not self.tty:
+            self.log(done, msg)
             return
         now = time.monotonic()
         if now - self.last < 0.1 and done < 1.0:
