@@ -225,7 +225,7 @@ def estimate_mesh(target, size=None, **kw):
 
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
                   size=None, progress=None, cancel=None, work_dir=None, solver="auto", memory_limit=None,
-                  results=True, json_path=None):
+                  results=None, json_path=None, engine="calculix"):
     """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
     ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume
     fraction of the mesh), ``elements``, ``times`` (s per stage), ``json`` (the result written as a JSON file
@@ -248,7 +248,13 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     environment's ``MESOPACK_CCX_MEMORY``, else 90 % of the memory available; 0 = none), so that a solve too
     large fails cleanly instead of swapping.
 
-    ``results``: put the fields of every load case into FEM result objects of the analysis (one per case, on a
+    ``engine``: "calculix" (default: CalculiX, FEM's own solver and the reference) or MesoPack's own solver
+    (:mod:`freecad.mesopack.fe`, in memory, the same system: "auto", "scipy", "petsc" or a name of
+    ``fe.ENGINES``; the same numbers to about 1e-7, several times faster for KUBC and PBC; it gives no nodal
+    fields yet, so no FEM result objects).
+
+    ``results``: (default: with CalculiX) put the fields of every load case into FEM result objects of the
+    analysis (one per case, on a
     result mesh; von Mises, principal stresses, FEM's colour maps; MesoPack's homogenised values as their
     properties, see :mod:`freecad.mesopack.fem.results`); ``res["results"]`` names them, ``res["statistics"]``
     holds the per-phase distributions of the von Mises and first principal stress (when the solve printed the
@@ -314,11 +320,30 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         for base in {b for b, _ in split.values()}:
             materials.pop(base, None)
             labels.pop(base, None)
+    calculix = engine in ("calculix", "ccx")
+    if results is None:
+        results = calculix
+    if results and not calculix:
+        raise ElasticError(f"engine={engine!r} gives no nodal fields yet: FEM result objects need "
+                           "engine='calculix' (or pass results=False)")
     if results:
         from .fem.results import warm_up
         warm_up()
-    res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir,
-                progress=solve_progress, cancel=cancel, solver=solver, memory_limit=memory_limit, fields=results)
+    if calculix:
+        res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir,
+                    progress=solve_progress, cancel=cancel, solver=solver, memory_limit=memory_limit, fields=results)
+    else:
+        import tempfile
+
+        from .fe import ENGINES
+        from .fe import solve as fe_solve
+        if engine not in ("auto", "scipy", "petsc") and engine not in ENGINES:
+            raise ElasticError(f"unknown engine {engine!r}: use 'calculix', 'auto', 'scipy', 'petsc' or one of "
+                               + ", ".join(repr(k) for k in ENGINES))
+        res = fe_solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, engine=engine,
+                       progress=solve_progress, cancel=cancel, memory_limit=memory_limit)
+        res["work_dir"] = work_dir or tempfile.mkdtemp(prefix="mesopack_fe_")
+        os.makedirs(res["work_dir"], exist_ok=True)
     rep = report(mesh_obj)
     agg = sum(v["volume"] for k, v in rep.get("phases", {}).items() if roles.get(k) == "aggregates")
     res["fraction"] = float(agg / float(m.size.prod()))

@@ -248,3 +248,22 @@ def test_memory_limit_default():
     with open("/proc/meminfo") as f:
         avail = [int(ln.split()[1]) for ln in f if ln.startswith("MemAvailable")][0] / 1024
     assert 0.8 * avail < memory_limit_mb() <= 0.9 * avail * 1.05
+
+
+def test_own_engine_through_the_api(meshed, tmp_path):
+    """``api.solve_elastic(engine="auto")``: MesoPack's own solver on the analysis' mesh gives CalculiX's numbers
+    (the same system); it makes no FEM result objects (no nodal fields yet), and asking for them is a clear error."""
+    import numpy as np
+    mor, agg = {"E": 25000.0, "nu": 0.2}, {"E": 70000.0, "nu": 0.2}
+    c = api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "c"), results=False)
+    o = api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "o"), engine="auto")
+    C, Co = np.array(c["C"]), np.array(o["C"])
+    np.testing.assert_allclose(Co, C, rtol=0, atol=1e-6 * np.abs(C).max())
+    assert o["E"] == pytest.approx(c["E"], rel=1e-6) and "results" not in o
+    assert o["statistics"] and o["fraction"] == pytest.approx(c["fraction"])
+    import json
+    assert json.load(open(o["json"]))["E"] == o["E"]
+    with pytest.raises(ElasticError, match="no nodal fields yet"):
+        api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, engine="auto", results=True)
+    with pytest.raises(ElasticError, match="unknown engine"):
+        api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, engine="cholesky")
