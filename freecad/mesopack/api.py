@@ -226,7 +226,8 @@ def estimate_mesh(target, size=None, **kw):
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
                   size=None, progress=None, cancel=None, work_dir=None, solver="auto", memory_limit=None,
                   results=None, json_path=None, engine="calculix"):
-    """Elastic analysis with CalculiX; meshes first when needed. Returns a dict with at least ``E`` (MPa),
+    """Elastic analysis with CalculiX (or MesoPack's own solver: ``engine``); meshes first when needed. Returns a
+    dict with at least ``E`` (MPa),
     ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume
     fraction of the mesh), ``elements``, ``times`` (s per stage), ``json`` (the result written as a JSON file
     in the working folder ``work_dir``).
@@ -253,14 +254,13 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     ``fe.ENGINES``; the same numbers to about 1e-7, several times faster for KUBC and PBC; it gives no nodal
     fields yet, so no FEM result objects).
 
-    ``results``: (default: with CalculiX) put the fields of every load case into FEM result objects of the
-    analysis (one per case, on a
-    result mesh; von Mises, principal stresses, FEM's colour maps; MesoPack's homogenised values as their
-    properties, see :mod:`freecad.mesopack.fem.results`); ``res["results"]`` names them, ``res["statistics"]``
-    holds the per-phase distributions of the von Mises and first principal stress (when the solve printed the
-    element fields). ``json_path``: where the JSON goes; default beside the saved document
-    (``<document>_<analysis>_elastic_<bc>.json``), for an unsaved one in ``work_dir`` (a temporary folder when
-    not given). See :mod:`freecad.mesopack.fem.elastic`."""
+    ``results`` (default: True with CalculiX): put the fields of every load case into FEM result objects of the
+    analysis (one per case, on a result mesh; von Mises, principal stresses, FEM's colour maps; MesoPack's
+    homogenised values as their properties, see :mod:`freecad.mesopack.fem.results`); ``res["results"]`` names
+    them. ``res["statistics"]`` holds the per-phase distributions of the von Mises and first principal stress
+    (when the solve has element fields). ``json_path``: where the JSON goes; default: in ``work_dir`` when it is
+    given, else beside the saved document (``<document>_<analysis>_elastic_<bc>.json``), else in the temporary
+    working folder. See :mod:`freecad.mesopack.fem.elastic`."""
     import time
     from FreeCAD import Units
 
@@ -364,7 +364,8 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         from .fem.results import field_statistics
 
         def stats():
-            return field_statistics(res, arrays, set_labels)
+            groups = None if per_class is not None else _class_groups(res, arrays, set_labels, m)
+            return field_statistics(res, arrays, set_labels, groups)
         res["statistics"] = stats() if progress is None else _polled(
             stats, progress, "stress statistics per phase", 0.96, cancel)
         _peaks_near_inclusions(res["statistics"], m)
@@ -373,14 +374,18 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     if results:
         if cancel is not None and cancel():
             raise ElasticError("cancelled")
-        from .fem.results import add_results
+        from .fem.elastic import _polled
+        from .fem.results import add_results, prepare_fields
         t = time.perf_counter()
+        prepared = prepare_fields(fields) if progress is None else _polled(
+            lambda: prepare_fields(fields), progress, "preparing the FEM result fields", 0.965, cancel)
         doc = an.Document
         doc.openTransaction("MesoPack: elastic results")
         try:
             made = add_results(an, mesh_obj, arrays, dict(res, fields=fields, element_fields=element_fields),
                                labels=set_labels,
-                               progress=None if progress is None else (lambda d, msg: progress(0.97 + 0.03 * d, msg)))
+                               progress=None if progress is None else (lambda d, msg: progress(0.97 + 0.03 * d, msg)),
+                               prepared=prepared)
             doc.recompute()
         except BaseException:
             doc.abortTransaction()
@@ -393,6 +398,25 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     with open(res["json"], "w") as f:  # the result as a file (E, nu, C, phases, statistics, times...)
         json.dump(res, f, indent=1, default=float)
     return res
+
+
+def _class_groups(res, arrays, set_labels, meso):
+    """{"aggregates <D> mm": element numbers} of the aggregate elements of each size class (the class of the
+    inclusion the element's corner centroid lies in), for the field statistics; None with one class."""
+    import numpy as np
+
+    from .core.locate import locate
+    classes = meso.classes()
+    e = (res.get("element_fields") or [None])[0]
+    if e is None or len(classes) < 2:
+        return None
+    agg = [k for k, n in enumerate(e["sets"]) if set_labels.get(n) == "aggregates"]
+    ids = e["ids"][np.isin(e["set"], agg)]
+    if not len(ids):
+        return None
+    idx, _rho = locate(meso, arrays["nodes"][arrays["tets"][ids - 1, :4]].mean(axis=1))
+    cls = np.where(idx >= 0, meso.sieve[np.maximum(idx, 0)], np.nan)
+    return {f"aggregates {d:g} mm": ids[cls == d] for d in classes if np.any(cls == d)}
 
 
 def _peaks_near_inclusions(statistics, meso):

@@ -64,6 +64,11 @@ def test_kubc_results_are_fem_result_objects_with_exact_fields(meshed, tmp_path)
         i = int(np.argmax(o.vonMises))
         node_s = [getattr(o, f"NodeStress{c}")[i] for c in ("XX", "YY", "ZZ", "XY", "XZ", "YZ")]
         assert o.vonMises[i] == pytest.approx(float(calculate_von_mises(node_s)), rel=1e-9)
+        # MesoPack's FEM statistics are FEM's own (a change of FEM's fill_femresult_stats shows here)
+        from femresult.resulttools import fill_femresult_stats
+        ours = list(o.Stats)
+        fill_femresult_stats(o)
+        assert ours == pytest.approx(list(o.Stats), rel=1e-12, abs=1e-300)
         mean, vol = _voigt_mean(o)
         assert vol == pytest.approx(1e6, rel=1e-5)
         sig = np.array(o.MacroStress)
@@ -88,6 +93,12 @@ def test_kubc_results_are_fem_result_objects_with_exact_fields(meshed, tmp_path)
     # where the peaks are: the aggregates' inside an aggregate (an element's corners lie in the convex inclusion),
     # the matrix's not deep inside one
     assert st["aggregates"]["peak_rho"] <= 1.0 + 1e-6 and st["matrix"]["peak_rho"] > 0.8
+    # per size class too: every aggregate element in one class, the classes' volumes add up to the aggregates'
+    classes = meshed.Proxy.mesostructure(meshed).classes()
+    per = {k: d for k, d in st.items() if k.startswith("aggregates ")}
+    assert set(per) == {f"aggregates {c:g} mm" for c in classes} and len(classes) >= 2
+    assert sum(d["volume"] for d in per.values()) == pytest.approx(st["aggregates"]["volume"], rel=1e-12)
+    assert max(d["max"] for d in per.values()) == pytest.approx(st["aggregates"]["max"], rel=1e-12)
     assert json.load(open(r["json"]))["results"] == r["results"]
 
 

@@ -1715,7 +1715,8 @@ def check_result_objects(doc, res):
     dlg.stress_case.setCurrentIndex(0)
     pump(3)
     check(set(dlg.histogram.dist) == {"matrix", "aggregates"}, f"histogram phases {list(dlg.histogram.dist)}")
-    check(dlg.stress_table.rowCount() == 2, "stress table rows")
+    rows = set(res["statistics"][0]["von_mises"])
+    check(dlg.stress_table.rowCount() == len(rows) >= 2, f"stress table rows {dlg.stress_table.rowCount()}: {rows}")
     dlg.grab().save(os.path.join(SHOTS, "elastic_results_stresses.png"))
     # the results window keeps the result's document: colour the xx case
     check(dlg.result_object(0) is objs[0], "the window does not find the result object")

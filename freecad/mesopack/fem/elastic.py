@@ -554,6 +554,7 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
                 raise ElasticError(f"{stem}.frd holds {len(res['fields'])} result steps")
         return res
 
-    if progress is None:
-        return results()
-    return _polled(results, progress, "reading CalculiX's results", _CCX, cancel)
+    t = time.perf_counter()
+    out = results() if progress is None else _polled(results, progress, "reading CalculiX's results", _CCX, cancel)
+    times["read_results"] = time.perf_counter() - t
+    return out

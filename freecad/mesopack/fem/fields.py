@@ -145,14 +145,14 @@ def principal(s):
 
 
 def distribution(values, weights, bins=40, edges=None, points=None):
-    """Volume-weighted distribution of ``values`` (m,) with element volumes ``weights`` (m,): {"mean", "p50",
+    """Volume-weighted distribution of ``values`` (m,) with element volumes ``weights`` (m,): {"volume", "mean", "p50",
     "p90", "p99", "max", "histogram": {"edges": (bins+1), "share": (bins) volume shares}, "peak": index of the
     largest value (and "peak_at": its point when ``points`` (m, 3) is given)}. ``edges`` fixes the bin edges
     (to compare phases on one axis)."""
     v = np.asarray(values, float)
     w = np.asarray(weights, float)
     if not len(v):
-        return {"mean": None, "p50": None, "p90": None, "p99": None, "max": None, "histogram": None}
+        return {"volume": 0.0, "mean": None, "p50": None, "p90": None, "p99": None, "max": None, "histogram": None}
     order = np.argsort(v)
     cw = np.cumsum(w[order])
     cw /= cw[-1]
@@ -164,8 +164,9 @@ def distribution(values, weights, bins=40, edges=None, points=None):
         edges = np.linspace(lo, hi if hi > lo else lo + 1.0, bins + 1)
     h, _ = np.histogram(v, bins=edges, weights=w)
     k = int(np.argmax(v))
-    out = {"mean": float(w @ v / w.sum()), "p50": q(0.5), "p90": q(0.9), "p99": q(0.99), "max": float(v[k]),
-           "histogram": {"edges": np.asarray(edges, float).tolist(), "share": (h / w.sum()).tolist()}, "peak": k}
+    out = {"volume": float(w.sum()), "mean": float(w @ v / w.sum()), "p50": q(0.5), "p90": q(0.9), "p99": q(0.99),
+           "max": float(v[k]), "peak": k,
+           "histogram": {"edges": np.asarray(edges, float).tolist(), "share": (h / w.sum()).tolist()}}
     if points is not None:
         out["peak_at"] = [float(c) for c in points[k]]
     return out

@@ -35,7 +35,7 @@ import json
 import FreeCAD
 import numpy as np
 
-__all__ = ["add_results", "results_of", "CASES", "field_statistics", "warm_up"]
+__all__ = ["add_results", "prepare_fields", "results_of", "CASES", "field_statistics", "warm_up"]
 
 #: load-case names of the six KUBC/PBC steps, in the order of :data:`.elastic.VOIGT`
 CASES = ("xx", "yy", "zz", "yz", "xz", "xy")
@@ -95,11 +95,12 @@ def _result_mesh(doc, name, mesh_obj, arrays):
     return res_mesh
 
 
-def field_statistics(res, arrays, labels=None):
+def field_statistics(res, arrays, labels=None, groups=None):
     """Per load case, phase (and size class) the volume-weighted distributions of the von Mises stress and the
     first principal stress over the elements (:func:`.fields.distribution`), one bin axis per case, with the
-    peak's location (element centroid, mm), keyed by ``labels`` ({element set: phase name}). Needs the solve's
-    element fields."""
+    peak's location (element centroid, mm), keyed by ``labels`` ({element set: phase name}); ``groups``
+    ({name: element numbers}) adds distributions over further element groups (the size classes). Needs the
+    solve's element fields."""
     from .fields import distribution, principal, von_mises
     out = []
     tets, nodes = arrays["tets"], arrays["nodes"]
@@ -111,10 +112,11 @@ def field_statistics(res, arrays, labels=None):
         for what, v in (("von_mises", vm), ("principal_max", p1)):
             edges = np.linspace(float(v.min()), float(v.max()) if v.max() > v.min() else float(v.min()) + 1.0, 41)
             case[what] = {}
-            for k, name in enumerate(e["sets"]):
-                sel = e["set"] == k
-                case[what][(labels or {}).get(name, name)] = distribution(v[sel], e["volume"][sel], edges=edges,
-                                                                          points=centre[sel])
+            parts = [((labels or {}).get(name, name), e["set"] == k) for k, name in enumerate(e["sets"])]
+            parts += [(name, np.isin(e["ids"], ids)) for name, ids in (groups or {}).items()]
+            for name, sel in parts:
+                if sel.any():
+                    case[what][name] = distribution(v[sel], e["volume"][sel], edges=edges, points=centre[sel])
             for d in case[what].values():
                 d.pop("peak", None)
         out.append(case)
@@ -147,15 +149,50 @@ def warm_up():
     return th
 
 
-def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
+#: FEM's ``Stats`` of a mechanical result (``femresult.resulttools.fill_femresult_stats``): min and max of these
+#: node fields in this order, then of Peeq, Temperature, MassFlowRate and NetworkPressure (zeros here).
+#: ``tests/app/test_fem_results.py`` compares them with FEM's own on every FreeCAD version.
+_STATS = ("U1", "U2", "U3", "DisplacementLengths", "vonMises", "PrincipalMax", "PrincipalMed", "PrincipalMin",
+          "MaxShear")
+
+
+def prepare_fields(steps):
+    """The FEM result properties of each step of an elastic solve's nodal fields (``read_frd``), as the values
+    to assign: {property: list} with FEM's derived fields (von Mises, principal stresses, maximum shear,
+    displacement lengths) and its ``Stats``, computed with numpy. Pure Python and numpy work that makes no
+    document change: a worker thread can run it while the GUI keeps processing events."""
+    from .fields import principal, von_mises
+    out = []
+    for step in steps:
+        ids, u, s, e = step["nodes"], step["U"], step["S"], step["E"]
+        p = principal(s)
+        derived = {"DisplacementLengths": np.linalg.norm(u, axis=1), "vonMises": von_mises(s),
+                   "PrincipalMax": p[:, 0], "PrincipalMed": p[:, 1], "PrincipalMin": p[:, 2],
+                   "MaxShear": 0.5 * (p[:, 0] - p[:, 2])}
+        d = {"NodeNumbers": ids.tolist(), "DisplacementVectors": [FreeCAD.Vector(*r) for r in u.tolist()]}
+        for c, name in enumerate(("XX", "YY", "ZZ", "XY", "XZ", "YZ")):
+            d[f"NodeStress{name}"] = s[:, c].tolist()
+            d[f"NodeStrain{name}"] = e[:, c].tolist()
+        d.update({k: v.tolist() for k, v in derived.items()})
+        cols = {"U1": u[:, 0], "U2": u[:, 1], "U3": u[:, 2], **derived}
+        stats = []
+        for k in _STATS:
+            v = cols[k]
+            stats += [float(v.min()), float(v.max())] if len(v) else [0.0, 0.0]
+        d["Stats"] = stats + [0.0] * 8
+        out.append(d)
+    return out
+
+
+def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None, prepared=None):
     """One FEM result object per load case of the elastic solve ``res`` (:func:`.elastic.solve` with
     ``fields=True``) in ``analysis``, on a result mesh of ``mesh_obj``; ``labels``: {element set: phase
-    name}. Replaces the analysis' earlier MesoPack results of the same boundary condition. Returns the objects."""
+    name}; ``prepared``: :func:`prepare_fields` of ``res["fields"]`` when done already (in a worker thread).
+    Replaces the analysis' earlier MesoPack results of the same boundary condition. Returns the objects."""
     import ObjectsFem
     from femresult import resulttools
 
     from .analysis import _role
-    from .fields import principal, von_mises
     doc = analysis.Document
     bc = res["bc"]
     steps = res.get("fields") or []
@@ -181,18 +218,14 @@ def add_results(analysis, mesh_obj, arrays, res, labels=None, progress=None):
         obj.Label = f"{bc.upper()} {cases[k]} results" if bc != "uniaxial" else "Uniaxial results"
         obj.Mesh = res_mesh
         analysis.addObject(obj)
-        ids, u, s, e = step["nodes"], step["U"], step["S"], step["E"]
-        obj.NodeNumbers = ids.tolist()
-        obj.DisplacementVectors = [FreeCAD.Vector(*row) for row in u.tolist()]
-        for c, name in enumerate(("XX", "YY", "ZZ", "XY", "XZ", "YZ")):
-            setattr(obj, f"NodeStress{name}", s[:, c].tolist())
-            setattr(obj, f"NodeStrain{name}", e[:, c].tolist())
-        obj.DisplacementLengths = np.linalg.norm(u, axis=1).tolist()
-        obj.vonMises = von_mises(s).tolist()
-        p = principal(s)
-        obj.PrincipalMax, obj.PrincipalMed, obj.PrincipalMin = p[:, 0].tolist(), p[:, 1].tolist(), p[:, 2].tolist()
-        obj.MaxShear = (0.5 * (p[:, 0] - p[:, 2])).tolist()
-        resulttools.fill_femresult_stats(obj)
+        fields = prepared[k] if prepared is not None else prepare_fields([step])[0]
+        for n, (name, value) in enumerate(fields.items()):
+            if name == "Stats" and len(obj.Stats) != len(value):
+                resulttools.fill_femresult_stats(obj)  # FEM changed its statistics: FEM's own
+                continue
+            setattr(obj, name, value)
+            if progress is not None and n % 4 == 3:  # the GUI processes events between the large assignments
+                progress((k + (n + 1) / len(fields)) / len(steps), f"FEM result objects: {bc.upper()} {cases[k]}")
         _role(obj, _role_name(bc))
         _add(obj, "App::PropertyString", "BoundaryCondition", "The boundary condition of the solve")
         _add(obj, "App::PropertyString", "LoadCase", "The load case: the unit strain imposed (Voigt component)")

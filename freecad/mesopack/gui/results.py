@@ -482,7 +482,9 @@ class ElasticResultsDialog(QtWidgets.QDialog):
         kind = self.stress_kind.currentData() or "von_mises"
         dist = stats[min(k, len(stats) - 1)].get(kind) or {}
         dist = {n: dist[n] for n in sorted(dist, key=lambda n: (n != "matrix", n))}  # the matrix first, in grey
-        self.histogram.set_distributions(dist, self.stress_kind.currentText())
+        # the histogram: the phases; the table: the phases and the size classes ("aggregates 16 mm")
+        self.histogram.set_distributions({n: d for n, d in dist.items() if not n.startswith("aggregates ")},
+                                         self.stress_kind.currentText())
         t = self.stress_table
         t.setRowCount(len(dist))
         t.setVerticalHeaderLabels(list(dist))
