@@ -54,6 +54,20 @@ def lattice(n=3, size=100.0, boundary="inside", seed=1, fill=0.8, origin=(0.0, 0
     return meso.validate()
 
 
+def corner_plate(size=20.0, d=2.0, semi=(4.0, 4.0, 1.5)):
+    """A periodic box with one flat ellipsoid across the corner at the origin, its short axis along the box
+    diagonal, its centre at distance ``d`` from the corner: it cuts the tip of the corner off the rest of the
+    matrix (as a packed ellipsoid that wraps around a box corner does). Returns (meso, centre, axes, semi-axes)."""
+    n = np.ones(3) / np.sqrt(3.0)
+    u = np.array([1.0, -1.0, 0.0]) / np.sqrt(2.0)
+    axes = np.array([u, np.cross(n, u), n])  # rows: long, middle, short axis
+    target = {"volume_fraction": 0.04, "size_range": [8.0, 9.0], "grading": [[8.0, 0.0], [9.0, 100.0]],
+              "interpolation": "linear"}
+    meso = Mesostructure((0.0, 0.0, 0.0), [size] * 3, "periodic", 0.0, 0.0, target, np.array([8.0]),
+                         np.array([d * n]), np.array([semi]), axes[None])
+    return meso.validate(), d * n, axes, np.array(semi)
+
+
 def installed():
     """True when this checkout is linked into a FreeCAD Mod folder (needed to reopen saved documents)."""
     for d in (os.path.expanduser("~/.local/share/FreeCAD/Mod"), os.path.expanduser("~/.FreeCAD/Mod")):

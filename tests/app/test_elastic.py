@@ -5,7 +5,7 @@ import shutil
 
 import pytest
 
-from lattice import lattice
+from lattice import corner_plate, lattice
 
 from freecad.mesopack import api
 from freecad.mesopack.fem.elastic import ElasticError
@@ -152,6 +152,28 @@ def test_pbc_homogeneous_exact_and_composite_ordered(periodic_meshed, tmp_path):
     hs = hashin_shtrikman(*bulk_shear(mor["E"], mor["nu"]), *bulk_shear(agg["E"], agg["nu"]), p["fraction"])
     assert hs["E_lower"] < p["E"] < hs["E_upper"]
     assert k["E"] > p["E"]
+
+
+def test_corner_pocket_meshes_periodically_and_solves(doc, tmp_path):
+    """A periodic packing whose inclusion cuts a box corner off the matrix (the trim merges it into the
+    aggregate): the specimen builds, meshes periodically (every PBC tie node to node) and a homogeneous specimen
+    gives the material's stiffness."""
+    import numpy as np
+    from freecad.mesopack.core.micromech import iso_stiffness
+    from freecad.mesopack.geometry import build_geometry
+    m = corner_plate()[0]
+    assert len(build_geometry(m).pockets) == 1
+    p = tmp_path / "corner.json"
+    m.save(str(p))
+    meso = api.build(doc, str(p))
+    an = api.make_fem_analysis(meso, size="coarse", characteristic_length=4.0, order="1st")
+    api.mesh(an)
+    # MesoPack's own engine (CalculiX takes minutes for the six PBC cases of this mesh, which the plate's rim makes
+    # fine); it solves CalculiX's system (tests/app/test_fe_vs_calculix.py)
+    h = api.solve_elastic(meso, bc="pbc", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "h"), results=False,
+                          engine="auto")
+    assert h["ties"] > 100 and h["ties_interpolated"] == 0 and not h.get("warnings")
+    np.testing.assert_allclose(np.array(h["C"]), iso_stiffness(SAME["E"], SAME["nu"]), atol=1e-4 * SAME["E"])
 
 
 def test_calculix_output_larger_than_a_pipe_does_not_block(meshed, tmp_path, monkeypatch):

@@ -9,7 +9,7 @@ import pytest
 import FreeCAD
 import Part
 
-from lattice import ROOT, lattice
+from lattice import ROOT, corner_plate, lattice
 
 from freecad.mesopack.geometry import build_geometry, make_inclusion, shared_face_count, unit_sphere
 from freecad.mesopack.geometry.solids import _InclusionFactory
@@ -78,11 +78,11 @@ def test_factory_gives_the_same_solid_as_transform_geometry():
     assert f.n_scaled <= 2
 
 
-def _check_conforming(m, g, check_valid):
+def _check_conforming(m, g, check_valid, balance=1e-6):
     box_v = float(np.prod(m.size))
     va = [a.Volume for a in g.aggregates]
     # FreeCAD's own volumes: matrix + aggregates = box
-    assert (g.matrix.Volume + sum(va)) / box_v == pytest.approx(1.0, abs=1e-6)
+    assert (g.matrix.Volume + sum(va)) / box_v == pytest.approx(1.0, abs=balance)
     assert g.fem.ShapeType == "Compound" and len(g.fem.Solids) == len(g.aggregates) + 1
     assert g.fem.Solids[0].isSame(g.matrix)
     # every aggregate face is a matrix face (same TShape), except the caps on the box faces
@@ -128,6 +128,39 @@ def test_periodic_trims_aggregates_and_matrix_follows():
     for a in g.aggregates:
         pts = np.array([[p.x, p.y, p.z] for p in a.tessellate(0.2)[0]])
         assert pts.min() >= -1e-4 and pts.max() <= 100 + 1e-4
+
+
+def test_corner_cut_off_by_one_inclusion_builds():
+    """A valid packing in which an inclusion cuts a corner of the matrix off the rest (the General Fuse of all the
+    crossing inclusions gave "split the matrix into 2 pieces" on 2 of 3 seeds of a 30 mm periodic RVE): the trim
+    merges the tip into that aggregate and reports it; its volume against a Monte Carlo estimate of the tip
+    (points of the box on the corner's side of the plate and outside it), the volume balance, validity."""
+    m, c, axes, semi = corner_plate()
+    g = build_geometry(m)
+    assert len(g.pockets) == 1
+    pocket = g.pockets[0]
+    assert pocket["source"] == 0 and np.allclose(pocket["center"], 0.0, atol=0.6)
+    rng = np.random.default_rng(3)
+    box = 3.5  # the tip lies in [0, 3.5]^3 (the box edges enter the plate within sqrt(3) d = 3.46 of the corner)
+    p = rng.uniform(0.0, box, (1_000_000, 3))
+    local = (p - c) @ axes.T / semi
+    tip = (np.einsum("ij,ij->i", local, local) > 1.0) & ((p - c) @ axes[2] < 0.0)
+    frac = tip.mean()
+    mc, sigma = frac * box ** 3, math.sqrt(frac * (1 - frac) / len(p)) * box ** 3
+    assert abs(pocket["volume"] - mc) < 4 * sigma, (pocket["volume"], mc, sigma)
+    assert pocket["volume"] > 0.05
+    # the aggregate holds the corner; the matrix is one solid with one outer shell, valid
+    corner = FreeCAD.Vector(0.02, 0.02, 0.02)
+    holders = [a for a in g.aggregates if a.isInside(corner, 1e-9, True)]
+    assert len(holders) == 1 and not g.matrix.isInside(corner, 1e-9, True)
+    assert g.matrix.isValid() and g.fem.isValid() and all(a.isValid() for a in g.aggregates)
+    # the periodic images add up to the ellipsoid, plus the tip
+    total = sum(a.Volume for a in g.aggregates)
+    assert total == pytest.approx(_analytic(semi) + pocket["volume"], rel=1e-6)
+    # OCCT integrates a planar face with holes less well than the same boundary as a face of its own (the same
+    # edges on the same plane: 1.7e-6 mm^2 apart for a 9 mm^2 cut): the matrix's box faces carry that
+    assert g.matrix.Volume + total == pytest.approx(float(np.prod(m.size)), rel=1e-5)
+    _check_conforming(m, g, check_valid=True, balance=1e-5)
 
 
 def test_progress_and_cancel():

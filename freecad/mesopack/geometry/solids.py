@@ -9,9 +9,10 @@ FreeCAD + Part only (no GUI). The construction avoids Booleans wherever it can:
 * The matrix is one solid whose shells are the box shell plus the *reversed* shells of the aggregates: it has
   voids exactly where the aggregates are, and it shares the very same faces (same ``TShape``) with them, so the
   compound ``matrix + aggregates`` is conforming without any Boolean (Gmsh binds each shared face once).
-* Only the inclusions that cross a box face (``periodic`` boundary, or any inclusion sticking out) need a
-  Boolean: one General Fuse of the box with those few, which trims them and splits the box faces, and whose
-  result shares the cut faces between the trimmed aggregates and the matrix.
+* Only the inclusions that cross a box face (``periodic`` boundary, or any inclusion sticking out) are trimmed:
+  each one on its own against the box (``common``), then one planar General Fuse of the six box faces with their
+  cut faces splits the box faces; the split faces take over the pieces' own edges, so that the matrix and the
+  trimmed aggregates share their faces, edges and vertices (:func:`_trim`).
 
 Public entry point: :func:`build_geometry` (returns a :class:`MesoGeometry`).
 """
@@ -27,6 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import FreeCAD
+
+from ..core import PackCancelled
 
 
 def _part_modules_on_path():
@@ -215,6 +218,9 @@ class MesoGeometry:
     fem: object
     timings: dict = field(default_factory=dict)
     method: str = ""  #: how the matrix was assembled: "brep" (one pass) or "makeSolid" (fallback)
+    #: corners of the matrix that a trimmed inclusion cut off, merged into it: dicts ``source`` (the inclusion),
+    #: ``volume`` (mm^3), ``center``, ``neighbours`` (other inclusions it touched)
+    pockets: list = field(default_factory=list)
 
     def classes(self):
         return sorted({float(s) for s in self.sieve}, reverse=True)
@@ -255,29 +261,269 @@ def _report(progress, done, msg):
 
 def _check_cancel(cancel):
     if cancel is not None and cancel():
-        from ..core import PackCancelled
         raise PackCancelled("geometry build cancelled")
 
 
-def _trim(box, solids):
-    """General Fuse of the box with the crossing inclusions: (matrix core solid, [trimmed solids])."""
-    result, pieces = box.generalFuse(solids)
-    box_pieces = pieces[0]
-    trimmed = []
-    in_any = []
-    for k in range(len(solids)):
-        # an input that the fuse left unmodified has an empty list: the result holds the input itself
-        images = pieces[k + 1] if len(pieces[k + 1]) else [solids[k]]
-        inside = [p for p in images if any(p.isSame(b) for b in box_pieces)]
-        if not inside:
-            trimmed.append(None)
+def _on_box(face, lo_box, hi_box, tol):
+    """(axis, sign) of the box plane that ``face`` lies on (sign +1 for the upper plane), or None."""
+    bb = face.BoundBox
+    lo = (bb.XMin, bb.YMin, bb.ZMin)
+    hi = (bb.XMax, bb.YMax, bb.ZMax)
+    for a in range(3):
+        if hi[a] - lo[a] > tol:
             continue
-        in_any.extend(inside)
-        trimmed.append(inside[0] if len(inside) == 1 else _compound(inside))
-    core = [b for b in box_pieces if not any(b.isSame(p) for p in in_any)]
-    if len(core) != 1:
-        raise GeometryError(f"trimming the crossing inclusions split the matrix into {len(core)} pieces")
-    return core[0], trimmed
+        if abs(lo[a] - lo_box[a]) <= tol and abs(hi[a] - lo_box[a]) <= tol:
+            return a, -1.0
+        if abs(lo[a] - hi_box[a]) <= tol and abs(hi[a] - hi_box[a]) <= tol:
+            return a, 1.0
+    return None
+
+
+def _outward(face, plane):
+    """``face`` (planar, on a box plane ``(axis, sign)``) oriented with its normal out of the box."""
+    u0, u1, v0, v1 = face.ParameterRange
+    n = face.normalAt(0.5 * (u0 + u1), 0.5 * (v0 + v1))
+    a, sign = plane
+    return face if (n.x, n.y, n.z)[a] * sign > 0 else face.reversed()
+
+
+class _Faces:
+    """A set of faces by identity (``isSame``: same TShape and location, any orientation)."""
+
+    def __init__(self, faces=()):
+        self._b = {}
+        for f in faces:
+            self.add(f)
+
+    def add(self, f):
+        self._b.setdefault(f.hashCode(), []).append(f)
+
+    def __contains__(self, f):
+        return any(f.isSame(g) for g in self._b.get(f.hashCode(), ()))
+
+
+def _components(faces):
+    """The faces grouped into edge-connected components (lists of indices into ``faces``)."""
+    parent = list(range(len(faces)))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+    edges = {}
+    for i, f in enumerate(faces):
+        for e in f.Edges:
+            bucket = edges.setdefault(e.hashCode(), [])
+            for e2, j in bucket:
+                if e.isSame(e2):
+                    ri, rj = root(i), root(j)
+                    if ri != rj:
+                        parent[ri] = rj
+                    break
+            else:
+                bucket.append((e, i))
+    groups = {}
+    for i in range(len(faces)):
+        groups.setdefault(root(i), []).append(i)
+    return list(groups.values())
+
+
+#: edges shorter than this (mm) are the degenerate edges at the poles of the sphere patches (no 3D curve)
+_DEGENERATE = 1e-9
+
+
+def _check_shell(faces, what):
+    """``faces`` form a closed, consistently oriented shell: every edge (degenerate ones at the sphere poles aside)
+    used by exactly two of them, once in each direction. ``Part.Shell.isClosed`` does not see an edge that two
+    faces hold as different copies, so this is counted here."""
+    uses = {}
+    for f in faces:
+        for e in f.Edges:  # oriented as the face uses them (FreeCAD explores with the orientations composed)
+            if e.Length <= _DEGENERATE:
+                continue
+            uses.setdefault(e.hashCode(), []).append((e, e.Orientation == "Reversed"))
+    for bucket in uses.values():
+        while bucket:
+            e, o = bucket.pop()
+            twins = [k for k, (e2, _) in enumerate(bucket) if e2.isSame(e)]
+            if len(twins) != 1 or bucket[twins[0]][1] == o:
+                p = e.valueAt(0.5 * (e.FirstParameter + e.LastParameter))
+                how = "is open" if len(twins) != 1 else "is not consistently oriented"
+                raise GeometryError(f"{what} {how} at ({p.x:.4g}, {p.y:.4g}, {p.z:.4g})")
+            bucket.pop(twins[0])
+
+
+def _solid(faces, what):
+    _check_shell(faces, what)
+    solid = Part.Solid(Part.Shell(list(faces)))
+    if solid.Volume < 0:
+        solid.reverse()
+    return solid
+
+
+def _rejoin(faces, pieces_faces, tol):
+    """``faces`` (the box faces' remainders after the planar General Fuse, which made its own copies of the edges
+    and vertices it found on the box faces) with those edges and vertices replaced by the pieces' own, so that
+    the remainders and the pieces' curved faces share them. Matched by position (vertices) and by midpoint and
+    length (edges), within ``tol``."""
+    from scipy.spatial import cKDTree
+    p_edges, p_vertices = [], []
+    for f in pieces_faces:
+        p_edges.extend(e for e in f.Edges if e.Length > _DEGENERATE)
+        p_vertices.extend(f.Vertexes)
+    if not p_edges:
+        return list(faces)
+    comp = _compound(faces)
+
+    def mid(e):
+        p = e.valueAt(0.5 * (e.FirstParameter + e.LastParameter))
+        return (p.x, p.y, p.z)
+    tree_e = cKDTree(np.array([mid(e) for e in p_edges]))
+    tree_v = cKDTree(np.array([(v.X, v.Y, v.Z) for v in p_vertices]))
+
+    def piece_vertex(v):
+        d, k = tree_v.query((v.X, v.Y, v.Z))
+        return p_vertices[k] if d <= tol and not v.isSame(p_vertices[k]) else None
+
+    def end_vertices(e):
+        a, b = e.valueAt(e.FirstParameter), e.valueAt(e.LastParameter)
+        vs = e.Vertexes
+        return (min(vs, key=lambda v: (v.Point - a).Length), min(vs, key=lambda v: (v.Point - b).Length))
+
+    pairs = []
+    for e in comp.Edges:
+        if e.Length <= _DEGENERATE:
+            continue
+        new = None
+        for k in tree_e.query_ball_point(mid(e), tol):
+            f = p_edges[k]
+            if abs(f.Length - e.Length) <= tol and not f.isSame(e):
+                new = f, (e.valueAt(e.FirstParameter) - f.valueAt(f.FirstParameter)).Length <= tol
+                break
+        if new is None and isinstance(e.Curve, Part.Line):
+            # a piece of a box edge that ends at a cut: a new segment between the piece's vertices (a vertex
+            # swapped into the old edge would have no parameter on it)
+            va, vb = end_vertices(e)
+            wa, wb = piece_vertex(va), piece_vertex(vb)
+            if wa is not None or wb is not None:
+                new = Part.Edge(wa or va, wb or vb), True
+        if new is not None:
+            # BRepTools_ReShape maps the edge as given to the replacement as given: both must run the same way
+            # (the parameter runs alike or not, and each one's orientation flag may turn it)
+            f, same_param = new
+            flip = (not same_param) != (e.Orientation != f.Orientation)
+            pairs.append((e, f.reversed() if flip else f))
+    return comp.replaceShape(pairs).Faces if pairs else list(faces)
+
+
+@dataclass
+class _Trim:
+    """What :func:`_trim` gives: the matrix's outer shell and the shells of the voids the trim leaves in it
+    (``shells``), per crossing solid its trimmed piece or None (``pieces``), and the matrix pockets merged into an
+    aggregate (``pockets``: dicts ``piece`` (index into ``solids``), ``volume`` (mm^3), ``center``, ``neighbours``
+    (the other pieces it borders)); :func:`build_geometry` turns the indices into inclusion indices (``source``)."""
+
+    shells: list
+    pieces: list
+    pockets: list
+    times: dict = field(default_factory=dict)  #: s per step: ``common``, ``split`` (the planar fuse), ``shells``
+
+
+def _trim(box, solids, cancel=None, progress=None):
+    """Trim the solids that cross the box faces, and make the matrix's outer shell with the holes they leave.
+
+    Each solid is intersected with the box on its own (``common``): the inclusions never overlap, and one Boolean
+    of them all spent its time and memory on the neighbours whose bounding boxes overlap (12 GB for a 30 mm
+    periodic RVE of ellipsoids). One planar General Fuse of the six box faces with the pieces' cut faces then
+    splits the box faces; the remainders' edges and vertices on the cuts are replaced by the pieces' own
+    (:func:`_rejoin`), so that the matrix and the pieces share them. The matrix's outer boundary (the box faces'
+    remainders and the pieces' curved faces, reversed) falls into edge-connected shells: the one with the most
+    faces is the matrix's outer shell; one without a box face is a void (a piece that touches the box without
+    being cut); any other is a *pocket*, a corner of the box that an inclusion cuts off from the rest of the
+    matrix (it happens on valid packings: an ellipsoid that wraps around a box corner). No mesh of the matrix
+    reaches a pocket, so it is merged into the aggregate it borders most (faces it shares with other aggregates
+    stay shared between the two) and reported.
+    """
+    bb = box.BoundBox
+    lo_box = (bb.XMin, bb.YMin, bb.ZMin)
+    hi_box = (bb.XMax, bb.YMax, bb.ZMax)
+    tol = 1e-7 * max(bb.XLength, bb.YLength, bb.ZLength)
+    t0 = time.perf_counter()
+    pieces, cut, cut_plane, curved = [], [], [], {}
+    for k, s in enumerate(solids):
+        if k % 20 == 0:
+            _check_cancel(cancel)
+            if progress is not None:
+                progress(0.9 * k / max(1, len(solids)), f"trimming inclusion {k + 1}/{len(solids)} at the box faces")
+        got = s.common(box).Solids
+        if len(got) > 1:  # an ellipsoid and a box are convex: so is their intersection
+            raise GeometryError(f"trimming crossing inclusion {k} gave {len(got)} pieces")
+        piece = got[0] if got else None
+        pieces.append(piece)
+        if piece is None:
+            continue
+        curved[k] = []
+        for f in piece.Faces:
+            plane = _on_box(f, lo_box, hi_box, tol)
+            if plane is None:
+                curved[k].append(f)
+            else:
+                cut.append(f)
+                cut_plane.append(plane)
+    _check_cancel(cancel)
+    t1 = time.perf_counter()
+    if progress is not None:
+        progress(0.9, f"splitting the box faces at {len(cut)} cuts")
+    box_faces = box.Faces
+    images = box_faces[0].generalFuse(box_faces[1:] + cut)[1] if cut else [[] for _ in box_faces]
+    n_box = len(box_faces)
+    covered = _Faces(g for j in range(len(cut)) for g in images[n_box + j])
+    remainder = [g for i in range(n_box) for g in images[i] or [box_faces[i]] if g not in covered]
+    rejoined = _rejoin(remainder, cut, 10 * tol)
+    t2 = time.perf_counter()
+    if len(rejoined) != len(remainder):
+        raise GeometryError("rejoining the box faces to the trimmed inclusions lost faces")
+    faces, owner = [], {}
+    for g in rejoined:
+        plane = _on_box(g, lo_box, hi_box, tol)
+        faces.append(_outward(g, plane))
+    n_rem = len(faces)
+    for k, fs in curved.items():
+        for f in fs:
+            owner[len(faces)] = k
+            faces.append(f.reversed())
+    groups = _components(faces)
+    with_box = [g for g in groups if any(i < n_rem for i in g)]
+    if not with_box:
+        raise GeometryError("trimming left no matrix at the box faces")
+    main = max(with_box, key=len)
+    _check_shell([faces[i] for i in main], "the matrix's outer shell after the trim")
+    shells = [Part.Shell([faces[i] for i in main])]
+    pockets = []
+    for g in groups:
+        if g is main:
+            continue
+        if not any(i < n_rem for i in g):  # a piece's whole surface inside the box: a void of the matrix
+            _check_shell([faces[i] for i in g], "a void left by the trim")
+            shells.append(Part.Shell([faces[i] for i in g]))
+            continue
+        area = {}
+        for i in g:
+            if i in owner:
+                area[owner[i]] = area.get(owner[i], 0.0) + faces[i].Area
+        if not area:
+            raise GeometryError("a part of the matrix is cut off by the box faces alone")
+        k = max(area, key=area.get)
+        pocket = _solid([faces[i] for i in g], "a matrix pocket")
+        mine = _Faces(faces[i] for i in g if owner.get(i) == k)
+        kept = [f for f in pieces[k].Faces if f not in mine]
+        added = [faces[i] for i in g if owner.get(i) != k]
+        pieces[k] = _solid(kept + added, f"trimmed inclusion {k} with a matrix pocket")
+        c = pocket.CenterOfMass
+        pockets.append({"piece": k, "volume": float(pocket.Volume), "center": (c.x, c.y, c.z),
+                        "neighbours": sorted(set(area) - {k})})
+    return _Trim(shells, pieces, pockets, {"common": t1 - t0, "split": t2 - t1, "shells": time.perf_counter() - t2})
 
 
 def build_geometry(meso, progress=None, cancel=None):
@@ -296,7 +542,7 @@ def build_geometry(meso, progress=None, cancel=None):
     Raises
     ------
     GeometryError
-        A stage failed (e.g. the General Fuse of crossing inclusions).
+        A stage failed (e.g. the trim of the crossing inclusions).
     """
     t0 = time.perf_counter()
     timings = {}
@@ -325,17 +571,19 @@ def build_geometry(meso, progress=None, cancel=None):
     timings["distinct_shapes"] = factory.n_scaled
 
     t1 = time.perf_counter()
-    trimmed = []
+    trimmed, pockets = [], []
     if crossing:
         _check_cancel(cancel)
         _report(progress, 0.6, f"trimming {len(crossing)} inclusions that cross the box faces")
         try:
-            core, trimmed = _trim(box, crossing)
-        except GeometryError:
+            cut = _trim(box, crossing, cancel,
+                        None if progress is None else (lambda f, m: _report(progress, 0.6 + 0.2 * f, m)))
+        except (GeometryError, PackCancelled):
             raise
         except Exception as e:  # noqa: BLE001 - OCC failures come as generic exceptions
             raise GeometryError(f"trimming the inclusions that cross the box failed: {e}") from None
-        outer = core.Shells
+        outer, trimmed, pockets = cut.shells, cut.pieces, cut.pockets
+        timings.update({f"trim_{k}": v for k, v in cut.times.items()})
     else:
         outer = box.Shells
     timings["trim"] = time.perf_counter() - t1
@@ -351,7 +599,7 @@ def build_geometry(meso, progress=None, cancel=None):
     perm = sorted(range(len(aggregates)), key=lambda k: (-float(meso.sieve[source[k]]), k))
     aggregates = [aggregates[k] for k in perm]
     source, flags = source[perm], flags[perm]
-    void_shells = []  # the trimmed ones are already cut out of the core by the General Fuse
+    void_shells = []  # the trimmed ones are holes of the outer shell already
     for a in inner:
         for sh in a.Shells:
             void_shells.append(sh.reversed())
@@ -373,8 +621,17 @@ def build_geometry(meso, progress=None, cancel=None):
     timings["total"] = time.perf_counter() - t0
     _report(progress, 1.0, f"{len(aggregates)} aggregates ({len(kept_trim)} trimmed), matrix and FEM compound")
     sieve = meso.sieve[source] if len(source) else np.zeros(0)
+    for p in pockets:
+        p["source"] = int(crossing_src[p.pop("piece")])
+        p["neighbours"] = [int(crossing_src[k]) for k in p["neighbours"]]
+    if pockets:
+        FreeCAD.Console.PrintMessage(
+            "MesoPack: " + "; ".join(
+                "inclusion {} cuts a corner of the matrix off the rest ({:.3g} mm^3 at ({:.4g}, {:.4g}, {:.4g})): "
+                "it is made part of that aggregate".format(p["source"], p["volume"], *p["center"]) for p in pockets)
+            + "\n")
     return MesoGeometry(box, matrix, aggregates, source, np.asarray(sieve, dtype=float), flags, fem, timings,
-                        method)
+                        method, pockets)
 
 
 def _assemble_brep(shells, aggregates):
