@@ -16,15 +16,27 @@ for _lib in ("/usr/lib/freecad/lib", "/usr/lib/freecad-python3/lib"):
                 sys.path.append(os.path.join(_base, _sub))
         break
 
-# FreeCAD runs the Init.py of every installed workbench when it is imported, and a MesoPack linked into a Mod folder
-# would then stand in for this checkout: the benchmarks measure this checkout, whatever is installed.
-import FreeCAD  # noqa: E402,F401
-import freecad  # noqa: E402
 
-_here = os.path.join(ROOT, "freecad")
-if _here in list(freecad.__path__):
-    freecad.__path__.remove(_here)
-freecad.__path__.insert(0, _here)
-for _m in [m for m in sys.modules if m == "freecad.mesopack" or m.startswith("freecad.mesopack.")]:
-    if not os.path.realpath(getattr(sys.modules[_m], "__file__", "") or "").startswith(os.path.realpath(_here)):
-        del sys.modules[_m]
+def _private_home():
+    """FreeCAD runs the Init.py of every workbench in the user's Mod folders when it is imported, and a MesoPack
+    linked there (another checkout's ``make install``) would stand in for this one: the benchmarks run with a
+    fresh HOME whose FreeCAD Mod folders link this checkout (as the app tests do; the freecadcmd processes they
+    start inherit it). MESOPACK_KEEP_HOME=1 keeps the caller's HOME."""
+    import atexit
+    import shutil
+    import tempfile
+    if os.environ.get("MESOPACK_KEEP_HOME") or "FreeCAD" in sys.modules or \
+            os.path.basename(os.environ.get("HOME", "")).startswith("mesopack-bench-home."):
+        return  # FreeCAD already running, or a benchmark's own process: its parent made the folder
+    home = tempfile.mkdtemp(prefix="mesopack-bench-home.")
+    for d in (".local/share/FreeCAD/Mod", ".FreeCAD/Mod"):
+        os.makedirs(os.path.join(home, d))
+        os.symlink(ROOT, os.path.join(home, d, "MesoPack"))
+    os.makedirs(os.path.join(home, ".config", "FreeCAD"))
+    os.environ["HOME"] = home
+    for v in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"):
+        os.environ.pop(v, None)
+    atexit.register(shutil.rmtree, home, True)
+
+
+_private_home()
