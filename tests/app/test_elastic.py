@@ -168,8 +168,8 @@ def test_corner_pocket_meshes_periodically_and_solves(doc, tmp_path):
     meso = api.build(doc, str(p))
     an = api.make_fem_analysis(meso, size="coarse", characteristic_length=4.0, order="1st")
     api.mesh(an)
-    # MesoPack's own engine (CalculiX takes minutes for the six PBC cases of this mesh, which the plate's rim makes
-    # fine); it solves CalculiX's system (tests/app/test_fe_vs_calculix.py)
+    # MesoPack's own engine, which solves CalculiX's system (tests/app/test_fe_vs_calculix.py) in seconds: the rim of
+    # the plate makes the mesh fine, and CalculiX took 388 s for the six PBC cases of a thinner plate's mesh
     h = api.solve_elastic(meso, bc="pbc", mortar=SAME, aggregate=SAME, work_dir=str(tmp_path / "h"), results=False,
                           engine="auto")
     assert h["ties"] > 100 and h["ties_interpolated"] == 0 and not h.get("warnings")

@@ -366,7 +366,7 @@ def _rejoin(faces, pieces_faces, tol):
     """``faces`` (the box faces' remainders after the planar General Fuse, which made its own copies of the edges
     and vertices it found on the box faces) with those edges and vertices replaced by the pieces' own, so that
     the remainders and the pieces' curved faces share them. Matched by position (vertices) and by midpoint and
-    length (edges), within ``tol``."""
+    length (edges), within ``tol`` or twice the pieces' vertex tolerance."""
     from scipy.spatial import cKDTree
     p_edges, p_vertices = [], []
     for f in pieces_faces:
@@ -374,6 +374,8 @@ def _rejoin(faces, pieces_faces, tol):
         p_vertices.extend(f.Vertexes)
     if not p_edges:
         return list(faces)
+    # the General Fuse's copies lie within the pieces' tolerances of the originals
+    tol = max(tol, min(1e-3, 2.0 * max(v.Tolerance for v in p_vertices)))
     comp = _compound(faces)
 
     def mid(e):
