@@ -249,6 +249,16 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/panel_widgets.py"/>
+        <source>Target NOT reached: {missing} inclusions not placed.</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/panel_widgets.py"/>
+        <source>Bulk fraction (Dmax or more from every wall): {bulk:.4f}.</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/panel_widgets.py"/>
         <source>target</source>
         <translation type="unfinished"></translation>
     </message>

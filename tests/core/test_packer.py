@@ -385,3 +385,106 @@ def test_free_space_samples_are_uniform_over_the_free_voxels():
     keep = expected > 0
     p = stats.chisquare(got[keep], expected[keep] / expected.sum() * got.sum()).pvalue
     assert p > 1e-3, p
+
+
+# ------------------------------------------------------------------ reached, and the fraction away from the walls
+def _nine_spheres(edge=21.0, max_time=4.0):
+    """Nine 10 mm spheres in a 21 mm box: eight fit (2 x 2 x 2), the ninth would need a box of 21.5 mm (the
+    densest packing of nine equal spheres in a cube is body-centred: edge = r (2 + 4 / sqrt 3))."""
+    v1 = 4.0 / 3.0 * np.pi * 5.0 ** 3
+    return {"specimen": {"size": [edge] * 3, "boundary": "inside"},
+            "packing": {"volume_fraction": 9 * v1 / edge ** 3, "min_gap": 0.0, "wall_gap": 0.0, "n_max": 200,
+                        "seed": 1, "max_time": max_time},
+            "grading": {"type": "sieve", "sieves": [[10.0, 0.0], [12.0, 100.0]], "size_range": [10.0, 12.0],
+                        "classes": [10.0]},
+            "shapes": [{"prototypes": [{"ratios": [1.0, 1.0, 1.0], "share": 1.0}]}]}
+
+
+def test_one_inclusion_short_is_not_reached(tmp_path):
+    from freecad.mesopack.core.report import reached, summary
+
+    res = pack(mix_from_dict(_nine_spheres()))
+    st = res.stats
+    assert st["n_target"] == 9 and st["n_placed"] == 8 and st["missing"] == 1
+    # 0.0486 short: the old rule (0.005 absolute) said "not reached" here too; the next case is the one it missed
+    assert not res.ok and not st["reached"]
+    assert "NOT reached" in summary(res.meso, st)[1] and "1 inclusion not placed" in summary(res.meso, st)[1]
+    with pytest.raises(MixError, match="1 inclusions not placed"):
+        pack(mix_from_dict(_nine_spheres()), strict=True)
+    # a file without the packer's counts: estimated from the fraction
+    assert reached(res.meso, None) == (False, 1)
+
+
+def test_a_small_inclusion_short_of_a_dense_target_is_not_reached():
+    """The case the old absolute tolerance (0.005) accepted: one small inclusion missing is a shortfall far below
+    0.005, and still not the target."""
+    from freecad.mesopack.core import Mesostructure
+    from freecad.mesopack.core.report import reached, summary
+
+    res = pack(mix_from_dict(base_mix(packing__volume_fraction=0.3)))
+    assert res.ok and reached(res.meso, res.stats) == (True, 0) and reached(res.meso, None) == (True, 0)
+    m = res.meso
+    keep = np.ones(len(m), bool)
+    keep[int(np.argmin(m.volumes()))] = False
+    m1 = Mesostructure(m.origin, m.size, m.boundary, m.min_gap, m.wall_gap, m.target, m.sieve[keep],
+                       m.centers[keep], m.semi_axes[keep], m.axes[keep])
+    short = m.target["volume_fraction"] - m1.volume_fraction()
+    assert 0 < short < 0.005
+    st = dict(res.stats, n_placed=res.stats["n_placed"] - 1)
+    assert reached(m1, st) == (False, 1) and reached(m1, None) == (False, 1)
+    assert "NOT reached" in summary(m1, None)[1]
+
+
+def test_wall_profile_against_analytic_volumes():
+    from freecad.mesopack.core import Mesostructure
+    from freecad.mesopack.core.report import wall_profile
+
+    tgt = {"volume_fraction": 0.01, "size_range": [5.0, 10.0], "grading": [[5.0, 0.0], [10.0, 100.0]],
+           "interpolation": "linear"}
+    # a 10 mm sphere in the core of a 60 mm box (at (30, 30, 45); the core: 10 mm or more from every wall, 40^3)
+    # and an 8 mm-radius sphere touching the wall x = 0 at (8, 30, 20), its other walls more than 10 mm away: in
+    # the first band (0-2.5 mm) it has a cap of height 2.5 mm, its part beyond x = 10 mm is in the core
+    m = Mesostructure([0, 0, 0], [60, 60, 60], "inside", 0.0, 0.0, tgt, [9.0, 9.0], [[30, 30, 45], [8, 30, 20]],
+                      [[5, 5, 5], [8, 8, 8]], [np.eye(3), np.eye(3)])
+    w = wall_profile(m, points=2_000_000)
+    h = w["spacing"]
+
+    def tol(area, vol):
+        """Four standard deviations of a volume measured by stratified sampling: the error comes from the cells
+        the surface (``area``) crosses, variance 1/6 each (relative to ``vol``)."""
+        return 4.0 * np.sqrt(area / h ** 2 / 6.0) * h ** 3 / vol
+
+    def cap(r, t):
+        return np.pi * t ** 2 * (3 * r - t) / 3
+
+    vc, v8 = 4 / 3 * np.pi * 125, 4 / 3 * np.pi * 512
+    assert w["bulk_share"] == pytest.approx(40 ** 3 / 60 ** 3, rel=tol(6 * 40 ** 2, 40 ** 3))
+    in_core = vc + cap(8.0, 6.0)
+    core_area = 4 * np.pi * 25 + 2 * np.pi * 8 * 6 + np.pi * 28
+    assert w["bulk_fraction"] * w["bulk_share"] * 60 ** 3 == pytest.approx(in_core, rel=tol(core_area, in_core))
+    band0 = w["profile"][0]
+    assert (band0["from"], band0["to"]) == (0.0, 2.5)
+    c0 = cap(8.0, 2.5)
+    c0_area = 2 * np.pi * 8 * 2.5 + np.pi * (64 - 5.5 ** 2)
+    assert band0["fraction"] * band0["share"] * 60 ** 3 == pytest.approx(c0, rel=tol(c0_area, c0))
+    near = v8 - cap(8.0, 6.0)
+    near_sampled = sum(p["fraction"] * p["share"] for p in w["profile"]) * 60 ** 3
+    assert near_sampled == pytest.approx(near, rel=tol(4 * np.pi * 64, near))
+    assert w["box_sampled"] == pytest.approx(w["box_exact"], rel=tol(4 * np.pi * (25 + 64), vc + v8))
+
+
+def test_bulk_is_denser_than_the_wall_zone_and_reported():
+    from freecad.mesopack.core.report import summary
+
+    res = pack(mix_from_dict(base_mix(packing__volume_fraction=0.45, packing__min_gap=0.0,
+                                      packing__wall_gap=0.0)))
+    b = res.stats["bulk"]
+    assert abs(b["box_sampled"] - b["box_exact"]) < 0.004
+    # the first band (within Dmax/4 of a wall) holds less than the core: the wall effect
+    assert b["profile"][0]["fraction"] < b["bulk_fraction"] - 0.05
+    assert b["bulk_fraction"] > res.stats["achieved_fraction"]
+    text = "\n".join(summary(res.meso, res.stats))
+    assert f"{b['bulk_fraction']:.4f}" in text and "by distance to the nearest wall" in text
+    # the periodic box has no walls
+    rp = pack(mix_from_dict(base_mix(specimen__boundary="periodic")))
+    assert rp.stats["bulk"]["bulk_fraction"] == rp.stats["achieved_fraction"] and not rp.stats["bulk"]["profile"]

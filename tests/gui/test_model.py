@@ -176,6 +176,16 @@ def test_achieved_grading_of_a_pack():
     assert g["mean_error"] == grading_errors(res.meso)["mean_error"]
     # the target read from the stored curve is the mix's exact curve at the sieves
     assert np.allclose(g["target"], np.atleast_1d(mix.target_passing(g["sieves"])), atol=1e-9)
+    # reached, and the bulk fraction, as the packer's stats say (stored in the packing the panel shows)
+    assert g["reached"] is res.ok and g["missing"] == res.stats["missing"]
+    assert g["bulk_fraction"] == res.stats["bulk"]["bulk_fraction"] or (
+        g["bulk_fraction"] is None and res.stats["bulk"]["bulk_fraction"] is None)
+    from freecad.mesopack.core import Mesostructure
+    m = res.meso
+    one_less = Mesostructure.from_dict(m.to_dict())
+    one_less.extra["stats"]["n_placed"] -= 1
+    g1 = achieved_grading(mix, one_less)
+    assert not g1["reached"] and g1["missing"] == 1
 
 
 # ------------------------------------------------------------------------------------------------------------

@@ -26,8 +26,6 @@ __all__ = ["MixError", "Mix", "Prototype", "load_mix", "mix_from_dict", "mix_to_
 #: No random packing of these inclusions holds more: the densest known ellipsoid packings reach 0.7707
 #: (Donev et al., PRL 92, 2004); a target above this is refused as impossible rather than left to fail slowly.
 MAX_FRACTION = 0.77
-#: The target counts as reached when the achieved fraction is within this of it (packer, report, GUI).
-FRACTION_TOL = 0.005
 
 #: EN 933-4: particles with L/E above 3 are "non-cubic"; the ellipsoidal idealisation is then doubtful.
 NON_CUBIC_LE = 3.0

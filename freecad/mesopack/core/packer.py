@@ -53,10 +53,10 @@ from .compaction import grow_compaction
 from .grid import Grid
 from .legacy_compaction import LegacyCompaction
 from .mesostructure import Mesostructure
-from .mix import FRACTION_TOL, MAX_FRACTION, Mix, MixError
+from .mix import MAX_FRACTION, Mix, MixError
 from .placement import RSA_MIN_RATE, PackCancelled, Placement
 
-__all__ = ["pack", "PackCancelled", "PackResult", "population", "FRACTION_TOL"]
+__all__ = ["pack", "PackCancelled", "PackResult", "population"]
 
 
 #: Stage 4: "grow" (growth with relaxation and rotations, :mod:`.compaction`) or "legacy" (the rearrangement at
@@ -73,11 +73,14 @@ class PackResult:
     meso : Mesostructure
         The packing (``meso.save(path)`` writes the mesostructure file).
     stats : dict
-        ``target_fraction``, ``achieved_fraction``, ``shortfall``, ``reached``, ``take_and_place_fraction``,
-        ``n_target``, ``n_placed``, ``seed``, ``classes`` (per class: sieve, target_count, count, target_volume,
-        volume), ``grading`` (:func:`.report.grading_errors`), ``counters``, ``timings`` (s per stage), ``log``.
+        ``target_fraction``, ``achieved_fraction``, ``shortfall``, ``reached``, ``missing`` (inclusions not
+        placed), ``take_and_place_fraction``, ``n_target``, ``n_placed``, ``seed``, ``classes`` (per class: sieve,
+        target_count, count, target_volume, volume), ``grading`` (:func:`.report.grading_errors`), ``bulk``
+        (:func:`.report.wall_profile`: the fraction away from the walls and near them), ``counters``, ``timings``
+        (s per stage), ``log``.
     ok : bool
-        The target fraction was reached (within ``FRACTION_TOL``).
+        The target fraction was reached: every inclusion of the population is placed (:func:`.report.reached`; the
+        population's volume is the target's to within half of its smallest inclusion).
     log : list of str
         What the stages did, one line each.
     """
@@ -127,7 +130,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
     cancel : callable() -> bool, optional
         Polled often; when it returns True, :class:`PackCancelled` is raised.
     strict : bool
-        Raise :class:`MixError` when the target fraction is not reached (within FRACTION_TOL).
+        Raise :class:`MixError` when the target fraction is not reached (an inclusion is not placed).
 
     Returns
     -------
@@ -153,7 +156,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
     (True, True, True)
     """
     from .mix import load_mix, mix_from_dict
-    from .report import grading_errors
+    from .report import grading_errors, wall_profile
 
     if isinstance(mix, str):
         mix = load_mix(mix)
@@ -249,11 +252,15 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
                           "count": int(sel.sum()), "target_volume": c["target_volume"],
                           "volume": float(meso.volumes()[sel].sum())})
     shortfall = max(0.0, mix.volume_fraction - achieved)
-    ok = shortfall <= FRACTION_TOL
+    missing = int(len(sieve)) - int(len(ids))
+    ok = missing == 0
+    t = time.perf_counter()
+    bulk = wall_profile(meso)
+    timings["wall_profile"] = time.perf_counter() - t
     stats = {
         "target_fraction": mix.volume_fraction, "achieved_fraction": achieved, "shortfall": shortfall,
-        "reached": ok, "take_and_place_fraction": rsa_fraction, "n_target": int(len(sieve)),
-        "n_placed": int(len(ids)), "seed": int(mix.seed), "classes": per_class, "grading": ge,
+        "reached": ok, "missing": missing, "take_and_place_fraction": rsa_fraction, "n_target": int(len(sieve)),
+        "n_placed": int(len(ids)), "seed": int(mix.seed), "classes": per_class, "grading": ge, "bulk": bulk,
         "counters": pk.counters, "timings": timings, "log": pk.log,
     }
     meso.extra["mix"] = mix.to_dict()
@@ -261,5 +268,5 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
     pk._poll(1.0, f"done: fraction {achieved:.4f} of {mix.volume_fraction:.4f}")
     if strict and not ok:
         raise MixError(f"target fraction {mix.volume_fraction:.4f} not reached: {achieved:.4f} "
-                       f"(short by {shortfall:.4f})")
+                       f"(short by {shortfall:.4f}, {missing} inclusions not placed)")
     return PackResult(meso=meso, stats=stats, ok=ok, log=pk.log)

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from .mix import FRACTION_TOL
+__all__ = ["grading_errors", "target_curve", "summary", "plot_grading", "reached", "wall_profile", "profile_lines"]
 
-__all__ = ["grading_errors", "target_curve", "summary", "plot_grading"]
+#: Points of the grid on which :func:`wall_profile` measures the fraction near the walls and away from them.
+PROFILE_POINTS = 1_000_000
 
 
 def target_curve(target):
@@ -61,9 +62,15 @@ def summary(meso, stats=None):
     phi = meso.volume_fraction()
     lines.append(f"inclusions: {len(meso)}   box: {' x '.join(f'{x:g}' for x in meso.size)} mm "
                  f"({meso.boundary})   min gap {meso.min_gap:g} mm, wall gap {meso.wall_gap:g} mm")
-    short = phi_t - phi
-    status = "reached" if short <= FRACTION_TOL else f"NOT reached: short by {short:.4f}"
+    ok, missing = reached(meso, stats)
+    status = "reached" if ok else f"NOT reached: short by {max(0.0, phi_t - phi):.4f}"
+    if missing:
+        status += f", {missing} inclusion{'s' if missing != 1 else ''} not placed"
     lines.append(f"volume fraction: {phi:.4f} of target {phi_t:.4f} ({status})")
+    bulk = stats.get("bulk") if isinstance(stats, dict) else None
+    if not (isinstance(bulk, dict) and "profile" in bulk):
+        bulk = wall_profile(meso)
+    lines.extend(profile_lines(bulk))
     vol = meso.volumes()
     lines.append("class [mm]   count  target   volume [mm3]  target [mm3]")
     per = _per_class(stats)
@@ -128,3 +135,131 @@ def plot_grading(meso, path, title=None):
     fig.savefig(path)
     plt.close(fig)
     return path
+
+
+def reached(meso, stats=None):
+    """(reached, missing): the target counts as reached when every inclusion of the population is placed.
+
+    The population's volume is the target's to within half of its smallest inclusion (whole counts, rounded largest
+    class first with the remainder carried, :meth:`.mix.Mix.class_targets`), so one inclusion short is not
+    reached. ``missing`` is ``n_target - n_placed`` of ``stats`` (the packer's, or a file's ``stats``); without
+    them it is estimated from the fraction: the shortfall beyond half the smallest inclusion, in smallest
+    inclusions (rounded up).
+    """
+    st = stats if isinstance(stats, dict) else {}
+    nt, npl = st.get("n_target"), st.get("n_placed")
+    if all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x < 2 ** 62 for x in (nt, npl)):
+        return nt <= npl, max(0, nt - npl)
+    phi_t = float(meso.target.get("volume_fraction", float("nan")))
+    vols = meso.volumes()
+    if not len(vols):
+        return not (phi_t > 0), 0
+    v_min = float(vols.min())
+    short = phi_t * meso.box_volume() - float(vols.sum())
+    if not short > 0.5 * v_min * (1.0 + 1e-9):
+        return True, 0
+    n = short / v_min - 0.5
+    return False, int(np.ceil(n)) if n < 2 ** 62 else 0  # (a target no box holds: not a count)
+
+
+def _inside_points(meso, pts, chunk=2_000_000):
+    """Boolean (len(pts),): the points inside an inclusion (periodic images included for ``periodic``)."""
+    from scipy.spatial import cKDTree
+
+    inside = np.zeros(len(pts), bool)
+    if not len(meso) or not len(pts):
+        return inside
+    tree = cKDTree(pts)
+    C, A, R = meso.centers, meso.semi_axes, meso.axes
+    if meso.boundary == "periodic":
+        shifts = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)], float) * meso.size
+        ids = np.repeat(np.arange(len(C)), len(shifts))
+        C = (C[:, None, :] + shifts[None]).reshape(-1, 3)
+        reach = A.max(axis=1)[ids]
+        lo, hi = meso.origin, meso.origin + meso.size
+        keep = np.all((C + reach[:, None] > lo) & (C - reach[:, None] < hi), axis=1)
+        ids, C = ids[keep], C[keep]
+    else:
+        ids = np.arange(len(C))
+    # chunks of about ``chunk`` candidate points (a bounding sphere's worth of grid points per inclusion)
+    h3 = float(np.prod(meso.size)) / len(pts)
+    est = 4.19 * A.max(axis=1)[ids] ** 3 / h3 + 1.0
+    cuts = np.searchsorted(np.cumsum(est), np.arange(1, int(est.sum() // chunk) + 1) * float(chunk))
+    bounds = np.unique(np.concatenate([[0], cuts, [len(ids)]]))
+    for s, e in zip(bounds[:-1], bounds[1:]):
+        i, c = ids[s:e], C[s:e]
+        hits = tree.query_ball_point(c, A[i].max(axis=1))
+        lens = np.fromiter((len(h) for h in hits), np.int64, len(hits))
+        if not lens.sum():
+            continue
+        p = np.concatenate([np.asarray(h, np.int64) for h in hits if len(h)])
+        own = np.repeat(np.arange(len(i)), lens)
+        loc = np.einsum("nkj,nj->nk", R[i][own], pts[p] - c[own]) / A[i][own]
+        inside[p[np.einsum("nk,nk->n", loc, loc) <= 1.0]] = True
+    return inside
+
+
+def wall_profile(meso, points=PROFILE_POINTS):
+    """The fraction of the box that is inclusion, by distance to the nearest wall, measured on a grid.
+
+    A box wall packs less densely than the bulk (the wall effect: the zone within about Dmax/2 of a wall of a hard
+    box holds less than the interior), so the fraction of a specimen is not its bulk's. Measured on a regular grid
+    of about ``points`` cells, one point at a random place in each (stratified sampling: no lattice bias; each
+    point tested exactly against the inclusions):
+
+    Returns a dict: ``dmax`` (mm), ``spacing`` (grid step, mm), ``points``, ``box_exact`` (the fraction from the
+    inclusions' volumes), ``box_sampled`` (the grid's: their difference is the sampling error),
+    ``bulk_fraction`` (at least one Dmax from every wall; None when the box has no such core), ``bulk_share``
+    (of the box volume), ``profile`` (bands of Dmax/4 by distance to the nearest wall: ``from``, ``to`` mm,
+    ``fraction``, ``share``). A periodic box has no walls: ``bulk_fraction`` is the box fraction, no profile.
+    """
+    size, origin = meso.size, meso.origin
+    exact = meso.volume_fraction()
+    dmax = float(meso.target.get("size_range", [0.0, 0.0])[1]) if isinstance(meso.target, dict) else 0.0
+    if not dmax > 0:
+        dmax = float(meso.sieve.max()) if len(meso) else 0.0
+    out = {"dmax": dmax, "box_exact": exact, "periodic": meso.boundary == "periodic"}
+    if meso.boundary == "periodic":
+        out.update(bulk_fraction=exact, bulk_share=1.0, profile=[])
+        return out
+    h = float(np.prod(size) / float(points)) ** (1.0 / 3.0)
+    n = np.maximum(1, np.ceil(size / h).astype(int))
+    axes = [origin[k] + np.arange(n[k]) * size[k] / n[k] for k in range(3)]
+    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    # one point at a random place in each cell (a fixed seed): no lattice bias against shapes or band edges
+    pts += np.random.default_rng(0).random(pts.shape) * (size / n)
+    inside = _inside_points(meso, pts)
+    d = np.minimum(pts - origin, origin + size - pts).min(axis=1)
+    out.update(spacing=float(np.max(size / n)), points=int(len(pts)), box_sampled=float(inside.mean()))
+    core = d >= dmax
+    out["bulk_share"] = float(core.mean())
+    out["bulk_fraction"] = float(inside[core].mean()) if core.any() else None
+    prof = []
+    for k in range(4):
+        a, b = k * dmax / 4.0, (k + 1) * dmax / 4.0
+        sel = (d >= a) & (d < b)
+        if sel.any():
+            prof.append({"from": a, "to": b, "fraction": float(inside[sel].mean()), "share": float(sel.mean())})
+    out["profile"] = prof
+    return out
+
+
+def profile_lines(bulk):
+    """Lines of text for :func:`wall_profile`'s dict."""
+    if not isinstance(bulk, dict):
+        return []
+    if bulk.get("periodic"):
+        return ["bulk fraction: the box fraction (periodic: no walls)"]
+    dmax = bulk.get("dmax", 0.0)
+    bf = bulk.get("bulk_fraction")
+    head = (f"bulk fraction (at least Dmax = {dmax:g} mm from every wall, {100 * bulk.get('bulk_share', 0):.0f} % "
+            f"of the box): {bf:.4f}" if bf is not None else
+            f"bulk fraction: none (no point of the box is Dmax = {dmax:g} mm from every wall)")
+    lines = [head]
+    if bulk.get("profile"):
+        bands = ", ".join(f"{p['from']:g}-{p['to']:g} mm {p['fraction']:.3f}" for p in bulk["profile"])
+        lines.append(f"by distance to the nearest wall: {bands}")
+    if "box_sampled" in bulk:
+        lines.append(f"(sampled in {bulk['points']} cells of {bulk['spacing']:.3g} mm: the box fraction "
+                     f"{bulk['box_sampled']:.4f} on it against {bulk['box_exact']:.4f} exact)")
+    return lines

@@ -476,10 +476,13 @@ def achieved_grading(mix, meso):
     ``mix`` is a Mix, ``meso`` a core Mesostructure. Returns a dict: ``sieves`` (ascending class sieves and dmax),
     ``target`` and ``achieved`` (passing % renormalised to the simulated range), ``max_error`` and
     ``mean_error`` (|achieved - target| in points of %, over the inner sieves), ``fraction`` (achieved) and
-    ``target_fraction``, and ``classes`` (per class, descending: sieve, target_count, count, target_volume,
-    volume, volume_error_pct).
+    ``target_fraction``, ``reached`` and ``missing`` (:func:`core.report.reached`), ``bulk_fraction`` (at least
+    Dmax from every wall, from the packer's stats in the packing; None when they do not hold it), and ``classes``
+    (per class, descending: sieve, target_count, count, target_volume, volume, volume_error_pct).
     """
     import numpy as np
+
+    from freecad.mesopack.core.report import reached
 
     vols = meso.volumes() if len(meso) else np.zeros(0)
     sieve_of = np.asarray(meso.sieve, dtype=float) if len(meso) else np.zeros(0)
@@ -511,7 +514,12 @@ def achieved_grading(mix, meso):
     sieves = [lo] + [r["sieve"] for r in inner] + [hi]
     target = [0.0] + [r["target"] for r in inner] + [100.0]
     achieved = [0.0] + [r["achieved"] for r in inner] + [100.0 if total > 0 else 0.0]
+    st = meso.extra.get("stats") if isinstance(meso.extra, dict) else None
+    ok, missing = reached(meso, st)
+    bulk = st.get("bulk") if isinstance(st, dict) else None
+    bulk_fraction = bulk.get("bulk_fraction") if isinstance(bulk, dict) else None
     return {"sieves": sieves, "target": target, "achieved": achieved,
-            "max_error": max_error, "mean_error": mean_error,
+            "max_error": max_error, "mean_error": mean_error, "reached": ok, "missing": missing,
+            "bulk_fraction": bulk_fraction if isinstance(bulk_fraction, float) else None,
             "fraction": float(meso.volume_fraction()) if len(meso) else 0.0,
             "target_fraction": float(mix.volume_fraction), "count": int(len(meso)), "classes": classes}

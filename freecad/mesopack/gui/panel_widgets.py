@@ -229,11 +229,16 @@ class ResultsWidget(QtWidgets.QWidget):
     def show_result(self, mix, meso):
         g = achieved_grading(mix, meso)
         self.data = g
-        self.summary.setText(
-            tr("Achieved fraction: {fraction:.4f} (target {target:.4f}), {count} aggregates; grading error: max "
-               "{max_error:.2f} %, mean {mean_error:.2f} %").format(
-                   fraction=g["fraction"], target=g["target_fraction"], count=g["count"], max_error=g["max_error"],
-                   mean_error=g["mean_error"]))
+        text = tr("Achieved fraction: {fraction:.4f} (target {target:.4f}), {count} aggregates; grading error: max "
+                  "{max_error:.2f} %, mean {mean_error:.2f} %").format(
+                      fraction=g["fraction"], target=g["target_fraction"], count=g["count"],
+                      max_error=g["max_error"], mean_error=g["mean_error"])
+        if not g["reached"]:
+            text += " " + tr("Target NOT reached: {missing} inclusions not placed.").format(missing=g["missing"])
+        if g["bulk_fraction"] is not None:
+            text += " " + tr("Bulk fraction (Dmax or more from every wall): {bulk:.4f}.").format(
+                bulk=g["bulk_fraction"])
+        self.summary.setText(text)
         target_pts = dense_target(mix)
         self.plot.set_data(
             [Series(tr("target"), target_pts, "#1f5fbf", "line"),

@@ -318,6 +318,12 @@ class MesostructureProxy:
             meso = res.meso
             stats = _jsonable(res.stats)
             stats["ok"] = bool(res.ok)
+            if not res.ok:
+                st = res.stats
+                FreeCAD.Console.PrintWarning(
+                    f"MesoPack: {obj.Label}: target fraction {st['target_fraction']:.4f} NOT reached: "
+                    f"{st['achieved_fraction']:.4f}, {st['missing']} inclusions not placed (the packing holds what "
+                    "was placed)\n")
         elif meso is None:
             meso = Mesostructure.from_json(obj.Packing)
         elif not isinstance(meso, Mesostructure):
