@@ -10,6 +10,11 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/commands.py"/>
+        <source>Cancelling: the work stops at its next point where it can...</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/commands.py"/>
         <location filename="../../freecad/mesopack/gui/export.py"/>
         <source>MesoPack</source>
         <translation type="unfinished"></translation>
@@ -27,6 +32,11 @@
     <message>
         <location filename="../../freecad/mesopack/gui/commands.py"/>
         <source>The run failed, the document is unchanged:</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/commands.py"/>
+        <source>Cancel came too late: the run had done its work, and its result is kept (Undo takes it back).</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -66,7 +76,17 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/commands.py"/>
+        <source>Cancel came too late: the mesh was made and is kept (Undo takes it back).</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/commands.py"/>
         <source>{phase}: {n} elements</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/commands.py"/>
+        <source>Cancel came too late: the command had done its work, and its result is kept.</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -112,6 +132,11 @@
     <message>
         <location filename="../../freecad/mesopack/gui/commands.py"/>
         <source>The elastic analysis failed:</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/commands.py"/>
+        <source>Cancel came too late: the elastic analysis had done its work, and its results are kept.</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -202,6 +227,11 @@
     <message>
         <location filename="../../freecad/mesopack/gui/export.py"/>
         <source>freecadcmd exited with {code}</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/export.py"/>
+        <source>Cancel came too late: the STEP file was written.</source>
         <translation type="unfinished"></translation>
     </message>
     <message>

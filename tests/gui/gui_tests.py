@@ -662,6 +662,36 @@ def test_rebuild_command_and_cancel():
     Gui.runCommand("MesoPack_Rebuild")
     pump(10)
     check(obj.Packing, "Rebuild lost the packing")
+    # Cancel pressed (its button clicked) after the run's last point where it can stop (writing the document, from
+    # 99.6 %): the dialog says so at once, and the Report view after the run (issue 25: it was ignored silently)
+    seen = {}
+
+    def late(done, msg, state):
+        if done < 0.997 or seen:
+            return
+        dlg = next((d for d in main_window().findChildren(QtWidgets.QProgressDialog) if d.isVisible()), None)
+        button = next((b for b in dlg.findChildren(QtWidgets.QPushButton) if b.isEnabled()), None) if dlg else None
+        if button is None:
+            seen["button"] = None
+            return
+        button.click()
+        seen.update(button=button.text(), cancel=state["cancel"], visible=dlg.isVisible(), label=dlg.labelText(),
+                    enabled=button.isEnabled())
+
+    n_report = len(report_text())
+    commands.run_with_progress.hook = late
+    try:
+        Gui.runCommand("MesoPack_Rebuild")
+        pump(10)
+    finally:
+        commands.run_with_progress.hook = None
+    check(seen.get("button") is not None, f"no Cancel button found at 99.7 %: {seen}")
+    check(seen["cancel"] and seen["visible"] and not seen["enabled"] and "Cancelling" in seen["label"],
+          f"a late Cancel was not answered in the dialog: {seen}")
+    said = _report_since(n_report)
+    check("Cancel came too late: the run had done its work" in said and "cancelled" not in said,
+          f"a late Cancel was not answered in the Report view: {said[-400:]!r}")
+    check(obj.Packing, "the run that finished after a late Cancel lost the packing")
     Gui.Selection.clearSelection()
 
 
@@ -920,6 +950,49 @@ def test_broken_json_keeps_mix():
             obj.Proxy.set_mix(obj, mix)
 
 
+def test_typed_value_is_checked_when_it_stands():
+    """Issue 25: typing "0.25" into VolumeFraction in the property editor sets 0, 0, 0.2, 0.25, one keystroke
+    apart; the 0 is not the user's value and gets no red line. A 0 that stays gets one, once it has stood."""
+    from freecad.mesopack.gui import runner
+    doc, obj, _mix = fuller_object()
+    close_dialog()
+    vf0 = float(obj.VolumeFraction)
+    n_report = len(report_text())
+    gaps = EventGaps(50).start()
+    doc.openTransaction("Edit VolumeFraction")
+    try:
+        for v in (0.0, 0.0, 0.2, 0.25):  # "0", "0.", "0.2", "0.25": what the spin box sets, keystroke by keystroke
+            obj.VolumeFraction = v
+            pump_for(0.15)
+    finally:
+        doc.commitTransaction()
+    pump_for(runner.EDIT_SETTLE_MS / 1000.0 + 0.8)
+    text = _report_since(n_report)
+    check("VolumeFraction" not in text and "must be positive" not in text,
+          f"a red line for a keystroke of a valid value: {text!r}")
+    check(not obj.Status.startswith("Invalid"), f"Status {obj.Status!r} after typing 0.25")
+    # a 0 that stays: one line, after the settle time, not before
+    n_report = len(report_text())
+    doc.openTransaction("Edit VolumeFraction")
+    obj.VolumeFraction = 0.0
+    doc.commitTransaction()
+    pump_for(0.3)
+    check("must be positive" not in _report_since(n_report), "reported before the value stood")
+    pump_until(lambda: "must be positive" in _report_since(n_report), 5.0)
+    pump_for(0.5)
+    text = _report_since(n_report)
+    lines = [ln for ln in text.splitlines() if "must be positive" in ln]
+    check(len(lines) == 1 and "VolumeFraction" in lines[0], f"not one line for a 0 that stays: {text!r}")
+    check(obj.Status.startswith("Invalid"), f"Status {obj.Status!r} for 0")
+    doc.openTransaction("Edit VolumeFraction")
+    obj.VolumeFraction = vf0
+    doc.commitTransaction()
+    pump_for(0.2)
+    check(not obj.Status.startswith("Invalid"), f"Status {obj.Status!r} after the value was put back")
+    gap = gaps.stop().largest()
+    check(gap < 0.5, f"event gap {gap:.3f} s while typing a property value")
+
+
 def _broken_json_keeps_mix():
     doc, obj, _mix = fuller_object()
     close_dialog()
@@ -931,7 +1004,8 @@ def _broken_json_keeps_mix():
     doc.openTransaction("Edit Grading")
     obj.Grading = grading[:-3] + "},{"  # what a slip in the property editor gives
     doc.commitTransaction()
-    pump(5)
+    # said once the value has stood (runner.EDIT_SETTLE_MS): the editor sets the property at each keystroke
+    pump_until(lambda: "'Grading' is not valid JSON" in _report_since(n_report), 5.0)
     text = _report_since(n_report)
     log(f"broken Grading: report {text.strip()!r}; Status {obj.Status!r}")
     check("'Grading' is not valid JSON" in text, f"no clear message: {text!r}")
@@ -972,7 +1046,7 @@ def _broken_json_keeps_mix():
     # a valid JSON value that is not a valid mix: named in one line, the mix kept
     n_report = len(report_text())
     obj.Length = 5.0
-    pump(5)
+    pump_until(lambda: "specimen size" in _report_since(n_report), 5.0)
     text = _report_since(n_report)
     log(f"Length 5 mm: {text.strip()!r}")
     check("Length" in text and "specimen size" in text and obj.MixJSON == mixjson, f"report {text!r}")
@@ -3018,7 +3092,8 @@ TESTS = [test_commands_and_icons, test_workbench_toolbar, test_translation_loads
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,
          test_bad_values_clear_message, test_rebuild_command_and_cancel, test_fem_and_export_commands,
          test_failed_run_message_and_restore, test_property_recompute_keeps_events_flowing,
-         test_broken_json_keeps_mix, test_undo_after_run_restores_mix_and_packing,
+         test_broken_json_keeps_mix, test_typed_value_is_checked_when_it_stands,
+         test_undo_after_run_restores_mix_and_packing,
          test_save_reopen_double_click, test_old_document_view_provider,
          test_view_provider_colours, test_display_scales_and_picks_one_aggregate, test_preference_page,
          test_std_delete_and_undo, test_step_export_progress_and_cancel,

@@ -70,18 +70,34 @@ def _progress_dialog(label, title, owner, prefix=""):
 
     ``progress(done, message)`` sets the bar and the label (``prefix + message``) and processes events;
     ``cancel()`` processes events at most every 50 ms and returns whether Cancel was pressed (``state``).
-    ``owner.hook`` (tests), when set, is called from ``progress`` with (done, message, state)."""
+    ``owner.hook`` (tests), when set, is called from ``progress`` with (done, message, state).
+
+    Cancel is answered at once: QProgressDialog hides itself on Cancel, so the dialog comes back saying that the
+    work stops at its next point where it can, its Cancel button disabled; when the work finishes all the same
+    (Cancel pressed after its last such point), :func:`_late_cancel` says so."""
     dlg = QtWidgets.QProgressDialog(label, tr("Cancel"), 0, 1000, Gui.getMainWindow())
     dlg.setWindowTitle(title)
     dlg.setWindowModality(QtCore.Qt.WindowModal)
     dlg.setMinimumDuration(0)
     dlg.setValue(0)
-    state = {"cancel": False, "events": 0.0}
-    dlg.canceled.connect(lambda: state.update(cancel=True))
+    state = {"cancel": False, "events": 0.0, "done": 0.0}
+
+    def cancelled():
+        if state["cancel"]:
+            return
+        state["cancel"] = True
+        for b in dlg.findChildren(QtWidgets.QPushButton):
+            b.setEnabled(False)
+        dlg.setLabelText(prefix + tr("Cancelling: the work stops at its next point where it can..."))
+        dlg.show()  # (after QProgressDialog's own cancel(), which hid it)
+        dlg.setValue(int(round(1000 * state["done"])))
+
+    dlg.canceled.connect(cancelled)
 
     def progress(done, message=""):
-        dlg.setValue(int(round(1000 * max(0.0, min(1.0, float(done))))))
-        if message:
+        state["done"] = max(0.0, min(1.0, float(done)))
+        dlg.setValue(int(round(1000 * state["done"])))
+        if message and not state["cancel"]:
             dlg.setLabelText(prefix + str(message))
         state["events"] = time.monotonic()
         QtWidgets.QApplication.processEvents()
@@ -96,6 +112,16 @@ def _progress_dialog(label, title, owner, prefix=""):
         return state["cancel"]
 
     return dlg, state, progress, cancel
+
+
+def _late_cancel(state, text):
+    """After a call that finished although Cancel was pressed (after its last point where it could stop): one
+    Report line (``text``, a whole sentence), so that a Cancel is never ignored without a word. Returns whether
+    it was so."""
+    if not state.get("cancel"):
+        return False
+    FreeCAD.Console.PrintWarning("MesoPack: " + text + "\n")
+    return True
 
 
 def run_with_progress(obj, title=None):
@@ -121,6 +147,8 @@ def run_with_progress(obj, title=None):
         return False
     dlg.setValue(1000)
     dlg.close()
+    _late_cancel(state, tr("Cancel came too late: the run had done its work, and its result is kept (Undo takes it "
+                           "back)."))
     try:
         from . import view
         view.style_mesostructure(obj)
@@ -329,7 +357,8 @@ def mesh_with_progress(target, size=None):
     QtWidgets.QApplication.processEvents()
 
     res = _dialog_call(doc, dlg, state, lambda: api.mesh(target, size=size, progress=progress, cancel=cancel),
-                       tr("meshing cancelled; the mesh is unchanged."), tr("Meshing failed, the mesh is unchanged:"))
+                       tr("meshing cancelled; the mesh is unchanged."), tr("Meshing failed, the mesh is unchanged:"),
+                       tr("Cancel came too late: the mesh was made and is kept (Undo takes it back)."))
     if res is None:
         return None
 
@@ -381,10 +410,11 @@ def _record_done(api, name, line, result):
         FreeCAD.Console.PrintWarning(f"MesoPack: {line} was not recorded: {_one_line(e)}\n")
 
 
-def _dialog_call(doc, dlg, state, call, cancelled_text, failed_text):
+def _dialog_call(doc, dlg, state, call, cancelled_text, failed_text, late_text=None):
     """``call()`` under the progress dialog ``dlg``; returns its result, or None on cancel or failure: then the
     dialog is closed, what the call added to ``doc`` is taken back (:func:`_roll_back`), and one line says
-    ``cancelled_text`` (Report view) or ``failed_text`` and the reason (Report view and a box)."""
+    ``cancelled_text`` (Report view) or ``failed_text`` and the reason (Report view and a box). A Cancel the call
+    did not see (it came after the call's last point where it could stop): ``late_text`` (:func:`_late_cancel`)."""
     before = {o.Name for o in doc.Objects}
     undo_before = list(doc.UndoNames)
     try:
@@ -405,6 +435,8 @@ def _dialog_call(doc, dlg, state, call, cancelled_text, failed_text):
     dlg.setValue(1000)
     dlg.close()
     dlg.deleteLater()
+    _late_cancel(state, late_text or tr("Cancel came too late: the command had done its work, and its result is "
+                                        "kept."))
     return res
 
 
@@ -511,7 +543,8 @@ def elastic_with_progress(target, bc=None):
     dlg.show()
     QtWidgets.QApplication.processEvents()
     res = _dialog_call(doc, dlg, state, lambda: api.solve_elastic(meso, bc=bc, progress=progress, cancel=cancel),
-                       tr("elastic analysis cancelled."), tr("The elastic analysis failed:"))
+                       tr("elastic analysis cancelled."), tr("The elastic analysis failed:"),
+                       tr("Cancel came too late: the elastic analysis had done its work, and its results are kept."))
     if res is None:
         return None
     _record_done(api, "solve_elastic", f"r = api.solve_elastic({runner.obj_ref(meso)}, bc={bc!r})", res)

@@ -141,6 +141,7 @@ def step_with_progress(obj, path):
             except OSError:
                 pass
         shutil.rmtree(tmp, ignore_errors=True)
+    commands._late_cancel(state, tr("Cancel came too late: the STEP file was written."))
     commands._record_done(api, "export", f"api.export({runner.obj_ref(obj)}, {path!r})", path)
     FreeCAD.Console.PrintMessage("MesoPack: " + tr("{label}: STEP written in {seconds} s: {path}").format(
         label=obj.Label, seconds=f"{time.monotonic() - t_start:.1f}", path=path) + "\n")

@@ -201,11 +201,42 @@ def _keep_touched(key):
     QtCore.QTimer.singleShot(0, touch)
 
 
+#: an invalid value typed into the property editor is reported when it has stood this long (ms): the editor sets
+#: the property at each keystroke, and the "0" of "0.25" is not the user's value
+EDIT_SETTLE_MS = 1200
+_EDITED = {}
+
+
+def _edited(key, err, msg):
+    """A mix property was set to an invalid value: report it if nothing changed it within EDIT_SETTLE_MS."""
+    token = object()
+    _EDITED[key] = token
+
+    def settled():
+        if _EDITED.get(key) is not token:
+            return  # a later edit: its own timer decides
+        del _EDITED[key]
+        obj = _object(key)
+        try:
+            now = obj.Proxy.check_mix(obj)[1] if obj is not None else None
+        except Exception:  # noqa: BLE001
+            return
+        if now == err:
+            FreeCAD.Console.PrintError(f"MesoPack: {msg}\n")
+
+    from .qt import QtCore
+    QtCore.QTimer.singleShot(EDIT_SETTLE_MS, settled)
+    return "later"
+
+
 def on_recompute(kind, obj, info):
     """``execute`` of a Mesostructure in the GUI: ``kind`` "invalid" (``info``: the one-line message) or "stale"
     (``info``: the estimated number of inclusions). Returns the Status text ("" would mean: pack here, as
-    headless; never returned)."""
+    headless; never returned). ``kind`` "edited" (``info``: (error, message)): a mix property set to an invalid
+    value, reported when it has stood EDIT_SETTLE_MS (:func:`_edited`)."""
     key = _key(obj)
+    if kind == "edited":
+        return _edited(key, *info)
     if kind == "invalid":
         FreeCAD.Console.PrintError(f"MesoPack: {info}\n")
         _keep_touched(key)

@@ -525,7 +525,12 @@ class MesostructureProxy:
                 status = "Invalid mix: " + err
                 if obj.Status != status:
                     where = obj.Label if f"'{prop}'" in err else f"{obj.Label}.{prop}"
-                    FreeCAD.Console.PrintError(f"MesoPack: {where}: {err}; the last valid mix is kept (MixJSON)\n")
+                    msg = f"{where}: {err}; the last valid mix is kept (MixJSON)"
+                    handler = _gui_handler()
+                    # the GUI says it once the value has settled (the property editor sets it at each keystroke:
+                    # the "0" of a typed "0.25" is no error of the user's); a script gets it at once
+                    if handler is None or handler("edited", obj, (err, msg)) is None:
+                        FreeCAD.Console.PrintError(f"MesoPack: {msg}\n")
                 obj.Status = status
                 return
             text = json.dumps(d, sort_keys=True)
@@ -551,7 +556,9 @@ _GUI_HANDLER = []
 def register_gui_handler(handler):
     """With the GUI up, ``execute`` calls ``handler("invalid", obj, message)`` for an invalid mix (instead of
     raising) and ``handler("stale", obj, estimated_inclusions)`` when the mix changed since the packing: a
-    non-empty string returned is the new ``Status`` and nothing is packed; "" or None packs as headless."""
+    non-empty string returned is the new ``Status`` and nothing is packed; "" or None packs as headless.
+    ``onChanged`` calls ``handler("edited", obj, (error, message))`` for a mix property set to an invalid value:
+    a result other than None means the handler reports it (when the value has settled)."""
     _GUI_HANDLER[:] = [handler] if handler is not None else []
 
 
