@@ -205,7 +205,9 @@ def test_commands_and_icons():
     want = ["MesoPack_New", "MesoPack_Edit", "MesoPack_Rebuild", "MesoPack_FemAnalysis", "MesoPack_Mesh",
             "MesoPack_Elastic", "MesoPack_ElasticResults", "MesoPack_Export", "MesoPack_GradingReport"]
     check(names == want, f"commands {names}")
-    check(list(wb.toolbars.values()) == [want] and list(wb.menus.values()) == [want], "toolbar/menu")
+    grouped = want[:3] + ["Separator"] + want[3:7] + ["Separator"] + want[7:]
+    check(list(wb.toolbars.values()) == [grouped] and list(wb.menus.values()) == [grouped],
+          f"toolbar/menu {wb.toolbars} {wb.menus}")
     listed = set(Gui.listCommands())
     for n in want:
         check(n in listed, f"{n} not registered")
@@ -229,6 +231,21 @@ def test_workbench_toolbar():
     check(bars, "no MesoPack toolbar")
     texts = [a.text() for a in bars[0].actions()]
     check(len([t for t in texts if t]) >= 7 and "Mesh" in texts, f"toolbar actions {texts}")
+    # the menu in its groups, separators between them (issue 25): mesostructure | FEM analysis | export, report
+    from freecad.mesopack.gui import commands
+    bar_actions = main_window().menuBar().actions()
+    KEEP.extend(bar_actions)
+    menus = [a.menu() for a in bar_actions if a.menu() is not None and a.text().replace("&", "") == "MesoPack"]
+    check(menus, "no MesoPack menu")
+    KEEP.extend(menus)
+    acts = menus[0].actions()
+    KEEP.extend(acts)
+    layout = ["|" if a.isSeparator() else a.text() for a in acts]
+    want = [[c.menu for c in g] for g in commands.GROUPS]
+    got = [grp.split("\t") for grp in "\t".join(layout).split("\t|\t")]
+    check(got == want, f"menu {layout}, want the groups {want}")
+    check(sum(a.isSeparator() for a in bars[0].actions()) == len(commands.GROUPS) - 1,
+          f"toolbar separators: {[a.isSeparator() for a in bars[0].actions()]}")
     grab_window(os.path.join(SHOTS, "workbench_window.png"))
 
 
@@ -2800,8 +2817,12 @@ def test_display_scales_and_picks_one_aggregate():
     check(abs(selection.LAST["ratios"][0] - sa[0] / sa[2]) < 1e-9, "ratios")
     status = main_window().statusBar().currentMessage()
     check(f"class D = {raw[front]['sieve']:g} mm" in status and "L : I : E" in status, f"status bar {status!r}")
+    pump_for(0.5)  # (FreeCAD may deliver the selection of the aggregate's other faces after the click's)
     rep = _report_since(n_report)
-    check(f"size {2 * sa[0]:.2f} x {2 * sa[1]:.2f} x {2 * sa[2]:.2f} mm" in rep, f"report {rep[-300:]!r}")
+    size_txt = f"size {2 * sa[0]:.2f} x {2 * sa[1]:.2f} x {2 * sa[2]:.2f} mm"
+    check(size_txt in rep, f"report {rep[-300:]!r}")
+    # one line per pick (issue 25: the pick was said three times)
+    check(len([ln for ln in rep.splitlines() if size_txt in ln]) == 1, f"the pick said more than once: {rep!r}")
     grab_window(os.path.join(SHOTS, "display_pick_window.png"))
     shot_3d("display_pick")
     Gui.Selection.clearSelection()

@@ -714,8 +714,23 @@ def grading_report_dialog(obj):
     return dlg
 
 
-COMMANDS = [NewMesostructure, EditMesostructure, RebuildMesostructure, CreateFemAnalysis, MeshMesostructure,
-            ElasticAnalysis, ElasticResults, ExportMesostructure, GradingReport]
+#: the commands in menu and toolbar order, in groups (a separator between two): the mesostructure, the FEM
+#: analysis, what is taken out of it
+GROUPS = [[NewMesostructure, EditMesostructure, RebuildMesostructure],
+          [CreateFemAnalysis, MeshMesostructure, ElasticAnalysis, ElasticResults],
+          [ExportMesostructure, GradingReport]]
+COMMANDS = [c for g in GROUPS for c in g]
+
+
+def menu_items():
+    """The command names in menu order with "Separator" between the groups (FreeCAD's appendMenu and
+    appendToolbar take it)."""
+    out = []
+    for g in GROUPS:
+        if out:
+            out.append("Separator")
+        out += [c.name for c in g]
+    return out
 
 
 def register():

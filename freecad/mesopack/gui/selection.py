@@ -116,9 +116,19 @@ class AggregatePicker:
 
     def __init__(self):
         self._busy = False
+        # the faces this observer selected itself (the rest of a picked aggregate): FreeCAD delivers their
+        # notifications during its call or, from an observer's callback, after it returns (its queue): either way
+        # they are echoes of the pick, not picks (the pick was said three times)
+        self._echo = set()
+
+    def clearSelection(self, doc):  # noqa: N802 - FreeCAD API
+        self._echo.clear()
 
     def addSelection(self, doc, obj, sub, pnt):  # noqa: N802 - FreeCAD API
         if self._busy or not sub:
+            return
+        if (doc, obj, sub) in self._echo:
+            self._echo.discard((doc, obj, sub))
             return
         try:
             o = FreeCAD.getDocument(doc).getObject(obj)
@@ -144,6 +154,7 @@ class AggregatePicker:
             pass
         # the other faces of the same aggregate: the whole aggregate is highlighted
         rest = [f for f in info["faces"] if f != sub]
+        self._echo = {(doc, obj, f) for f in rest}
         if rest:
             self._busy = True
             try:

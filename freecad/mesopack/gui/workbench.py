@@ -18,6 +18,7 @@ def initialize(wb):
         Gui.addLanguagePath(TRANSLATIONS)
         Gui.updateLocale()
     names = commands.register()
-    wb.appendToolbar(TOOLBAR, names)
-    wb.appendMenu(MENU, names)
+    items = commands.menu_items()  # the same names, with separators between the groups
+    wb.appendToolbar(TOOLBAR, items)
+    wb.appendMenu(MENU, items)
     return names
