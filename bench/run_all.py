@@ -20,6 +20,8 @@ def main():
     # compaction (issue 11): the new packer beside main's, on the needle/plate, Fuller 0.60 and Bolomey mixes
     rc |= run([sys.executable, os.path.join(HERE, "bench_compaction.py"), *quick,
                *([] if quick else ["--highest"])])
+    # "reached" (every inclusion placed) against the old 0.005 rule, and the bulk fraction (issue 24)
+    rc |= run([sys.executable, os.path.join(HERE, "bench_reached.py"), *quick])
     geo = os.path.join(HERE, "bench_geometry.py")
     if os.path.exists(geo):
         rc |= run([sys.executable, geo, *quick])
@@ -31,6 +33,8 @@ def main():
         rc |= run([sys.executable, os.path.join(HERE, "bench_elastic.py"), "--convergence", "--fractions", "0.3",
                    "--size", "20"])
         rc |= run([sys.executable, os.path.join(HERE, "bench_rve.py")])
+        # the trim of periodic RVEs (issue 23: 10 seeds at 0.40 and 0.50, about 20 min)
+        rc |= run([sys.executable, os.path.join(HERE, "bench_trim.py")])
     return rc
 
 
