@@ -2,9 +2,12 @@
 """MesoPack's own elastic solver (freecad.mesopack.fe) against CalculiX on the same meshes, with times and memory:
 
     python3 bench/bench_fe.py [--lengths 15,8] [--bc kubc] [--engines all] [--no-ccx] [--order 2nd]
+    python3 bench/bench_fe.py --rve [--bc pbc] [--lengths auto]     # the issue's 30 mm periodic RVE
 
-A lattice specimen (2 x 2 x 2 ellipsoids in a 100 mm cube, tests/app/lattice.py; periodic for ``--bc pbc``) is
-meshed with FreeCAD's Gmsh at each characteristic length (mm); then every engine solves it in a fresh process
+A lattice specimen (2 x 2 x 2 ellipsoids in a 100 mm cube, tests/app/lattice.py; periodic for ``--bc pbc``) or,
+with ``--rve``, a 30 mm periodic RVE of spheres 5-10 mm at 0.30 (packed by the core, seed 1) is meshed with
+FreeCAD's Gmsh at each characteristic length (mm; "auto": the coarse size model's); then every engine solves it
+in a fresh process
 (so that its peak memory, ``ru_maxrss``, is its own), and CalculiX (``fem.elastic.solve``, SPOOLES) for
 comparison. Prints per mesh and engine: unknowns, the stage times, the peak memory, the relative difference of C
 (or E) from CalculiX, and the load average beside each. Materials: mortar 25000 / 0.2, aggregates 70000 / 0.2.
@@ -61,12 +64,12 @@ def child(path, engine, bc):
     print("RESULT " + json.dumps(out), flush=True)
 
 
-def mesh(length, bc, order, folder):
-    """Mesh the lattice specimen with FreeCAD in a fresh process (so that this one stays small: a child
-    inherits its parent's ``ru_maxrss`` as a floor); the arrays go to an .npz file. Returns (path, mesh time,
-    nodes, elements)."""
-    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--mesh-child", str(length), bc, order, folder],
-                       capture_output=True, text=True, timeout=1800)
+def mesh(length, bc, order, folder, specimen="lattice"):
+    """Mesh the specimen with FreeCAD in a fresh process (so that this one stays small: a child inherits its
+    parent's ``ru_maxrss`` as a floor); the arrays go to an .npz file. Returns (path, mesh time, nodes,
+    elements)."""
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--mesh-child", str(length), bc, order, folder,
+                        specimen], capture_output=True, text=True, timeout=3600)
     for ln in p.stdout.splitlines():
         if ln.startswith("MESH "):
             path, t, nn, ne = json.loads(ln[5:])
@@ -74,9 +77,19 @@ def mesh(length, bc, order, folder):
     raise SystemExit(f"meshing failed: {(p.stderr.strip().splitlines() or ['no output'])[-1]}")
 
 
-def mesh_child(length, bc, order, folder):
-    """Mesh the lattice specimen with FreeCAD; print the .npz file, the mesh time and the sizes as one line."""
-    length = float(length)
+def rve(size=30.0, fraction=0.30, seed=1):
+    """The issue's RVE: spheres 5-10 mm (classes every 1 mm, Fuller) at ``fraction`` in a periodic cube."""
+    from freecad.mesopack.core import pack
+    res = pack({"specimen": {"size": [size] * 3, "boundary": "periodic"},
+                "packing": {"volume_fraction": fraction, "min_gap": 0.0, "wall_gap": 0.0, "n_max": 100, "seed": seed},
+                "grading": {"type": "fuller", "dmax": 10.0, "size_range": [5.0, 10.0], "class_step": 1.0},
+                "shapes": [{"prototypes": [{"ratios": [1.0, 1.0, 1.0], "share": 1.0}]}]}, strict=True)
+    return res.meso
+
+
+def mesh_child(length, bc, order, folder, specimen="lattice"):
+    """Mesh the specimen with FreeCAD; print the .npz file, the mesh time and the sizes as one line."""
+    length = None if length == "auto" else float(length)
     from fcpath import ROOT
     sys.path.insert(0, os.path.join(ROOT, "tests", "app"))
     import FreeCAD
@@ -88,7 +101,10 @@ def mesh_child(length, bc, order, folder):
     from freecad.mesopack.fem.gmshpatch import mesh_arrays
     doc = FreeCAD.newDocument("BenchFE")
     try:
-        m = lattice(2, boundary="periodic", shift=0.5, seed=12) if bc == "pbc" else lattice(2, seed=5)
+        if specimen == "rve":
+            m = rve()
+        else:
+            m = lattice(2, boundary="periodic", shift=0.5, seed=12) if bc == "pbc" else lattice(2, seed=5)
         spec = os.path.join(folder, "lattice.json")
         m.save(spec)
         meso = api.build(doc, spec)
@@ -97,7 +113,7 @@ def mesh_child(length, bc, order, folder):
         api.mesh(an)
         t = time.perf_counter() - t
         a = mesh_arrays(gmsh_mesh_of(an))
-        path = os.path.join(folder, f"mesh_{length:g}.npz")
+        path = os.path.join(folder, f"mesh_{specimen}_{length or 0:g}.npz")
         np.savez(path, tags=a["tags"], nodes=a["nodes"], tets=a["tets"], phys=a["phys"], names=json.dumps(a["names"]),
                  origin=m.origin, size=m.size)
         print("MESH " + json.dumps([path, t, len(a["nodes"]), len(a["tets"])]), flush=True)
@@ -119,14 +135,15 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--lengths", default="15,8", help="characteristic lengths (mm), comma-separated")
     ap.add_argument("--bc", default="kubc", choices=("uniaxial", "kubc", "pbc"))
-    ap.add_argument("--order", default=None, choices=("1st", "2nd"), help="default: 2nd, 1st for pbc")
+    ap.add_argument("--order", default=None, choices=("1st", "2nd"), help="default: 2nd, 1st for the lattice with pbc")
     ap.add_argument("--engines", default="all", help="comma-separated engines (fe.ENGINES, 'auto'), or 'all'")
     ap.add_argument("--skip-direct-above", type=int, default=40_000,
                     help="no scipy-direct (SuperLU) above this many unknowns (minutes)")
     ap.add_argument("--no-ccx", action="store_true")
     ap.add_argument("--timeout", type=float, default=900)
     ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
-    ap.add_argument("--mesh-child", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--rve", action="store_true", help="the 30 mm periodic RVE of spheres at 0.30 (else the lattice)")
+    ap.add_argument("--mesh-child", nargs=5, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
     if a.child:
         return child(*a.child)
@@ -138,13 +155,15 @@ def main(argv=None):
     import numpy as np
 
     from freecad.mesopack import fe
-    order = a.order or ("1st" if a.bc == "pbc" else "2nd")
+    order = a.order or ("2nd" if a.rve or a.bc != "pbc" else "1st")
     engines = fe.available() if a.engines == "all" else a.engines.split(",")
     line(f"bench_fe: bc {a.bc}, {order} order, engines {', '.join(engines)}; load average {os.getloadavg()[0]:.2f}")
     with tempfile.TemporaryDirectory(prefix="bench_fe_") as folder:
-        for length in [float(v) for v in a.lengths.split(",")]:
-            path, tm, nn, ne = mesh(length, a.bc, order, folder)
-            line(f"\nmesh h = {length:g} mm: {nn:,} nodes, {ne:,} elements ({tm:.1f} s)")
+        specimen = "rve" if a.rve else "lattice"
+        for length in [v if v == "auto" else float(v) for v in a.lengths.split(",")]:
+            path, tm, nn, ne = mesh(length, a.bc, order, folder, specimen)
+            h = "the coarse size model's" if length == "auto" else f"{length:g} mm"
+            line(f"\n{specimen} mesh, h = {h}: {nn:,} nodes, {ne:,} elements ({tm:.1f} s)")
             line(f"  {'engine':<28} {'unknowns':>9} {'assembly':>9} {'setup':>8} {'solve':>8} {'results':>8} "
                  f"{'total':>8} {'peak MB':>8} {'est MB':>7} {'':>8} {'load':>5}")
             rows = []

@@ -226,6 +226,11 @@ def test_rebuild_updates_references_and_empties_mesh(doc, tmp_path):
         else:
             assert subs == [f"Solid{k}" for k in range(2, n_new + 1)]
     assert mesh.FemMesh.VolumeCount == 0 and report(mesh) == {}
+    # marked where users look (issue 25): touched in the tree after the run's recompute, and its state says how
+    assert "Touched" in mesh.State, mesh.State
+    assert mesh.MesoPackState.startswith("Empty: ") and "remesh" in mesh.MesoPackState
+    doc.recompute()  # a recompute does not mesh (FEM's Gmsh object clears its mark): the state still says it
+    assert mesh.MesoPackState.startswith("Empty: ")
     with pytest.raises(MeshError, match=f"UserGroup.*Solid{n_old}.*stale"):
         check_references(mesh)
     with pytest.raises(MeshError, match="stale"):
@@ -233,6 +238,9 @@ def test_rebuild_updates_references_and_empties_mesh(doc, tmp_path):
     doc.removeObject(user.Name)
     res = api.mesh(an)
     assert res["elements"] > 0 and sum(res["groups"].values()) == res["elements"]
+    assert mesh.MesoPackState == "Up to date"
+    doc.recompute()
+    assert "Touched" not in mesh.State, mesh.State
 
 
 def test_recompute_keeps_references(built):

@@ -163,7 +163,7 @@ def reached(meso, stats=None):
 
 
 def _inside_points(meso, pts, chunk=2_000_000):
-    """Boolean (len(pts),): the points inside an inclusion (periodic images included for ``periodic``)."""
+    """Boolean (len(pts),): the points inside an inclusion (of a box with walls: no periodic images)."""
     from scipy.spatial import cKDTree
 
     inside = np.zeros(len(pts), bool)
@@ -171,16 +171,7 @@ def _inside_points(meso, pts, chunk=2_000_000):
         return inside
     tree = cKDTree(pts)
     C, A, R = meso.centers, meso.semi_axes, meso.axes
-    if meso.boundary == "periodic":
-        shifts = np.array([[i, j, k] for i in (-1, 0, 1) for j in (-1, 0, 1) for k in (-1, 0, 1)], float) * meso.size
-        ids = np.repeat(np.arange(len(C)), len(shifts))
-        C = (C[:, None, :] + shifts[None]).reshape(-1, 3)
-        reach = A.max(axis=1)[ids]
-        lo, hi = meso.origin, meso.origin + meso.size
-        keep = np.all((C + reach[:, None] > lo) & (C - reach[:, None] < hi), axis=1)
-        ids, C = ids[keep], C[keep]
-    else:
-        ids = np.arange(len(C))
+    ids = np.arange(len(C))
     # chunks of about ``chunk`` candidate points (a bounding sphere's worth of grid points per inclusion)
     h3 = float(np.prod(meso.size)) / len(pts)
     est = 4.19 * A.max(axis=1)[ids] ** 3 / h3 + 1.0
@@ -205,7 +196,7 @@ def wall_profile(meso, points=PROFILE_POINTS):
     A box wall packs less densely than the bulk (the wall effect: the zone within about Dmax/2 of a wall of a hard
     box holds less than the interior), so the fraction of a specimen is not its bulk's. Measured on a regular grid
     of about ``points`` cells, one point at a random place in each (stratified sampling: no lattice bias; each
-    point tested exactly against the inclusions):
+    point tested exactly against the inclusions).
 
     Returns a dict: ``dmax`` (mm), ``spacing`` (grid step, mm), ``points``, ``box_exact`` (the fraction from the
     inclusions' volumes), ``box_sampled`` (the grid's: their difference is the sampling error),

@@ -47,6 +47,9 @@ class MeshError(RuntimeError):
     """Gmsh did not produce a usable mesh (one line naming the reason)."""
 
 
+#: ``MesoPackState`` of a mesh made from the current mesostructure (objects/mesostructure.py sets the emptied one)
+MESH_CURRENT = "Up to date"
+
 def is_mesopack_mesh(mesh_obj):
     return mesh_obj is not None and MARK in getattr(mesh_obj, "PropertiesList", ())
 
@@ -388,6 +391,8 @@ def _after_read(tools, rep):
                 ph["volume_error"] = ph["volume"] / cad[name] - 1.0
     if "MesoPackReport" in mesh_obj.PropertiesList:
         mesh_obj.MesoPackReport = json.dumps(rep, sort_keys=True)
+    if "MesoPackState" in mesh_obj.PropertiesList:
+        mesh_obj.MesoPackState = MESH_CURRENT
     if rep.get("inverted"):
         raise MeshError(f"{rep['inverted']} invalid (inverted) elements remain in the mesh of {mesh_obj.Label}")
 

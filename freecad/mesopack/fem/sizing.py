@@ -104,6 +104,8 @@ def add_properties(mesh_obj):
         mesh_obj.MesoPackPeriodic = True
     _add(mesh_obj, "App::PropertyInteger", "MesoPackEstimate", "Estimated number of tetrahedra", 1)
     _add(mesh_obj, "App::PropertyString", "MesoPackReport", "Report of the last mesh (JSON)", 1)
+    _add(mesh_obj, "App::PropertyString", "MesoPackState",
+         "Whether the mesh is of the current mesostructure; an emptied or outdated mesh says how to refresh it", 1)
     return mesh_obj
 
 

@@ -404,6 +404,7 @@ class MesostructureProxy:
             if progress:
                 progress(0.996, "writing the document objects: drawing, recompute")
             doc.recompute()
+            mark_emptied_meshes(obj)
             if progress:
                 progress(0.998, "writing the document objects: checking")
             bad = [o.Name for o in obj.Group if "Invalid" in o.State or "Error" in o.State]
@@ -548,6 +549,9 @@ MIX_PROPERTIES = ("MixName", "Description", "Length", "Width", "Height", "Origin
                   "MinGap", "WallGap", "NMax", "Seed", "Dislocation", "Densify", "MaxTime", "Grading", "Shapes")
 
 STATUS_OK = "Up to date"
+#: ``MesoPackState`` of a Gmsh mesh emptied because the compound it meshes was rebuilt (fem.sizing adds it); the
+#: mesh stays marked touched in the tree until it is remeshed (:func:`mark_emptied_meshes`)
+MESH_EMPTIED = "Empty: {label} was rebuilt; remesh it (MesoPack > Mesh, or the Gmsh mesh task panel)"
 
 #: set by the GUI layer (:func:`register_gui_handler`): ``handler(kind, obj, info)``
 _GUI_HANDLER = []
@@ -1021,6 +1025,26 @@ def detach_role_references(fem_obj):
     return detached
 
 
+def emptied_meshes(obj):
+    """The Gmsh mesh objects of ``obj``'s FEM compound that were emptied by a rebuild and not remeshed since."""
+    out = []
+    for o in getattr(obj, "Group", []) or []:
+        if getattr(o, "Role", "") != "fem":
+            continue
+        for m in o.InList:
+            if m.isDerivedFrom("Fem::FemMeshObject") and str(getattr(m, "MesoPackState", "")).startswith("Empty") \
+                    and m.FemMesh.VolumeCount == 0:
+                out.append(m)
+    return out
+
+
+def mark_emptied_meshes(obj):
+    """Mark the emptied meshes touched again after the recompute (which clears the mark, a Gmsh mesh object's
+    own recompute does not mesh): the tree shows them as needing work until they are remeshed."""
+    for m in emptied_meshes(obj):
+        m.touch()
+
+
 def follow_fem_compound(fem_obj, detached=()):
     """After the FEM compound ``fem_obj`` got a new shape: point the references of every object with a
     ``MesoPackRole`` to the new compound (also those :func:`detach_role_references` took off: ``detached``):
@@ -1041,6 +1065,8 @@ def follow_fem_compound(fem_obj, detached=()):
                 o.FemMesh = type(o.FemMesh)()
                 if "MesoPackReport" in o.PropertiesList:
                     o.MesoPackReport = ""
+                if "MesoPackState" in o.PropertiesList:
+                    o.MesoPackState = MESH_EMPTIED.format(label=fem_obj.Label)
                 o.touch()
                 out["emptied"].append(o.Name)
             except Exception as e:  # noqa: BLE001
