@@ -22,6 +22,7 @@ def main():
                *([] if quick else ["--highest"])])
     # "reached" (every inclusion placed) against the old 0.005 rule, and the bulk fraction (issue 24)
     rc |= run([sys.executable, os.path.join(HERE, "bench_reached.py"), *quick])
+    rc |= run([sys.executable, os.path.join(HERE, "bench_walls.py"), *quick])
     geo = os.path.join(HERE, "bench_geometry.py")
     if os.path.exists(geo):
         rc |= run([sys.executable, geo, *quick])

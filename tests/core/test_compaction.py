@@ -309,3 +309,66 @@ def test_dislocation_only_after_n_max_failed_trials(monkeypatch):
     res = pack(needle_plate(edge=60.0, phi=0.45))
     assert res.stats["counters"]["rate_stops"] > 0 and res.ok and exact_clean(res.meso)
     assert tried and min(tried) >= 100, tried[:5]
+
+
+# ------------------------------------------------------------------ walls that act like walls (issue 24)
+def test_wall_orientation_statistic_against_uniform_directions():
+    """``report.wall_orientation`` on needles and plates each touching the wall x = 0 with uniform random
+    directions (scipy's uniform rotations): the standing and flat shares are 1 - cos 26 deg within 4 sigma;
+    a needle lying on the wall counts as not standing, one standing on it as standing."""
+    from scipy.spatial.transform import Rotation
+
+    from freecad.mesopack.core import Mesostructure
+    from freecad.mesopack.core.report import wall_orientation
+
+    n = 4000
+    R = Rotation.random(2 * n, random_state=7).as_matrix()   # rows: the axes (rotation of the identity frame)
+    A = np.array([[4.0, 1.0, 1.0]] * n + [[4.0, 4.0, 1.0]] * n)
+    rng = np.random.default_rng(3)
+    C = np.c_[np.zeros(2 * n), rng.uniform(30, 970, (2 * n, 2))]
+    m = Mesostructure([0, 0, 0], [1000, 1000, 1000], "inside", 0.0, 0.0,
+                      {"volume_fraction": 0.01, "size_range": [4, 8], "grading": [[4, 0], [8, 100]]},
+                      [8.0] * (2 * n), C, A, R)
+    C[:, 0] = m.half_extents()[:, 0]                          # each touching the wall x = 0
+    m = Mesostructure(m.origin, m.size, m.boundary, 0.0, 0.0, m.target, m.sieve, C, A, R)
+    w = wall_orientation(m)
+    p = w["uniform"]
+    assert abs(p - (1 - np.cos(np.radians(26)))) < 1e-12
+    sd = np.sqrt(p * (1 - p) / n)
+    assert w["needles_touching"] == n and w["plates_touching"] == n
+    assert abs(w["needles_standing"] - p) < 4 * sd and abs(w["plates_flat"] - p) < 4 * sd
+    assert abs(w["band_mean_cos"] - 0.5) < 4 * np.sqrt(1 / 12 / (2 * n))   # |e1 . n| uniform on [0, 1]
+    # one needle lying on the wall, one standing on it
+    flat = np.eye(3)[[1, 0, 2]] * [[1], [-1], [1]]   # long axis along y
+    m2 = Mesostructure([0, 0, 0], [100, 100, 100], "inside", 0.0, 0.0, m.target, [8.0, 8.0],
+                       [[1.0, 30, 30], [4.0, 70, 70]], [[4, 1, 1], [4, 1, 1]], [flat, np.eye(3)])
+    w2 = wall_orientation(m2)
+    assert w2["needles_touching"] == 2 and w2["needles_standing"] == 0.5
+
+
+def test_walls_lay_needles_down():
+    """A wall's push turns an inclusion as a pair contact does: elongated inclusions pressed against the walls of
+    a dense packing lie down on them (plates flat, long axes along the wall), where walls that only clamp leave
+    them as the pushes happened to stand them (the issue's 25.8 % of needles standing); the packing stays
+    exact."""
+    from freecad.mesopack.core import compaction
+    from freecad.mesopack.core.report import wall_orientation
+
+    mix = needle_plate(edge=50.0, phi=0.50)
+    out = {}
+    for beta in (0.0, compaction._Grow.WALL_BETA):
+        old = compaction._Grow.WALL_BETA
+        compaction._Grow.WALL_BETA = beta
+        try:
+            res = pack(mix)
+        finally:
+            compaction._Grow.WALL_BETA = old
+        assert exact_clean(res.meso)
+        out[beta] = wall_orientation(res.meso)
+    clamp, turn = out[0.0], out[compaction._Grow.WALL_BETA]
+    assert turn["needles_touching"] > 100 and turn["plates_touching"] > 100
+    # (seed 1: plates lying flat 12.2 % -> 26.0 %, |e1 . n| near the walls 0.390 -> 0.334, needles standing
+    # 6.8 % -> 6.0 %; uniform directions: 10.1 %, 10.1 %, 0.5)
+    assert turn["plates_flat"] > clamp["plates_flat"] + 0.05 and turn["plates_flat"] > turn["uniform"]
+    assert turn["band_mean_cos"] < clamp["band_mean_cos"] - 0.02
+    assert turn["needles_standing"] < turn["uniform"]

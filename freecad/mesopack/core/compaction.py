@@ -20,7 +20,9 @@ at once and a collective relaxation that moves *and turns* the inclusions remove
   normal ``x / |x|``. The share done by turning is ``beta sin^2`` of the angle between lever arm and normal (0 for
   spheres, where turning does nothing). Turns are Rodrigues rotations (at most 0.05 rad a sweep), frames stay
   orthonormal (and are re-orthonormalised at the end). Walls are hard constraints: centres are clamped with the
-  exact extents after turning. Only pairs with a member that moved are evaluated again.
+  exact extents after turning; a wall's push turns an inclusion as a pair's does (about its contact point on the
+  wall, ``WALL_BETA``), so that elongated inclusions lie down on walls as at hard walls instead of being stood up
+  by the clamp (issue 24). Only pairs with a member that moved are evaluated again.
 * **Neighbour list (Verlet).** Every live pair whose bounding spheres at full size, at the inclusions' reference
   positions ``c0``, are within a skin (1.0 x the median bounding radius), from k-d tree queries per pair of
   radius groups. When the two largest moves since ``c0`` add up to more than the skin, the inclusions that moved
@@ -188,6 +190,7 @@ class _Grow:
     F_PUSH = 1.035                # pushes aim past F_T (so that pairs land clear of it, not just at it)
     RELAX = 1.0                   # relaxation of a sweep's moves
     BETA = 0.8                    # at most this share of a pair's push is done by turning
+    WALL_BETA = 0.8               # the same for a wall's push (0: walls only clamp, as before issue 24)
     MAX_TURN = 0.05               # rad, largest turn of one inclusion in one sweep
     SQ_T = math.sqrt(F_T)
 
@@ -240,6 +243,33 @@ class _Grow:
         l = self.sig[k, None] * self.L0[k]
         ext = half_extents(self.R[k], l) + self.pk.eps_len
         return self.origin + self.pk.wall + ext, self.origin + self.size - self.pk.wall - ext
+
+    def _wall_turns(self, k, c):
+        """Rotation vectors (len(k), 3) that a wall's push gives inclusions ``k`` moved to centres ``c``: as a pair
+        contact does, the wall pushes at its contact point (the support point ``p = c + Q o / sqrt(o^T Q o)``
+        in the outward normal ``o``), and ``WALL_BETA sin^2`` (lever arm, normal) of the overshoot is done by
+        turning about ``(p - c) x (-o)``, which moves ``p`` away from the wall; the clamp does the rest. So an
+        elongated inclusion pressed against a wall lies down on it instead of being held standing."""
+        w = np.zeros((len(k), 3))
+        if self.WALL_BETA <= 0 or len(k) == 0:
+            return w
+        l = self.sig[k, None] * self.L0[k]
+        lo, hi = self._bounds(k)
+        Q = shape_matrices(self.R[k], l)
+        for ax in range(3):
+            for sign, over in ((1.0, c[:, ax] - hi[:, ax]), (-1.0, lo[:, ax] - c[:, ax])):
+                sel = np.flatnonzero(over > 0)
+                if len(sel) == 0:
+                    continue
+                o = np.zeros(3)
+                o[ax] = sign
+                qo = sign * Q[sel, :, ax]
+                arm = qo / np.sqrt(np.maximum(Q[sel, ax, ax], 1e-300))[:, None]
+                t = np.cross(arm, -o)
+                st = np.einsum("ij,ij->i", t, t)
+                f = self.WALL_BETA * st / np.maximum(np.einsum("ij,ij->i", arm, arm), 1e-300)
+                w[sel] += ((f * over[sel]) / np.maximum(st, 1e-300))[:, None] * t
+        return w
 
     def _clamp(self, k):
         if self.periodic or len(k) == 0:
@@ -527,6 +557,8 @@ class _Grow:
         self.C[moved] += self.RELAX * disp[moved]
         self.C[moved] += 1e-4 * self.skin * rng.standard_normal((len(moved), 3))
         w = self.RELAX * turn[moved]
+        if not self.periodic:
+            w += self._wall_turns(moved, self.C[moved])
         th = np.sqrt(np.einsum("ij,ij->i", w, w))
         w *= (np.minimum(th, self.MAX_TURN) / np.where(th > 0, th, 1.0))[:, None]
         rot = th > 0

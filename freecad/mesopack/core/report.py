@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-__all__ = ["grading_errors", "target_curve", "summary", "plot_grading", "reached", "wall_profile", "profile_lines"]
+__all__ = ["grading_errors", "target_curve", "summary", "plot_grading", "reached", "wall_profile", "profile_lines",
+           "wall_orientation"]
 
 #: Points of the grid on which :func:`wall_profile` measures the fraction near the walls and away from them.
-PROFILE_POINTS = 1_000_000
+PROFILE_POINTS = 250_000
 
 
 def target_curve(target):
@@ -162,31 +165,38 @@ def reached(meso, stats=None):
     return False, int(np.ceil(n)) if n < 2 ** 62 else 0  # (a target no box holds: not a count)
 
 
-def _inside_points(meso, pts, chunk=2_000_000):
-    """Boolean (len(pts),): the points inside an inclusion (of a box with walls: no periodic images)."""
-    from scipy.spatial import cKDTree
-
-    inside = np.zeros(len(pts), bool)
-    if not len(meso) or not len(pts):
+def _inside_cells(meso, n, jitter, chunk=200_000):
+    """Boolean (n[0], n[1], n[2]): the cells of the box's grid whose sample point (the cell's corner plus
+    ``jitter`` times its edges) lies inside an inclusion (a box with walls: no periodic images). Each inclusion
+    tests the cells of its bounding box only, found by index arithmetic, in chunks of about ``chunk`` cells: no
+    search structure over the points (which would hold the interpreter for a second on a million points, and a
+    packing runs in the GUI's worker thread)."""
+    inside = np.zeros(tuple(int(v) for v in n), bool)
+    if not len(meso):
         return inside
-    tree = cKDTree(pts)
+    h = meso.size / n
     C, A, R = meso.centers, meso.semi_axes, meso.axes
-    ids = np.arange(len(C))
-    # chunks of about ``chunk`` candidate points (a bounding sphere's worth of grid points per inclusion)
-    h3 = float(np.prod(meso.size)) / len(pts)
-    est = 4.19 * A.max(axis=1)[ids] ** 3 / h3 + 1.0
-    cuts = np.searchsorted(np.cumsum(est), np.arange(1, int(est.sum() // chunk) + 1) * float(chunk))
-    bounds = np.unique(np.concatenate([[0], cuts, [len(ids)]]))
+    ext = meso.half_extents()
+    i0 = np.clip(np.floor((C - ext - meso.origin) / h).astype(np.int64), 0, n - 1)
+    i1 = np.clip(np.floor((C + ext - meso.origin) / h).astype(np.int64), 0, n - 1)
+    dims = i1 - i0 + 1
+    cnt = np.prod(dims, axis=1)
+    cuts = np.searchsorted(np.cumsum(cnt), np.arange(1, int(cnt.sum() // chunk) + 1) * float(chunk))
+    bounds = np.unique(np.concatenate([[0], cuts, [len(C)]]))
     for s, e in zip(bounds[:-1], bounds[1:]):
-        i, c = ids[s:e], C[s:e]
-        hits = tree.query_ball_point(c, A[i].max(axis=1))
-        lens = np.fromiter((len(h) for h in hits), np.int64, len(hits))
-        if not lens.sum():
-            continue
-        p = np.concatenate([np.asarray(h, np.int64) for h in hits if len(h)])
-        own = np.repeat(np.arange(len(i)), lens)
-        loc = np.einsum("nkj,nj->nk", R[i][own], pts[p] - c[own]) / A[i][own]
-        inside[p[np.einsum("nk,nk->n", loc, loc) <= 1.0]] = True
+        k = np.arange(s, e)
+        c = cnt[k]
+        own = np.repeat(k, c)
+        q = np.arange(int(c.sum())) - np.repeat(np.cumsum(c) - c, c)
+        d = dims[own]
+        iz = q % d[:, 2]
+        iy = (q // d[:, 2]) % d[:, 1]
+        ix = q // (d[:, 2] * d[:, 1])
+        idx = i0[own] + np.stack([ix, iy, iz], axis=1)
+        pts = meso.origin + (idx + jitter[idx[:, 0], idx[:, 1], idx[:, 2]]) * h
+        loc = np.einsum("nkj,nj->nk", R[own], pts - C[own]) / A[own]
+        hit = np.einsum("nk,nk->n", loc, loc) <= 1.0
+        inside[idx[hit, 0], idx[hit, 1], idx[hit, 2]] = True
     return inside
 
 
@@ -204,7 +214,7 @@ def wall_profile(meso, points=PROFILE_POINTS):
     (of the box volume), ``profile`` (bands of Dmax/4 by distance to the nearest wall: ``from``, ``to`` mm,
     ``fraction``, ``share``). A periodic box has no walls: ``bulk_fraction`` is the box fraction, no profile.
     """
-    size, origin = meso.size, meso.origin
+    size = meso.size
     exact = meso.volume_fraction()
     dmax = float(meso.target.get("size_range", [0.0, 0.0])[1]) if isinstance(meso.target, dict) else 0.0
     if not dmax > 0:
@@ -214,14 +224,20 @@ def wall_profile(meso, points=PROFILE_POINTS):
         out.update(bulk_fraction=exact, bulk_share=1.0, profile=[])
         return out
     h = float(np.prod(size) / float(points)) ** (1.0 / 3.0)
-    n = np.maximum(1, np.ceil(size / h).astype(int))
-    axes = [origin[k] + np.arange(n[k]) * size[k] / n[k] for k in range(3)]
-    pts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    n = np.maximum(1, np.ceil(size / h).astype(np.int64))
     # one point at a random place in each cell (a fixed seed): no lattice bias against shapes or band edges
-    pts += np.random.default_rng(0).random(pts.shape) * (size / n)
-    inside = _inside_points(meso, pts)
-    d = np.minimum(pts - origin, origin + size - pts).min(axis=1)
-    out.update(spacing=float(np.max(size / n)), points=int(len(pts)), box_sampled=float(inside.mean()))
+    jitter = np.random.default_rng(0).random((int(n[0]), int(n[1]), int(n[2]), 3))
+    inside = _inside_cells(meso, n, jitter).reshape(-1)
+    # distance of each cell's point to the nearest wall, as the minimum over the three axes of 1-D distances
+    d = None
+    for k in range(3):
+        shape = [1, 1, 1]
+        shape[k] = int(n[k])
+        pos = (np.arange(n[k]).reshape(shape) + jitter[..., k]) * (size[k] / n[k])
+        dk = np.minimum(pos, size[k] - pos)
+        d = dk if d is None else np.minimum(d, dk)
+    d = d.reshape(-1)
+    out.update(spacing=float(np.max(size / n)), points=int(inside.size), box_sampled=float(inside.mean()))
     core = d >= dmax
     out["bulk_share"] = float(core.mean())
     out["bulk_fraction"] = float(inside[core].mean()) if core.any() else None
@@ -254,3 +270,52 @@ def profile_lines(bulk):
         lines.append(f"(sampled in {bulk['points']} cells of {bulk['spacing']:.3g} mm: the box fraction "
                      f"{bulk['box_sampled']:.4f} on it against {bulk['box_exact']:.4f} exact)")
     return lines
+
+
+def wall_orientation(meso, cone_deg=26.0, touch=0.05, elongation=1.5):
+    """How the elongated inclusions lie at the walls of a box (``inside``): hard walls make them lie flat.
+
+    An inclusion *touches* a wall when the gap between them is at most ``touch`` times its smallest semi-axis
+    (the exact extent along the wall's normal). Needles: a/b >= ``elongation``; plates: b/c >= ``elongation`` and
+    a/b < ``elongation``. For uniform directions a share 1 - cos(cone) of the needles has its long axis within
+    ``cone_deg`` of the normal (10.1 % at 26 degrees), and as many plates have their short axis within it (lying
+    flat).
+
+    Returns a dict: ``needles_touching`` (count), ``needles_standing`` (the share of them whose long axis is within
+    the cone of the normal), ``plates_touching``, ``plates_flat`` (the share whose short axis is within it),
+    ``uniform`` (1 - cos(cone)), ``band_count`` and ``band_mean_cos`` (elongated inclusions whose centre is
+    within their long semi-axis of a wall: the mean |e1 . n| of their long axis with that wall's normal; 0.5
+    for uniform directions).
+    """
+    out = {"uniform": 1.0 - math.cos(math.radians(cone_deg)), "needles_touching": 0, "needles_standing": None,
+           "plates_touching": 0, "plates_flat": None, "band_count": 0, "band_mean_cos": None}
+    if meso.boundary != "inside" or not len(meso):
+        return out
+    A, R, C = meso.semi_axes, meso.axes, meso.centers
+    ext = meso.half_extents()
+    lo = C - ext - meso.origin
+    hi = meso.origin + meso.size - C - ext
+    gap = np.minimum(lo, hi)                                 # (n, 3): gap to the nearer wall of each axis
+    axis = np.argmin(gap, axis=1)
+    near_gap = gap[np.arange(len(C)), axis]
+    touching = near_gap <= touch * A[:, 2]
+    needle = A[:, 0] / A[:, 1] >= elongation
+    plate = (A[:, 1] / A[:, 2] >= elongation) & ~needle
+    cos_t = math.cos(math.radians(cone_deg))
+    e1n = np.abs(R[np.arange(len(C)), 0, axis])             # |e1 . n| with the touched wall's normal
+    e3n = np.abs(R[np.arange(len(C)), 2, axis])
+    sel = touching & needle
+    out["needles_touching"] = int(sel.sum())
+    if sel.any():
+        out["needles_standing"] = float((e1n[sel] >= cos_t).mean())
+    sel = touching & plate
+    out["plates_touching"] = int(sel.sum())
+    if sel.any():
+        out["plates_flat"] = float((e3n[sel] >= cos_t).mean())
+    d = np.minimum(C - meso.origin, meso.origin + meso.size - C)
+    wall = np.argmin(d, axis=1)
+    band = (d[np.arange(len(C)), wall] < A[:, 0]) & (needle | plate)
+    out["band_count"] = int(band.sum())
+    if band.any():
+        out["band_mean_cos"] = float(np.abs(R[np.arange(len(C)), 0, wall])[band].mean())
+    return out

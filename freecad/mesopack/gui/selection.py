@@ -118,7 +118,7 @@ class AggregatePicker:
         self._busy = False
         # the faces this observer selected itself (the rest of a picked aggregate): FreeCAD delivers their
         # notifications during its call or, from an observer's callback, after it returns (its queue): either way
-        # they are echoes of the pick, not picks (the pick was said three times)
+        # they are echoes of the pick, not picks (it was said once per face)
         self._echo = set()
 
     def clearSelection(self, doc):  # noqa: N802 - FreeCAD API

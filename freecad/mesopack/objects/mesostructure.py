@@ -549,8 +549,8 @@ MIX_PROPERTIES = ("MixName", "Description", "Length", "Width", "Height", "Origin
                   "MinGap", "WallGap", "NMax", "Seed", "Dislocation", "Densify", "MaxTime", "Grading", "Shapes")
 
 STATUS_OK = "Up to date"
-#: ``MesoPackState`` of a Gmsh mesh emptied because the compound it meshes was rebuilt (fem.sizing adds it); the
-#: mesh stays marked touched in the tree until it is remeshed (:func:`mark_emptied_meshes`)
+#: ``MesoPackState`` of a Gmsh mesh emptied because the compound it meshes was rebuilt (fem.sizing adds it) until
+#: it is meshed again; the tree marks it touched after the run, until the next recompute (:func:`mark_emptied_meshes`)
 MESH_EMPTIED = "Empty: {label} was rebuilt; remesh it (MesoPack > Mesh, or the Gmsh mesh task panel)"
 
 #: set by the GUI layer (:func:`register_gui_handler`): ``handler(kind, obj, info)``
@@ -1039,8 +1039,9 @@ def emptied_meshes(obj):
 
 
 def mark_emptied_meshes(obj):
-    """Mark the emptied meshes touched again after the recompute (which clears the mark, a Gmsh mesh object's
-    own recompute does not mesh): the tree shows them as needing work until they are remeshed."""
+    """Mark the emptied meshes touched again after the run's recompute (which cleared the mark): the tree shows
+    them as needing work. (A later recompute clears it again, as in FEM: a Gmsh mesh object's recompute does not
+    mesh; their ``MesoPackState`` still says it.)"""
     for m in emptied_meshes(obj):
         m.touch()
 
