@@ -18,8 +18,9 @@ from freecad.mesopack import api
 from freecad.mesopack.fem.analysis import gmsh_mesh_of
 from freecad.mesopack.fem.elastic import box_faces
 from freecad.mesopack.fem.gmshpatch import mesh_arrays
-from freecad.mesopack.objects.mesostructure import (LOAD_ROLES, boundary_elements, detach_role_references,
-                                                    follow_fem_compound, outputs)
+from freecad.mesopack.objects.mesostructure import (CORNER_ROLES, LOAD_ROLES, SUPPORT_POINTS_ROLE, boundary_elements,
+                                                    corner_reference, detach_role_references, follow_fem_compound,
+                                                    outputs)
 
 STRAIN = 1e-4
 #: the analysis' default material cards (mortar 25000 MPa / 0.2, aggregate 60000 MPa / 0.25)
@@ -122,8 +123,18 @@ def _check_constraints(an, meso):
     assert set(loads) == set(LOAD_ROLES)
     held = {"load_base": {"z": 0.0}, "load_corner_xy": {"x": 0.0, "y": 0.0}, "load_corner_y": {"y": 0.0},
             "load_top": {"z": STRAIN * lz}}
+    helpers = [o for o in an.Group if getattr(o, "MesoPackRole", "") == SUPPORT_POINTS_ROLE]
+    assert len(helpers) == 1 and helpers[0].MesoPackCompound == fem
     for role, c in loads.items():
-        assert c.References == [(fem, boundary_elements(fem, LOAD_ROLES[role]))], role
+        if role in CORNER_ROLES:
+            # on the helper's vertex (FEM's vertex constraint computes the volume of the shape it references),
+            # which lies at the compound's named corner
+            assert c.References == [corner_reference(helpers[0], role)], role
+            p = helpers[0].Shape.getElement(c.References[0][1][0]).Point
+            q = fem.Shape.getElement(boundary_elements(fem, LOAD_ROLES[role])[0]).Point
+            assert (p - q).Length == 0.0, (role, p, q)
+        else:
+            assert c.References == [(fem, boundary_elements(fem, LOAD_ROLES[role]))], role
         for ax in "xyz":
             want = held[role].get(ax)
             assert getattr(c, f"{ax}Free") is (want is None), (role, ax)
@@ -247,8 +258,10 @@ def test_missing_corner_takes_the_nearest_base_vertex(built, monkeypatch):
     monkeypatch.setattr(FreeCAD.Console, "PrintWarning", lambda text: warnings.append(text))
     fem.Boundaries = {k: v for k, v in full.items() if k != "c100"}
     an = api.make_fem_analysis(meso, size="coarse")
-    assert _loads(an)["load_corner_y"].References == [(fem, (full["c100"],))]
-    assert _loads(an)["load_corner_xy"].References == [(fem, (full["c000"],))]
+    for role, key in (("load_corner_y", "c100"), ("load_corner_xy", "c000")):
+        ref = _loads(an)[role].References[0]
+        assert ref[0].MesoPackRole == SUPPORT_POINTS_ROLE
+        assert (ref[0].Shape.getElement(ref[1][0]).Point - fem.Shape.getElement(full[key]).Point).Length == 0.0
     assert any("no vertex at the corner c100 (100, 0, 0)" in w and full["c100"] in w for w in warnings), warnings
     fem.Boundaries = {k: v for k, v in full.items() if k != "z1"}
     before = sorted(o.Name for o in doc.Objects)
@@ -276,8 +289,8 @@ def test_rerun_moves_the_constraints_to_the_new_compound(doc, tmp_path):
     assert not any(str(s).startswith("?") for c in loads.values() for r in c.References for s in r[1])
     # what a rebuild does around the shape assignment: the load references come off, and back from Boundaries
     detached = detach_role_references(fem)
-    assert {o.MesoPackRole for o, _refs in detached} == set(LOAD_ROLES) | {"matrix", "aggregates"}
-    assert all(not c.References for c in loads.values())
+    assert {o.MesoPackRole for o, _refs in detached} == {"load_base", "load_top", "matrix", "aggregates"}
+    assert all(not c.References for role, c in loads.items() if role not in CORNER_ROLES)
     follow_fem_compound(fem, detached)
     _check_constraints(an, meso)
     api.mesh(an)

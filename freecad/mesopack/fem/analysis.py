@@ -122,6 +122,27 @@ def _make_displacement(doc, name, label, fem, names, values):
     return c
 
 
+def _make_support_points(doc, name, fem):
+    """The helper the base-corner supports reference: a Part::Feature of one vertex per corner of the FEM compound
+    ``fem`` (:func:`..objects.mesostructure.support_points_shape`), linked to it, role "load_points" (it follows
+    a rebuild), hidden."""
+    from ..objects.mesostructure import SUPPORT_POINTS_ROLE, support_points_shape
+    shape = support_points_shape(fem)
+    if shape is None:
+        raise ValueError(f"{fem.Label} has no base corner vertex for the supports")
+    h = doc.addObject("Part::Feature", name)
+    h.Label = "Support points (base corners x0 y0, x1 y0)"
+    _role(h, SUPPORT_POINTS_ROLE)
+    h.addProperty("App::PropertyLink", "MesoPackCompound", "MesoPack",
+                  "The FEM compound whose base corners these vertices are (they follow it when it is rebuilt)")
+    h.setEditorMode("MesoPackCompound", 1)
+    h.MesoPackCompound = fem
+    h.Shape = shape
+    if FreeCAD.GuiUp and getattr(h, "ViewObject", None) is not None:
+        h.ViewObject.Visibility = False
+    return h
+
+
 def _make_solver(doc, name):
     import ObjectsFem
     for factory in ("makeSolverCalculiXCcxTools", "makeSolverCalculixCcxTools", "makeSolverCalculiX",
@@ -183,7 +204,7 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
     """
     import ObjectsFem
 
-    from ..objects.mesostructure import is_mesostructure, outputs, remove_new_objects
+    from ..objects.mesostructure import CORNER_ROLES, corner_reference, is_mesostructure, outputs, remove_new_objects
     from . import patches
     from .sizing import add_properties, apply_size
 
@@ -260,8 +281,13 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
             g_agg.Label = "Aggregates"
             g_agg.References = [(fem, agg_names)]
             _role(g_agg, "aggregates")
+        helper = _make_support_points(doc, f"{name}_SupportPoints", fem) if supports else None
         for role, suffix, label, names, values in supports:
-            c = _make_displacement(doc, f"{name}_{suffix}", label, fem, names, values)
+            if role in CORNER_ROLES:  # on the helper's vertex (objects.mesostructure.CORNER_ROLES: why)
+                ref_obj, names = corner_reference(helper, role)
+            else:
+                ref_obj = fem
+            c = _make_displacement(doc, f"{name}_{suffix}", label, ref_obj, names, values)
             _role(c, role)
             if role == "load_top":
                 c.addProperty("App::PropertyFloat", "MesoPackStrain", "MesoPack",
@@ -270,6 +296,8 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
                 c.setEditorMode("MesoPackStrain", 1)
                 c.MesoPackStrain = strain
             analysis.addObject(c)
+        if helper is not None:
+            analysis.addObject(helper)
         if solver:
             sol = _make_solver(doc, f"{name}_CalculiX")
             if sol is not None:

@@ -994,6 +994,50 @@ def load_ref_names(fem_obj, role, box=None):
     return (name,) if name else ()
 
 
+#: The base-corner supports reference a small helper object's vertices, not the compound's: a Part::Feature whose
+#: shape is one vertex per corner (Vertex1: c000, Vertex2: c100), linked to the compound by ``MesoPackCompound``
+#: (role "load_points"). FEM's displacement constraint on a vertex computes the volume of the whole shape it
+#: references (its symbol's scale) at every change and recompute: 4.1 s each for a compound of 2,396 aggregates,
+#: which held the window at every re-pack; FEM's writer finds the mesh node at the vertex by its position.
+CORNER_ROLES = ("load_corner_xy", "load_corner_y")
+SUPPORT_POINTS_ROLE = "load_points"
+
+
+def support_points_shape(fem_obj, box=None):
+    """The helper's shape for the FEM compound ``fem_obj``: a compound of one vertex per base corner of
+    :data:`CORNER_ROLES`, at the compound's own corner vertex (:func:`load_ref_names`: the named corner or the
+    base vertex nearest to it); None when one cannot be found."""
+    import Part
+    box = box if box is not None else _box(fem_obj)
+    pts = []
+    for role in CORNER_ROLES:
+        names = load_ref_names(fem_obj, role, box)
+        if not names:
+            return None
+        pts.append(fem_obj.Shape.getElement(names[0]).Point)
+    return Part.Compound([Part.Vertex(p) for p in pts])
+
+
+def corner_reference(helper, role):
+    """The reference of the corner support ``role`` on the helper: (helper, ("VertexK",))."""
+    return (helper, (f"Vertex{CORNER_ROLES.index(role) + 1}",))
+
+
+def _follow_points(o, fem_obj, box):
+    """The helper's vertices after a rebuild: the new compound's corners (its shape set only when they moved)."""
+    shape = support_points_shape(fem_obj, box)
+    if shape is None:
+        FreeCAD.Console.PrintWarning(f"MesoPack: {fem_obj.Label} has no base corner vertex: {o.Label} is kept "
+                                     "where it was\n")
+        return False
+    old = o.Shape
+    same = not old.isNull() and len(old.Vertexes) == len(shape.Vertexes) and all(
+        (a.Point - b.Point).Length <= 1e-12 for a, b in zip(old.Vertexes, shape.Vertexes))
+    if not same:
+        o.Shape = shape
+    return True
+
+
 def _follow_top(o, box):
     """The top constraint's displacement after a rebuild: ``MesoPackStrain`` times the new height."""
     strain = getattr(o, "MesoPackStrain", None)
@@ -1072,6 +1116,12 @@ def follow_fem_compound(fem_obj, detached=()):
                 out["emptied"].append(o.Name)
             except Exception as e:  # noqa: BLE001
                 FreeCAD.Console.PrintWarning(f"MesoPack: could not empty the mesh of {o.Label}: {e}\n")
+        if getattr(o, "MesoPackRole", "") == SUPPORT_POINTS_ROLE:
+            if not box:
+                box.append(_box(fem_obj))
+            if _follow_points(o, fem_obj, box[0]):
+                out["updated"].append(o.Name)
+            continue
         refs = getattr(o, "References", None)
         if not refs and o not in detached_objs:
             continue
