@@ -249,17 +249,25 @@ def test_recompute_keeps_references(built):
     meso, m = built
     an = api.make_fem_analysis(meso, characteristic_length=15, order="1st")
     mesh = gmsh_mesh_of(an)
-    owners = [o for o in an.Group if hasattr(o, "MesoPackRole")] + list(mesh.MeshGroupList)
-    before = [list(o.References) for o in owners]
+    owners = [o for o in an.Group if hasattr(o, "MesoPackRole") and hasattr(o, "References")] + \
+        list(mesh.MeshGroupList)
+    # the corner supports' helper (a shape, no references): its vertices stay where they were
+    helper = [o for o in an.Group if getattr(o, "MesoPackRole", "") == "load_points"][0]
+
+    def points():
+        return [tuple(v.Point) for v in helper.Shape.Vertexes]
+
+    before, pts = [list(o.References) for o in owners], points()
+    assert len(pts) == 2
     meso.touch()
     meso.Document.recompute()
-    assert [list(o.References) for o in owners] == before
+    assert [list(o.References) for o in owners] == before and points() == pts
     assert api.mesh(an)["elements"] > 0
     # as after reopening a document: the geometry cache is gone, the solids are built anew from the packing
     meso.Proxy._geometry = None
     meso.touch()
     meso.Document.recompute()
-    assert [list(o.References) for o in owners] == before
+    assert [list(o.References) for o in owners] == before and points() == pts
     assert api.mesh(an)["elements"] > 0
 
 
