@@ -1823,8 +1823,16 @@ def check_result_objects(doc, res):
     path = os.path.join(OUT, "gui_elastic_results.FCStd")
     doc.saveAs(path)
     name = doc.Name
-    FreeCAD.closeDocument(name)
-    pump(3)
+    if FEM_PANEL_COLOUR_CRASHES:
+        # FreeCAD 1.1.3 crashes (SIGSEGV in ~View3DInventorViewer) closing a document whose result mesh was
+        # coloured, by FEM's result panel or by FEM's resulttools.show_result (the results window's button): the
+        # document stays open (the session ends with os._exit) and a copy of the saved file is reopened
+        import shutil
+        path = os.path.join(OUT, "gui_elastic_results_reopened.FCStd")
+        shutil.copyfile(os.path.join(OUT, "gui_elastic_results.FCStd"), path)
+    else:
+        FreeCAD.closeDocument(name)
+        pump(3)
     d2 = FreeCAD.openDocument(path)
     pump(5)
     again = [o for o in d2.Objects if o.isDerivedFrom("Fem::FemResultObject")]
@@ -1844,7 +1852,8 @@ def check_result_objects(doc, res):
     pump(5)
     shot_3d("reopened_result_coloured")
     fem_result_panel(again[0], "reopened_result_panel_von_mises")
-    FreeCAD.closeDocument(d2.Name)
+    if not FEM_PANEL_COLOUR_CRASHES:
+        FreeCAD.closeDocument(d2.Name)
 
 
 def check_results_window(res, label):

@@ -499,14 +499,19 @@ class ElasticResultsDialog(QtWidgets.QDialog):
         t.resizeColumnsToContents()
 
     def result_object(self, k=None):
-        """The FEM result object of load case ``k`` (default: the one chosen) in its document, or None."""
+        """The FEM result object of load case ``k`` (default: the one chosen) in its document, or None: in the
+        active document first (a document and its reopened copy hold result objects of the same names)."""
         names = self.res.get("results") or []
         if not names:
             return None
         if k is None:
             k = max(self.stress_case.currentIndex(), 0) if hasattr(self, "stress_case") else 0
         import FreeCAD
-        for d in FreeCAD.listDocuments().values():
+        docs = list(FreeCAD.listDocuments().values())
+        active = FreeCAD.ActiveDocument
+        if active is not None:
+            docs = [active] + [d for d in docs if d.Name != active.Name]
+        for d in docs:
             o = d.getObject(names[min(k, len(names) - 1)])
             if o is not None and o.isDerivedFrom("Fem::FemResultObject"):
                 return o
