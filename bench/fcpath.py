@@ -22,21 +22,14 @@ def _private_home():
     linked there (another checkout's ``make install``) would stand in for this one: the benchmarks run with a
     fresh HOME whose FreeCAD Mod folders link this checkout (as the app tests do; the freecadcmd processes they
     start inherit it). MESOPACK_KEEP_HOME=1 keeps the caller's HOME."""
-    import atexit
-    import shutil
-    import tempfile
     if os.environ.get("MESOPACK_KEEP_HOME") or "FreeCAD" in sys.modules or \
             os.path.basename(os.environ.get("HOME", "")).startswith("mesopack-bench-home."):
         return  # FreeCAD already running, or a benchmark's own process: its parent made the folder
-    home = tempfile.mkdtemp(prefix="mesopack-bench-home.")
-    for d in (".local/share/FreeCAD/Mod", ".FreeCAD/Mod"):
-        os.makedirs(os.path.join(home, d))
-        os.symlink(ROOT, os.path.join(home, d, "MesoPack"))
-    os.makedirs(os.path.join(home, ".config", "FreeCAD"))
-    os.environ["HOME"] = home
-    for v in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"):
-        os.environ.pop(v, None)
-    atexit.register(shutil.rmtree, home, True)
-
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("mesopack_private_home", os.path.join(ROOT, "tools",
+                                                                                       "private_home.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    mod.make(ROOT, "mesopack-bench-home.")
 
 _private_home()

@@ -5,11 +5,8 @@ The tests run with a private user folder (HOME, before FreeCAD is imported; the 
 of ``fc_run`` inherit it) whose FreeCAD Mod folders link *this* checkout: what another checkout's ``make install``
 did to the user's own Mod folder does not reach them, and nothing they do reaches the user's settings."""
 
-import atexit
 import os
-import shutil
 import sys
-import tempfile
 
 import pytest
 
@@ -24,16 +21,12 @@ def _private_home(root):
     ~/.local/share/FreeCAD/Mod); removed at exit. MESOPACK_KEEP_HOME=1 keeps the caller's HOME."""
     if os.environ.get("MESOPACK_KEEP_HOME"):
         return None
-    home = tempfile.mkdtemp(prefix="mesopack-app-home.")
-    for d in (".local/share/FreeCAD/Mod", ".FreeCAD/Mod"):
-        os.makedirs(os.path.join(home, d))
-        os.symlink(root, os.path.join(home, d, "MesoPack"))
-    os.makedirs(os.path.join(home, ".config", "FreeCAD"))
-    os.environ["HOME"] = home
-    for v in ("XDG_CONFIG_HOME", "XDG_DATA_HOME", "XDG_CACHE_HOME"):
-        os.environ.pop(v, None)
-    atexit.register(shutil.rmtree, home, True)
-    return home
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("mesopack_private_home", os.path.join(root, "tools",
+                                                                                       "private_home.py"))
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.make(root, "mesopack-app-home.")
 
 
 PRIVATE_HOME = _private_home(ROOT)
