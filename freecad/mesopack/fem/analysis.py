@@ -122,14 +122,15 @@ def _make_displacement(doc, name, label, fem, names, values):
     return c
 
 
-def _make_support_points(doc, name, fem):
+def _make_support_points(doc, name, fem, supports):
     """The helper the base-corner supports reference: a Part::Feature of one vertex per corner of the FEM compound
-    ``fem`` (:func:`..objects.mesostructure.support_points_shape`), linked to it, role "load_points" (it follows
-    a rebuild), hidden."""
-    from ..objects.mesostructure import SUPPORT_POINTS_ROLE, support_points_shape
-    shape = support_points_shape(fem)
-    if shape is None:
-        raise ValueError(f"{fem.Label} has no base corner vertex for the supports")
+    ``fem`` (at the vertices ``supports`` found, :func:`_uniaxial_supports`; after a rebuild
+    :func:`..objects.mesostructure.support_points_shape`), linked to it, role "load_points", hidden."""
+    import Part
+
+    from ..objects.mesostructure import CORNER_ROLES, SUPPORT_POINTS_ROLE
+    names = {role: n for role, _s, _l, n, _v in supports}
+    shape = Part.Compound([Part.Vertex(fem.Shape.getElement(names[r][0]).Point) for r in CORNER_ROLES])
     h = doc.addObject("Part::Feature", name)
     h.Label = "Support points (base corners x0 y0, x1 y0)"
     _role(h, SUPPORT_POINTS_ROLE)
@@ -281,7 +282,7 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
             g_agg.Label = "Aggregates"
             g_agg.References = [(fem, agg_names)]
             _role(g_agg, "aggregates")
-        helper = _make_support_points(doc, f"{name}_SupportPoints", fem) if supports else None
+        helper = _make_support_points(doc, f"{name}_SupportPoints", fem, supports) if supports else None
         for role, suffix, label, names, values in supports:
             if role in CORNER_ROLES:  # on the helper's vertex (objects.mesostructure.CORNER_ROLES: why)
                 ref_obj, names = corner_reference(helper, role)
