@@ -225,7 +225,7 @@ def estimate_mesh(target, size=None, **kw):
 
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
                   size=None, progress=None, cancel=None, work_dir=None, solver="auto", memory_limit=None,
-                  results=None, json_path=None, engine="calculix"):
+                  results=None, json_path=None, engine="calculix", process=None):
     """Elastic analysis with CalculiX (or MesoPack's own solver: ``engine``); meshes first when needed. Returns a
     dict with at least ``E`` (MPa),
     ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume
@@ -251,10 +251,13 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
 
     ``engine``: "calculix" (default: CalculiX, FEM's own solver and the reference) or MesoPack's own solver
     (:mod:`freecad.mesopack.fe`, in memory, the same system: "auto", "scipy", "petsc" or a name of
-    ``fe.ENGINES``; the same numbers to about 1e-7, several times faster for KUBC and PBC; it gives no nodal
-    fields yet, so no FEM result objects).
+    ``fe.ENGINES``; the same numbers to about 1e-7, several times faster for KUBC and PBC; its nodal fields are
+    made as CalculiX makes those of its .frd, :func:`freecad.mesopack.fe.static.result_fields`). ``process``:
+    MesoPack's solver runs in a child process (True; the default when FreeCAD's GUI is up: PETSc and scipy hold
+    Python's lock while they work, which would stop the window, :mod:`freecad.mesopack.fe.worker`) or in this
+    one (False; the default headless).
 
-    ``results`` (default: True with CalculiX): put the fields of every load case into FEM result objects of the
+    ``results`` (default: True): put the fields of every load case into FEM result objects of the
     analysis (one per case, on a result mesh; von Mises, principal stresses, FEM's colour maps; MesoPack's
     homogenised values as their properties, see :mod:`freecad.mesopack.fem.results`); ``res["results"]`` names
     them. ``res["statistics"]`` holds the per-phase distributions of the von Mises and first principal stress
@@ -322,10 +325,7 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
             labels.pop(base, None)
     calculix = engine in ("calculix", "ccx")
     if results is None:
-        results = calculix
-    if results and not calculix:
-        raise ElasticError(f"engine={engine!r} gives no nodal fields yet: FEM result objects need "
-                           "engine='calculix' (or pass results=False)")
+        results = True
     if results:
         from .fem.results import warm_up
         warm_up()
@@ -335,13 +335,17 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     else:
         import tempfile
 
+        import FreeCAD
+
         from .fe import ENGINES
         from .fe import solve as fe_solve
+        if process or (process is None and FreeCAD.GuiUp):
+            from .fe.worker import solve as fe_solve
         if engine not in ("auto", "scipy", "petsc") and engine not in ENGINES:
             raise ElasticError(f"unknown engine {engine!r}: use 'calculix', 'auto', 'scipy', 'petsc' or one of "
                                + ", ".join(repr(k) for k in ENGINES))
         res = fe_solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, engine=engine,
-                       progress=solve_progress, cancel=cancel, memory_limit=memory_limit)
+                       progress=solve_progress, cancel=cancel, memory_limit=memory_limit, fields=bool(results))
         res["work_dir"] = work_dir or tempfile.mkdtemp(prefix="mesopack_fe_")
         os.makedirs(res["work_dir"], exist_ok=True)
     rep = report(mesh_obj)

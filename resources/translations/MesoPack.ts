@@ -111,7 +111,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/commands.py"/>
-        <source>Boundary conditions (CalculiX):</source>
+        <source>Boundary conditions (solver: {solver}):</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -329,6 +329,16 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/preferences.py"/>
+        <source>MesoPack's solver (PETSc MUMPS or GAMG, else scipy)</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/preferences.py"/>
+        <source>CalculiX (FEM's own solver, the reference)</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/preferences.py"/>
         <source>matrix</source>
         <translation type="unfinished"></translation>
     </message>
@@ -360,6 +370,11 @@
     <message>
         <location filename="../../freecad/mesopack/gui/preferences.py"/>
         <source>the automatic re-pack limit must be at least 0</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/preferences.py"/>
+        <source>the elastic solver must be auto or calculix</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -455,6 +470,16 @@
     <message>
         <location filename="../../freecad/mesopack/gui/preferences.py"/>
         <source>FEM's Gmsh task panel and GmshTools resolve the references of a MesoPack mesh in linear time, repair its curved elements and report its quality (MesoPack wraps five methods of FEM's GmshTools, for MesoPack meshes only). Off: FEM's own tools, unchanged</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/preferences.py"/>
+        <source>The solver of the Elastic analysis command. MesoPack's solves the system CalculiX solves (the same elements and constraints, the same numbers) in memory, several times faster; CalculiX is FEM's own solver. Both make FEM result objects</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/preferences.py"/>
+        <source>Elastic solver</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -1395,7 +1420,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/commands.py"/>
-        <source>Elastic analysis of the selected mesostructure with CalculiX: uniaxial, KUBC or periodic boundary conditions; E, nu and the 6x6 stiffness, written to a JSON file (meshes first when needed)</source>
+        <source>Elastic analysis of the selected mesostructure (MesoPack's solver or CalculiX, as the preferences say): uniaxial, KUBC or periodic boundary conditions; E, nu and the 6x6 stiffness, FEM result objects and a JSON file (meshes first when needed)</source>
         <translation type="unfinished"></translation>
     </message>
 </context>

@@ -274,18 +274,29 @@ def test_memory_limit_default():
 
 def test_own_engine_through_the_api(meshed, tmp_path):
     """``api.solve_elastic(engine="auto")``: MesoPack's own solver on the analysis' mesh gives CalculiX's numbers
-    (the same system); it makes no FEM result objects (no nodal fields yet), and asking for them is a clear error."""
+    (the same system) and FEM result objects as CalculiX's (the same node numbers, displacements and von Mises
+    stresses to the .frd's precision, and MesoPack's properties)."""
     import numpy as np
     mor, agg = {"E": 25000.0, "nu": 0.2}, {"E": 70000.0, "nu": 0.2}
-    c = api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "c"), results=False)
+    c = api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "c"))
+    doc = meshed.Document
+    ref = {n: (list(doc.getObject(n).NodeNumbers), np.array(doc.getObject(n).vonMises),
+               np.array([tuple(v) for v in doc.getObject(n).DisplacementVectors])) for n in c["results"]}
     o = api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, work_dir=str(tmp_path / "o"), engine="auto")
     C, Co = np.array(c["C"]), np.array(o["C"])
     np.testing.assert_allclose(Co, C, rtol=0, atol=1e-6 * np.abs(C).max())
-    assert o["E"] == pytest.approx(c["E"], rel=1e-6) and "results" not in o
+    assert o["E"] == pytest.approx(c["E"], rel=1e-6) and o["engine"] != "calculix"
     assert o["statistics"] and o["fraction"] == pytest.approx(c["fraction"])
+    assert o["results"] == c["results"]  # the same objects' names: CalculiX's results replaced
+    for n in o["results"]:
+        r = doc.getObject(n)
+        ids, vm, u = ref[n]
+        assert list(r.NodeNumbers) == ids
+        assert np.abs(np.array(r.vonMises) - vm).max() < 2e-5 * vm.max()
+        du = np.array([tuple(v) for v in r.DisplacementVectors]) - u
+        assert np.abs(du).max() < 2e-5 * np.abs(u).max()
+        assert r.YoungsModulus.getValueAs("MPa").Value == pytest.approx(o["E"], rel=1e-9)
     import json
     assert json.load(open(o["json"]))["E"] == o["E"]
-    with pytest.raises(ElasticError, match="no nodal fields yet"):
-        api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, engine="auto", results=True)
     with pytest.raises(ElasticError, match="unknown engine"):
         api.solve_elastic(meshed, bc="kubc", mortar=mor, aggregate=agg, engine="cholesky")

@@ -1,7 +1,7 @@
 """MesoPack's own elastic solver (freecad.mesopack.fe) against CalculiX (fem.elastic.solve, SPOOLES) on the same
 mesh arrays and materials (mortar 25000 / 0.2, aggregates 70000 / 0.2): E, nu, C, the homogenised stresses, the
-phase averages and the element fields agree to 1e-6 relative under uniaxial load, KUBC (quadratic mesh) and PBC
-(periodic linear mesh), with every engine available here but SuperLU.
+phase averages and the element fields agree to 1e-6 relative, and the nodal fields to the .frd's precision, under
+uniaxial load, KUBC (quadratic mesh) and PBC (periodic linear mesh), with every engine available here but SuperLU.
 
 CalculiX prints its results with 7 significant digits (``1.234567E+04``); the differences measured here were
 2.6e-8 (E, uniaxial: from the printed total force), 1.2e-8 (C, KUBC), 9.4e-9 (C, PBC), 1e-7 (single elements'
@@ -80,18 +80,33 @@ def _compare(r, c):
         assert _rel(f["stress"], g["stress"]) < RTOL and _rel(f["strain"], g["strain"]) < RTOL
 
 
+def _compare_nodal(ours, frd):
+    """The nodal fields of ``fe.solve(fields=True)`` (what the FEM result objects show) against CalculiX's .frd:
+    the same nodes, displacements, stresses and strains. The .frd holds 6 significant digits (``1.23456E+01``)
+    and CalculiX extrapolates with five-decimal coefficients (its nodal values 1e-5 low), so 2e-5 of the largest
+    value is asserted."""
+    assert len(ours) == len(frd)
+    for f, g in zip(ours, frd):
+        assert np.array_equal(f["nodes"], g["nodes"])
+        for key in ("U", "S", "E"):
+            assert _rel(f[key], g[key]) < 2e-5, key
+
+
 @pytest.mark.parametrize("bc", ["uniaxial", "kubc", "pbc"])
 def test_fe_agrees_with_calculix(bc, quadratic, periodic):
     s = periodic if bc == "pbc" else quadratic
     a = s["arrays"]
     assert a["tets"].shape[1] == (4 if bc == "pbc" else 10)
     c = elastic.solve(a, s["materials"], s["origin"], s["size"], bc=bc, work_dir=str(s["folder"] / bc),
-                      phase_averages=True, solver="SPOOLES")
+                      phase_averages=True, solver="SPOOLES", fields=True)
     # scipy-direct (SuperLU) is left out: the same direct solution as MUMPS, 20 to 45 s on these meshes (its
     # numbers are tested on small meshes in tests/core/test_fe.py)
     for engine in ["auto"] + [e for e in fe.available() if e != "scipy-direct"]:
-        r = fe.solve(a, s["materials"], s["origin"], s["size"], bc=bc, engine=engine)
+        r = fe.solve(a, s["materials"], s["origin"], s["size"], bc=bc, engine=engine, fields=engine == "auto")
         assert r["bc"] == bc and r["strain"] == c["strain"] and not r.get("warnings"), engine
         _compare(r, c)
+        if engine == "auto":
+            _compare_nodal(r["fields"], c["fields"])
         if bc == "pbc":
             assert r["ties"] == c["ties"] and r["ties_interpolated"] == c["ties_interpolated"] == 0
+

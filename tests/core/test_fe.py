@@ -205,3 +205,101 @@ def test_progress_cancel_and_errors():
     moved = dict(arrays, nodes=arrays["nodes"] + [0.0, 0.0, 0.01])  # no node at the box corners any more
     with pytest.raises(fe.FEError, match="periodic boundary conditions: no mesh node at the box corner"):
         fe.solve(moved, SAME, o, L, bc="pbc")
+
+
+def _quadratic_field(x):
+    """A quadratic displacement field (C3D10 with straight edges holds it exactly) and its strain (n, 3, 3)."""
+    a = np.array([[1.0, -0.5, 0.3], [0.2, 0.7, -0.4], [-0.6, 0.1, 0.9]]) * 1e-4
+    b = np.array([0.5, -0.3, 0.8]) * 1e-5
+    u = x @ a.T + b[None, :] * (x[:, 0] * x[:, 1] + x[:, 2] ** 2)[:, None]
+    # du_i/dx_j = a_ij + b_i d(xy + z^2)/dx_j
+    grad = a[None] + b[None, :, None] * np.stack([x[:, 1], x[:, 0], 2 * x[:, 2]], axis=1)[:, None, :]
+    return u, 0.5 * (grad + grad.transpose(0, 2, 1))
+
+
+def test_nodal_fields_are_the_extrapolated_field():
+    """The nodal fields (``fields=True``, what the FEM result objects show): a quadratic displacement field has a
+    linear strain, which each C3D10 element's extrapolation from its 4 integration points reproduces exactly at
+    its corners, and its midside nodes as the mean of their corners; so every node gets the analytic strain, and
+    with two materials the plain mean of the two stresses over the elements that hold it (CalculiX's rule,
+    across phases). Fails with CalculiX's five-decimal ``a4`` (1e-5), a wrong point or midside order, or a
+    volume-weighted mean."""
+    from freecad.mesopack.fe import element as el
+    from freecad.mesopack.fe.static import result_fields
+    arrays, o, L = box(3, quadratic=True)
+    nodes, tets = arrays["nodes"], arrays["tets"]
+    u, eps = _quadratic_field(nodes)
+    U = u.reshape(-1, 1)
+    set_of = (arrays["phys"] - 1).astype(int)
+    E = np.where(set_of == 0, 70000.0, 25000.0)
+    lam, mu = el.lame(E, 0.2)
+    elements, steps = result_fields(nodes, tets, lam, mu, U, set_of, ["AGG", "MAT"], tags=arrays["tags"])
+    (s,) = steps
+    assert np.array_equal(s["nodes"], arrays["tags"]) and np.array_equal(s["U"], u)
+    pairs = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
+    want = np.stack([eps[:, i, j] for i, j in pairs], axis=1)
+    np.testing.assert_allclose(s["E"], want, rtol=0, atol=1e-12 * np.abs(want).max())
+    # stress: the mean over the elements at the node of each element's C eps(x)
+    count = np.zeros(len(nodes))
+    acc = np.zeros((len(nodes), 6))
+    for k, row in enumerate(tets):
+        lk, mk = el.lame(E[k], 0.2)
+        e = eps[row]
+        sig = 2 * mk * e + lk * np.trace(e, axis1=1, axis2=2)[:, None, None] * np.eye(3)
+        acc[row] += np.stack([sig[:, i, j] for i, j in pairs], axis=1)
+        count[row] += 1
+    np.testing.assert_allclose(s["S"], acc / count[:, None], rtol=0, atol=1e-12 * np.abs(acc).max())
+    assert np.any((count > 0) & ~np.isclose(s["S"][:, 0], 2 * 25000 / 2.4 * eps[:, 0, 0]))  # interfaces exist
+    # linear elements: the element's constant value at its nodes, meaned
+    lin = tets[:, :4]
+    used = np.unique(lin)
+    e4, s4 = result_fields(nodes, lin, lam, mu, U, set_of, ["AGG", "MAT"], tags=arrays["tags"])
+    f = e4[0]["strain"]
+    want = np.zeros((len(nodes), 6))
+    np.add.at(want, lin.ravel(), np.repeat(f, 4, axis=0))
+    want = want[used] / np.bincount(lin.ravel())[used][:, None]
+    assert np.array_equal(s4[0]["nodes"], arrays["tags"][used])
+    np.testing.assert_allclose(s4[0]["E"], want, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("bc", ["uniaxial", "kubc", "pbc"])
+def test_solve_gives_nodal_fields(bc):
+    """``solve(..., fields=True)``: one step per load case, the displacements those of ``displacements=True``,
+    and in the homogeneous patch test the material's stress C eps at every node."""
+    arrays, o, L = box(3, quadratic=True)
+    r = fe.solve(arrays, SAME, o, L, bc=bc, engine="scipy-direct", fields=True, displacements=True)
+    steps = r["fields"]
+    assert len(steps) == (1 if bc == "uniaxial" else 6)
+    C = iso_stiffness(E0, NU0)
+    ccx = [0, 1, 2, 5, 4, 3]
+    for k, s in enumerate(steps):
+        np.testing.assert_array_equal(s["U"], r["displacements"][k])
+        if bc != "uniaxial":
+            want = (C[:, k] * 1e-4)[ccx]
+            np.testing.assert_allclose(s["S"], np.broadcast_to(want, s["S"].shape), rtol=0, atol=1e-9)
+    assert "fields" not in fe.solve(arrays, SAME, o, L, bc=bc, engine="scipy-direct")
+
+
+def test_solve_in_a_child_process():
+    """``fe.worker.solve``: the same result as the solve in this process, the progress passed on in order, a
+    cancel that stops the child at once, and the child's error raised here."""
+    import time
+
+    from freecad.mesopack.fe import worker
+    assert worker.python() is not None
+    arrays, o, L = box(3, quadratic=True)
+    here = fe.solve(arrays, TWO, o, L, bc="kubc", engine="scipy-direct", fields=True)
+    marks = []
+    there = worker.solve(arrays, TWO, o, L, bc="kubc", engine="scipy-direct", fields=True,
+                         progress=lambda d, m: marks.append((d, m)))
+    assert there["C"] == here["C"] and there["engine"] == "scipy-direct"
+    for f, g in zip(there["fields"], here["fields"]):
+        assert np.array_equal(f["nodes"], g["nodes"]) and np.array_equal(f["S"], g["S"])
+    assert marks and marks[-1] == (1.0, "done") and all(a[0] <= b[0] for a, b in zip(marks, marks[1:]))
+    seen = []
+    with pytest.raises(fe.FEError, match="cancelled"):  # cancelled at the first progress line
+        worker.solve(arrays, TWO, o, L, bc="kubc", engine="scipy-direct",
+                     progress=lambda d, m: seen.append(time.monotonic()), cancel=lambda: bool(seen))
+    assert len(seen) == 1 and time.monotonic() - seen[0] < 2.0
+    with pytest.raises(fe.FEError, match="no material for the mesh group Matrix"):
+        worker.solve(arrays, {"Aggregates": (E0, NU0)}, o, L, bc="kubc", engine="scipy-direct")

@@ -1653,8 +1653,11 @@ def test_mesh_cancel():
 
 def test_elastic_command():
     """Elastic analysis from the toolbar on a periodic structure (aggregates trimmed by the box): PBC is the
-    default there; the event loop keeps running while CalculiX runs; the isotropic fit of a composite lies
-    between the Hashin-Shtrikman bounds; the result file is written; the recorded line replays headless."""
+    default there; with CalculiX chosen in the preferences the event loop keeps running while CalculiX runs; the
+    isotropic fit of a composite lies between the Hashin-Shtrikman bounds; the result file is written; the
+    recorded line replays headless. Then with the default preference (MesoPack's solver): the same C to 1e-6,
+    FEM result objects again, the event loop running; the results window and the result objects are checked on
+    that second result."""
     import json
     import sys
     from freecad.mesopack.gui import commands
@@ -1691,12 +1694,16 @@ def test_elastic_command():
         dones.append((done, msg))
     commands.elastic_with_progress.hook = hook
     commands.ElasticAnalysis.last_result = None
+    from freecad.mesopack.gui import preferences
+    check(preferences.defaults()["elastic_engine"] == "auto", "MesoPack's solver is not the default")
+    preferences.save({"elastic_engine": "calculix"})
     gaps = EventGaps(50).start()
     try:
         Gui.runCommand("MesoPack_Elastic")
     finally:
         gaps.stop()
         commands.elastic_with_progress.hook = None
+        FreeCAD.ParamGet(preferences.PARAMS).RemString("ElasticEngine")
     pump(5)
     res = commands.ElasticAnalysis.last_result
     check(res is not None, f"the Elastic command failed: {report_text()[-400:]!r}")
@@ -1750,11 +1757,68 @@ def test_elastic_command():
     check(gap_read < 0.5 + max(copy_s, read_s), f"the event loop stopped for {gap_read:.2f} s while the mesh was "
           f"read (FreeCAD's Fem.read {read_s:.2f} s, FemMesh copy {copy_s:.2f} s)")
     new_console = console_text()[len(console_before):]
-    line = "api.solve_elastic(FreeCAD.getDocument('GuiElastic').getObject(%r), bc='pbc')" % meso.Name
+    line = "api.solve_elastic(FreeCAD.getDocument('GuiElastic').getObject(%r), bc='pbc', engine='calculix')" % \
+        meso.Name
     check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")
     check("Traceback" not in report_text(), "traceback in the report view")
+    check("CalculiX" in res.get("solver", "") or "ccx" in res["times"], f"not CalculiX: {res.get('solver')}")
+    res = elastic_own_solver(doc, meso, res)
     check_results_window(res, meso.Label)
     check_result_objects(doc, res)
+
+
+def elastic_own_solver(doc, meso, ccx):
+    """The Elastic command again with the default preference, MesoPack's own solver, on the mesh CalculiX solved:
+    the same C to 1e-6 and the same E; FEM result objects of the same names (CalculiX's replaced); the event loop
+    running (the result mesh's copy, FreeCAD's, allowed for); the engine named in the Report view and the macro
+    line. Returns the result."""
+    import numpy as np
+    from freecad.mesopack.gui import commands
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(meso)
+    pump()
+    console_before = console_text()
+    marks = []
+
+    def hook(done, msg, state):
+        marks.append((time.monotonic(), msg))
+    commands.elastic_with_progress.hook = hook
+    commands.ElasticAnalysis.last_result = None
+    gaps = EventGaps(50).start()
+    try:
+        Gui.runCommand("MesoPack_Elastic")
+    finally:
+        gaps.stop()
+        commands.elastic_with_progress.hook = None
+    pump(5)
+    res = commands.ElasticAnalysis.last_result
+    check(res is not None, f"the Elastic command with MesoPack's solver failed: {report_text()[-400:]!r}")
+    check(res.get("engine") not in (None, "calculix") and "ccx" not in res["times"], f"engine {res.get('engine')}")
+    C, C0 = np.array(res["C"]), np.array(ccx["C"])
+    d = float(np.abs(C - C0).max() / np.abs(C0).max())
+    check(d < 1e-6, f"MesoPack's solver differs from CalculiX by {d:.2e} (C)")
+    check(res.get("results") == ccx.get("results") and all(doc.getObject(n) for n in res["results"]),
+          f"result objects {res.get('results')} (CalculiX's {ccx.get('results')})")
+    made = [t for t, m in marks if m.startswith("FEM result objects")]
+    check(made, f"no 'FEM result objects' progress: {[m for _t, m in marks][-10:]}")
+    m0 = max(t for t, _m in marks if t < made[0])
+    mesh_s = float(res["times"].get("result_mesh", 0.0))
+    gap_out = max(gaps.largest(gaps.ticks[0], m0), gaps.largest(made[0], gaps.ticks[-1]))
+    gap_res = gaps.largest(m0, made[0])
+    log(f"elastic command, {res['solver']}: C differs from CalculiX's by {d:.1e}; times {res['times']}; largest "
+        f"event gap {gap_out:.3f} s outside the result mesh, {gap_res:.3f} s while it was made ({mesh_s:.3f} s)")
+    for t0, g in gaps.gaps_over(0.25):
+        log(f"elastic command ({res['solver']}): event gap {g:.3f} s at +{t0 - gaps.ticks[0]:.2f} s, "
+            f"{around(marks, t0)}")
+    check(gap_out < 0.5, f"the event loop stopped for {gap_out:.2f} s during the solve with MesoPack's solver")
+    check(gap_res < 0.5 + mesh_s, f"the event loop stopped for {gap_res:.2f} s while the result mesh was made")
+    new_console = console_text()[len(console_before):]
+    line = "api.solve_elastic(FreeCAD.getDocument('GuiElastic').getObject(%r), bc='pbc', engine='auto')" % meso.Name
+    check(line in new_console, f"{line} not recorded: {new_console[-500:]!r}")
+    check(res["solver"] in report_text()[-4000:], f"the solver is not named in the Report view: "
+          f"{report_text()[-500:]!r}")
+    check("Traceback" not in report_text(), "traceback in the report view")
+    return res
 
 
 def close_result_panel():
@@ -2925,6 +2989,16 @@ def test_preference_page():
         page.saveSettings()
         check(p.GetBool("WrapFemTools", False) and hasattr(gmshtools.GmshTools.write_geo, "_mesopack_original"),
               "wrappers not on again")
+        # the Elastic command's solver: MesoPack's by default, CalculiX when chosen; a stored value that is not a
+        # solver: the default
+        check(page.engine.currentData() == "auto" and page.engine.count() == 2, "the elastic solver choice")
+        page.engine.setCurrentIndex(page.engine.findData("calculix"))
+        page.saveSettings()
+        check(preferences.defaults()["elastic_engine"] == "calculix" and p.GetString("ElasticEngine") == "calculix",
+              "the elastic solver not saved")
+        p.SetString("ElasticEngine", "spooles")
+        check(preferences.defaults()["elastic_engine"] == "auto", "an invalid elastic solver used")
+        p.RemString("ElasticEngine")
         # a new mix in the task panel offers the preferred minimum gap
         from freecad.mesopack.gui.task_panel import MesostructureTaskPanel
         fresh = MesostructureTaskPanel(doc=FreeCAD.newDocument("GuiPrefsGap"))

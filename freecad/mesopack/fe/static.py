@@ -241,7 +241,7 @@ def _choose(engine, n, nnz, limit, warnings, cases=6):
 
 
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto", progress=None, cancel=None,
-          memory_limit=None, phase_averages=True, displacements=False):
+          memory_limit=None, phase_averages=True, displacements=False, fields=False):
     """Solve the elastic analysis ``bc`` ("uniaxial", "kubc" or "pbc") of the mesh arrays (see
     :func:`..fem.gmshpatch.mesh_arrays`) with the phase ``materials`` {group name: (E MPa, nu)}.
 
@@ -257,7 +257,6 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
     "cancelled"). ``memory_limit``: MB (default :data:`MEMORY_SHARE` of the memory available; 0 = none)."""
     t_start = time.perf_counter()
     tags, nodes, tets, phys, names = (arrays[k] for k in ("tags", "nodes", "tets", "phys", "names"))
-    del tags
     nodes = np.asarray(nodes, float)
     tets = np.asarray(tets, dtype=np.int64)
     phys = np.asarray(phys)
@@ -376,9 +375,14 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
         res.update(E=float(fit["E"]), nu=float(fit["nu"]), C=C.tolist(), isotropic=fit)
     if displacements:
         res["displacements"] = U.T.reshape(U.shape[1], -1, 3).copy()
-    if phase_averages:
-        res["element_fields"] = element_fields(nodes, tets, lam, mu, U, set_of, set_names)
-        res["phases"] = _phase_averages(res["element_fields"])
+    if phase_averages or fields:
+        check(0.92, "element and nodal fields" if fields else "element fields")
+        elements, steps = result_fields(nodes, tets, lam, mu, U, set_of, set_names, tags=tags if fields else None)
+        if phase_averages:
+            res["element_fields"] = elements
+            res["phases"] = _phase_averages(elements)
+        if fields:
+            res["fields"] = steps
     times["results"] = time.perf_counter() - t
     times["total"] = time.perf_counter() - t_start
     if warnings:
@@ -391,16 +395,47 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
 _CCX_PAIRS = ((0, 0), (1, 1), (2, 2), (0, 1), (0, 2), (1, 2))
 
 
+#: C3D10's extrapolation of its 4 integration-point values to the corner nodes: the linear field through the
+#: points (the inverse of the points' barycentric coordinates; CalculiX's ``a4`` in extrapolate.f is this matrix
+#: rounded to five decimals, 1.92705 / -0.30902, whose rows sum to 0.99999: its nodal values are 1e-5 low)
+def _a4():
+    from ..fem.fields import _GP10
+    # the points' barycentric coordinates (rows: points, columns: corners); the inverse maps point values to corners
+    return np.linalg.inv(np.column_stack([1.0 - _GP10.sum(axis=1), _GP10]))
+
+
+_A4 = _a4()
+#: C3D10's midside nodes (CalculiX order 5..10) and their corners
+_MID10 = ((4, 0, 1), (5, 1, 2), (6, 2, 0), (7, 0, 3), (8, 1, 3), (9, 2, 3))
+
+
 def element_fields(nodes, tets, lam, mu, U, set_of, set_names):
     """Per load case (column of ``U`` (3 n, cases)) the dict of :func:`..fem.elastic._read_elements`: "ids"
     (1-based), "set", "sets", "volume" (the quadrature volume), "stress" and "strain" (m, 6), the exact volume
     averages of the integration-point values (order xx, yy, zz, xy, xz, yz; tensor shear strains)."""
+    return result_fields(nodes, tets, lam, mu, U, set_of, set_names)[0]
+
+
+def result_fields(nodes, tets, lam, mu, U, set_of, set_names, tags=None):
+    """The element fields (:func:`element_fields`) and, with ``tags`` (the node numbers, (n,)), the nodal fields of
+    every load case as :func:`..fem.fields.read_frd` reads them from CalculiX's .frd: ``{"time", "nodes" (the numbers of
+    the nodes that elements use), "U" (n, 3), "S", "E" (n, 6, order xx, yy, zz, xy, xz, yz; tensor shear strains),
+    in node-number order}``, made the way CalculiX makes them (extrapolate.f): each element's integration-point
+    values extrapolated to its corners (C3D10: the linear field through them, :data:`_A4`; C3D4: the constant
+    value), its midside nodes the mean of their corners, and each node the plain mean over the elements that hold it
+    (across phases, as CalculiX does). Returns ``(element fields, nodal fields or None)``; one pass over the
+    elements."""
     conn = el.to_ccx(tets)
     m, nn = conn.shape
+    n = len(nodes)
     cases = U.shape[1]
     vol = np.empty(m)
     stress = np.empty((cases, m, 6))
     strain = np.empty((cases, m, 6))
+    nodal = tags is not None
+    if nodal:
+        count = np.bincount(conn.ravel(), minlength=n).astype(float)
+        acc = np.zeros((cases, 2, 6, n))  # stress, strain sums at the nodes
     I, J = (np.array(p) for p in zip(*_CCX_PAIRS))
     for a, b in _chunks(m, nn):
         G, w = el.gradients(nodes, conn[a:b])
@@ -413,8 +448,32 @@ def element_fields(nodes, tets, lam, mu, U, set_of, set_names):
             sig = 2.0 * mu[a:b, None, None, None] * eps
             for d in range(3):
                 sig[:, :, d, d] += lam[a:b, None] * tr
-            strain[c, a:b] = np.einsum("mg,mgk->mk", w, eps[:, :, I, J]) / v[:, None]
-            stress[c, a:b] = np.einsum("mg,mgk->mk", w, sig[:, :, I, J]) / v[:, None]
+            eps6, sig6 = eps[:, :, I, J], sig[:, :, I, J]  # (m, n_ip, 6)
+            strain[c, a:b] = np.einsum("mg,mgk->mk", w, eps6) / v[:, None]
+            stress[c, a:b] = np.einsum("mg,mgk->mk", w, sig6) / v[:, None]
+            if not nodal:
+                continue
+            for q, vals in enumerate((sig6, eps6)):
+                if nn == 10:
+                    corner = np.einsum("jl,mlk->mjk", _A4, vals)  # (m, 4, 6)
+                    mid = np.stack([0.5 * (corner[:, i] + corner[:, j]) for _, i, j in _MID10], axis=1)
+                    at = np.concatenate([corner, mid], axis=1)  # (m, 10, 6) in CalculiX's node order
+                else:
+                    at = np.repeat(vals, 4, axis=1)  # one integration point: constant
+                idx = conn[a:b].ravel()
+                for k in range(6):
+                    acc[c, q, k] += np.bincount(idx, weights=at[:, :, k].ravel(), minlength=n)
     ids = np.arange(1, m + 1)
-    return [{"ids": ids, "set": set_of, "sets": list(set_names), "volume": vol, "stress": stress[c],
-             "strain": strain[c]} for c in range(cases)]
+    elements = [{"ids": ids, "set": set_of, "sets": list(set_names), "volume": vol, "stress": stress[c],
+                 "strain": strain[c]} for c in range(cases)]
+    if not nodal:
+        return elements, None
+    tags = np.asarray(tags)
+    used = np.flatnonzero(count > 0)
+    used = used[np.argsort(tags[used], kind="stable")]  # by node number, as the .frd lists them
+    steps = []
+    for c in range(cases):
+        s, e = (acc[c, q][:, used] / count[used] for q in (0, 1))
+        steps.append({"time": float(c + 1), "nodes": tags[used], "U": U[:, c].reshape(-1, 3)[used], "S": s.T.copy(),
+                      "E": e.T.copy()})
+    return elements, steps

@@ -502,8 +502,11 @@ def _is_periodic(meso):
 
 
 def _elastic_summary(label, res):
+    t = res["times"]
+    solver = (f"CalculiX {t.get('ccx', 0):.0f} s" if "ccx" in t else
+              f"{res.get('solver', res.get('engine', ''))} {t.get('total', 0):.1f} s")
     text = (f"{label}, {res['bc']}: E = {res['E']:,.0f} MPa, nu = {res['nu']:.4f} (aggregate fraction of the mesh "
-            f"{res['fraction']:.4f}, {res['elements']:,} elements, CalculiX {res['times'].get('ccx', 0):.0f} s)")
+            f"{res['fraction']:.4f}, {res['elements']:,} elements, {solver})")
     return text
 
 
@@ -511,11 +514,12 @@ def elastic_with_progress(target, bc=None):
     """``api.solve_elastic(meso, bc, progress, cancel)`` with a window-modal progress dialog and Cancel.
 
     ``bc`` None: asked in a list (periodic structures default to PBC, others to uniaxial; without asking when
-    ``MESOPACK_NO_MESSAGEBOX`` is set). Meshes first when the analysis has no mesh (as the API does). On success
-    a summary goes to the Report view (with the 6x6 stiffness for KUBC and PBC, and the JSON file of the
-    result), the results window opens (``gui/results.py``: plot between the bounds, stiffness, phase averages),
-    and the ``api.solve_elastic(...)`` line is recorded; on cancel or
-    failure one line in the Report view, nothing recorded, objects the call added are removed again.
+    ``MESOPACK_NO_MESSAGEBOX`` is set). The solver is the preference's (``elastic_engine``: MesoPack's own by
+    default, or CalculiX; Edit > Preferences > MesoPack). Meshes first when the analysis has no mesh (as the API
+    does). On success a summary goes to the Report view (with the 6x6 stiffness for KUBC and PBC, and the JSON file
+    of the result), the results window opens (``gui/results.py``: plot between the bounds, stiffness, phase
+    averages), and the ``api.solve_elastic(...)`` line is recorded; on cancel or failure one line in the Report
+    view, nothing recorded, objects the call added are removed again.
 
     Returns the result dict of ``api.solve_elastic``, or None."""
     from freecad.mesopack import api
@@ -524,6 +528,8 @@ def elastic_with_progress(target, bc=None):
     meso = target if is_mesostructure(target) else mesostructure_of_analysis(target)
     if meso is None:
         return None
+    from .preferences import ELASTIC_ENGINES, defaults
+    engine = defaults()["elastic_engine"]
     if bc is None:
         default = 2 if _is_periodic(meso) else 0
         if os.environ.get("MESOPACK_NO_MESSAGEBOX"):
@@ -531,7 +537,9 @@ def elastic_with_progress(target, bc=None):
         else:
             items = [tr(t) for _k, t in ELASTIC_BCS]
             text, ok = QtWidgets.QInputDialog.getItem(Gui.getMainWindow(), tr("MesoPack: Elastic analysis"),
-                                                      tr("Boundary conditions (CalculiX):"), items, default, False)
+                                                      tr("Boundary conditions (solver: {solver}):").format(
+                                                          solver=tr(dict(ELASTIC_ENGINES)[engine])),
+                                                      items, default, False)
             if not ok:
                 return None
             bc = ELASTIC_BCS[items.index(text)][0]
@@ -542,12 +550,14 @@ def elastic_with_progress(target, bc=None):
     dlg.setObjectName("MesoPackElasticProgress")
     dlg.show()
     QtWidgets.QApplication.processEvents()
-    res = _dialog_call(doc, dlg, state, lambda: api.solve_elastic(meso, bc=bc, progress=progress, cancel=cancel),
+    res = _dialog_call(doc, dlg, state, lambda: api.solve_elastic(meso, bc=bc, progress=progress, cancel=cancel,
+                                                                  engine=engine),
                        tr("elastic analysis cancelled."), tr("The elastic analysis failed:"),
                        tr("Cancel came too late: the elastic analysis had done its work, and its results are kept."))
     if res is None:
         return None
-    _record_done(api, "solve_elastic", f"r = api.solve_elastic({runner.obj_ref(meso)}, bc={bc!r})", res)
+    _record_done(api, "solve_elastic", f"r = api.solve_elastic({runner.obj_ref(meso)}, bc={bc!r}, engine={engine!r})",
+                 res)
     lines = [_elastic_summary(meso.Label, res)]
     if res.get("C"):
         lines.append(tr("Stiffness C (MPa, Voigt order xx yy zz yz xz xy):"))
@@ -571,8 +581,9 @@ class ElasticAnalysis(_Command):
     name = "MesoPack_Elastic"
     pixmap = "MesoPack_Elastic"
     menu = "Elastic analysis"
-    tip = ("Elastic analysis of the selected mesostructure with CalculiX: uniaxial, KUBC or periodic boundary "
-           "conditions; E, nu and the 6x6 stiffness, written to a JSON file (meshes first when needed)")
+    tip = ("Elastic analysis of the selected mesostructure (MesoPack's solver or CalculiX, as the preferences "
+           "say): uniaxial, KUBC or periodic boundary conditions; E, nu and the 6x6 stiffness, FEM result objects "
+           "and a JSON file (meshes first when needed)")
 
     def IsActive(self):  # noqa: N802
         return _no_dialog() and mesh_target() is not None

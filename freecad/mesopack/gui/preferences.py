@@ -10,6 +10,9 @@ invalid; the GUI code takes its defaults from it:
   replay headless makes the same analysis);
 * ``auto_repack`` (``AutoRepackMaxInclusions``, read by :func:`.runner.auto_repack_limit`);
 * ``min_gap`` (mm): the minimum gap offered for a new mix;
+* ``elastic_engine`` (``ElasticEngine``): the solver of the *Elastic analysis* command, "auto" (MesoPack's own:
+  PETSc's MUMPS or GAMG, else scipy; the same system and numbers as CalculiX, several times faster) or
+  "calculix" (FEM's own solver, the reference); recorded in the macro line;
 * ``wrap_fem`` (``WrapFemTools``, read by :mod:`freecad.mesopack.fem.patches`): MesoPack's wrappers of FEM's Gmsh
   tools for MesoPack mesh objects (fast references, the repair and the report); off: FreeCAD's own Gmsh tools,
   unchanged (applied at once, and at every start).
@@ -31,6 +34,9 @@ PARAMS = "User parameter:BaseApp/Preferences/Mod/MesoPack"
 MESH_SIZES = (QT_TRANSLATE_NOOP("MesoPack", "coarse"), QT_TRANSLATE_NOOP("MesoPack", "default"),
               QT_TRANSLATE_NOOP("MesoPack", "fine"))
 GROUP = QT_TRANSLATE_NOOP("QObject", "MesoPack")
+#: the Elastic analysis command's solvers: (``api.solve_elastic``'s engine, text)
+ELASTIC_ENGINES = (("auto", QT_TRANSLATE_NOOP("MesoPack", "MesoPack's solver (PETSc MUMPS or GAMG, else scipy)")),
+                   ("calculix", QT_TRANSLATE_NOOP("MesoPack", "CalculiX (FEM's own solver, the reference)")))
 
 
 #: the FEM layer's material cards (``fem.analysis.DEFAULT_MORTAR`` / ``DEFAULT_AGGREGATE``; a GUI test checks they
@@ -44,7 +50,7 @@ def builtin_defaults():
     from . import runner, view
     return {"matrix": dict(MATRIX_DEFAULT), "aggregate": dict(AGGREGATE_DEFAULT),
             "mesh_size": "default", "min_gap": 0.1, "class_colors": list(view.CLASS_COLORS),
-            "auto_repack": int(runner.AUTO_REPACK_DEFAULT), "wrap_fem": True}
+            "auto_repack": int(runner.AUTO_REPACK_DEFAULT), "wrap_fem": True, "elastic_engine": "auto"}
 
 
 def class_colors():
@@ -92,6 +98,9 @@ def defaults():
     if n >= 0:
         out["auto_repack"] = int(n)
     out["wrap_fem"] = bool(p.GetBool("WrapFemTools", b["wrap_fem"]))
+    engine = p.GetString("ElasticEngine", b["elastic_engine"])
+    if engine in dict(ELASTIC_ENGINES):
+        out["elastic_engine"] = engine
     return out
 
 
@@ -130,6 +139,10 @@ def save(values):
         todo.append((p.SetInt, "AutoRepackMaxInclusions", n))
     if "wrap_fem" in values:
         todo.append((p.SetBool, "WrapFemTools", bool(values["wrap_fem"])))
+    if "elastic_engine" in values:
+        if values["elastic_engine"] not in dict(ELASTIC_ENGINES):
+            raise ValueError(translate("the elastic solver must be auto or calculix"))
+        todo.append((p.SetString, "ElasticEngine", str(values["elastic_engine"])))
     for setter, name, value in todo:
         setter(name, value)
     if "wrap_fem" in values:
@@ -154,7 +167,7 @@ def reset():
     for rm, name in ((p.RemFloat, "MatrixE"), (p.RemFloat, "MatrixNu"), (p.RemFloat, "AggregateE"),
                      (p.RemFloat, "AggregateNu"), (p.RemString, "MeshSize"), (p.RemFloat, "MinGap"),
                      (p.RemString, "ClassColors"), (p.RemInt, "AutoRepackMaxInclusions"),
-                     (p.RemBool, "WrapFemTools")):
+                     (p.RemBool, "WrapFemTools"), (p.RemString, "ElasticEngine")):
         rm(name)
 
 
@@ -217,6 +230,16 @@ class PreferencePage:
         self.wrap_fem.setToolTip(tip)
         self.wrap_fem.setWhatsThis(tip)
         g.addRow(self.wrap_fem)
+        self.engine = QtWidgets.QComboBox()
+        self.engine.setObjectName("MesoPackElasticEngine")
+        for key, text in ELASTIC_ENGINES:
+            self.engine.addItem(translate(text), key)
+        tip = translate("The solver of the Elastic analysis command. MesoPack's solves the system CalculiX solves "
+                        "(the same elements and constraints, the same numbers) in memory, several times faster; "
+                        "CalculiX is FEM's own solver. Both make FEM result objects")
+        self.engine.setToolTip(tip)
+        self.engine.setWhatsThis(tip)
+        g.addRow(translate("Elastic solver"), self.engine)
         lay.addWidget(pk)
         col = QtWidgets.QGroupBox(translate("Colours of the aggregate classes (largest class first)"))
         g = QtWidgets.QVBoxLayout(col)
@@ -251,7 +274,8 @@ class PreferencePage:
                 "aggregate": {"E": self.agg_e.value(), "nu": self.agg_nu.value()},
                 "mesh_size": self.mesh_size.currentData() or MESH_SIZES[self.mesh_size.currentIndex()],
                 "min_gap": self.min_gap.value(), "auto_repack": self.auto_repack.value(),
-                "class_colors": self.colors.text(), "wrap_fem": self.wrap_fem.isChecked()}
+                "class_colors": self.colors.text(), "wrap_fem": self.wrap_fem.isChecked(),
+                "elastic_engine": self.engine.currentData() or ELASTIC_ENGINES[self.engine.currentIndex()][0]}
 
     def loadSettings(self):  # noqa: N802 - FreeCAD API
         d = defaults()
@@ -263,6 +287,7 @@ class PreferencePage:
         self.min_gap.setValue(d["min_gap"])
         self.auto_repack.setValue(d["auto_repack"])
         self.wrap_fem.setChecked(d["wrap_fem"])
+        self.engine.setCurrentIndex([k for k, _t in ELASTIC_ENGINES].index(d["elastic_engine"]))
         self.colors.setText(", ".join(d["class_colors"]))
         self._preview()
 
