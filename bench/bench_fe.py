@@ -2,7 +2,7 @@
 """MesoPack's own elastic solver (freecad.mesopack.fe) against CalculiX on the same meshes, with times and memory:
 
     python3 bench/bench_fe.py [--lengths 15,8] [--bc kubc] [--engines all] [--no-ccx] [--order 2nd]
-    python3 bench/bench_fe.py --rve [--bc pbc] [--lengths auto]     # the issue's 30 mm periodic RVE
+    python3 bench/bench_fe.py --rve [--bc pbc] [--lengths auto] [--ccx-solver SPOOLES]   # the 30 mm periodic RVE
 
 A lattice specimen (2 x 2 x 2 ellipsoids in a 100 mm cube, tests/app/lattice.py; periodic for ``--bc pbc``) or,
 with ``--rve``, a 30 mm periodic RVE of spheres 5-10 mm at 0.30 (packed by the core, seed 1) is meshed with
@@ -42,14 +42,14 @@ def _materials(names):
     return {v: MATERIALS["aggregates" if "ggregate" in v else "matrix"] for v in names.values()}
 
 
-def child(path, engine, bc):
+def child(path, engine, bc, ccx_solver="auto"):
     """Solve one mesh with one engine ("ccx" = CalculiX) and print the result as one JSON line."""
     sys.path.insert(0, os.path.dirname(HERE))
     a, o, L = _load(path)
     t = time.perf_counter()
     if engine == "ccx":
         from freecad.mesopack.fem.elastic import solve
-        r = solve(a, _materials(a["names"]), o, L, bc=bc, phase_averages=True)
+        r = solve(a, _materials(a["names"]), o, L, bc=bc, phase_averages=True, solver=ccx_solver)
         extra = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     else:
         from freecad.mesopack import fe
@@ -121,8 +121,9 @@ def mesh_child(length, bc, order, folder, specimen="lattice"):
         FreeCAD.closeDocument(doc.Name)
 
 
-def run(path, engine, bc, timeout):
-    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", path, engine, bc], capture_output=True,
+def run(path, engine, bc, timeout, ccx_solver="auto"):
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", path, engine, bc, ccx_solver],
+                       capture_output=True,
                        text=True, timeout=timeout)
     for ln in p.stdout.splitlines():
         if ln.startswith("RESULT "):
@@ -141,7 +142,10 @@ def main(argv=None):
                     help="no scipy-direct (SuperLU) above this many unknowns (minutes)")
     ap.add_argument("--no-ccx", action="store_true")
     ap.add_argument("--timeout", type=float, default=900)
-    ap.add_argument("--child", nargs=3, help=argparse.SUPPRESS)
+    ap.add_argument("--ccx-solver", default="auto", choices=("auto", "SPOOLES", "ITERATIVE CHOLESKY"),
+                    help="CalculiX's solver (auto: SPOOLES up to 200,000 unknowns, its iterative solver above, which "
+                         "stops at about 1e-4 of C: SPOOLES for the 1e-6 comparison)")
+    ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     ap.add_argument("--rve", action="store_true", help="the 30 mm periodic RVE of spheres at 0.30 (else the lattice)")
     ap.add_argument("--mesh-child", nargs=5, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -172,7 +176,7 @@ def main(argv=None):
                 if eng == "scipy-direct" and 3 * nn > a.skip_direct_above:
                     line(f"  {eng:<28} skipped (more than {a.skip_direct_above:,} unknowns)")
                     continue
-                r = run(path, eng, a.bc, a.timeout)
+                r = run(path, eng, a.bc, a.timeout, a.ccx_solver)
                 rows.append(r)
                 if "error" in r:
                     line(f"  {eng:<28} failed: {r['error']}  (load {r['load']:.2f})")
