@@ -179,7 +179,7 @@ def test_memory_guard_and_fallback():
         fe.solve(arrays, SAME, o, L, bc="kubc", engine="scipy-cg", memory_limit=1e-9)
     direct = fe.solve(arrays, SAME, o, L, bc="kubc", engine="auto")
     assert direct["engine"] in ("scipy-direct", "petsc-mumps") and not direct.get("warnings")
-    it = "petsc-gamg" if "petsc-gamg" in fe.available() else "scipy-cg"
+    it = "petsc-pmg" if "petsc-pmg" in fe.available() else "scipy-cg"  # a second-order mesh: the two-grid engine
     need = fe.solve(arrays, SAME, o, L, bc="kubc", engine=it)["memory_estimate_mb"]
     assert need < direct["memory_estimate_mb"]
     limit = (need * direct["memory_estimate_mb"]) ** 0.5
@@ -303,3 +303,34 @@ def test_solve_in_a_child_process():
     assert len(seen) == 1 and time.monotonic() - seen[0] < 2.0
     with pytest.raises(fe.FEError, match="no material for the mesh group Matrix"):
         worker.solve(arrays, {"Aggregates": (E0, NU0)}, o, L, bc="kubc", engine="scipy-direct")
+
+
+@pytest.mark.parametrize("bc", ["uniaxial", "kubc", "pbc"])
+def test_two_grid_engine(bc):
+    """``petsc-pmg``: its prolongation gives a linear field's values at the midside nodes from the corners' (and
+    maps the constrained unknowns as T does), and the engine gives the direct solve's numbers under every boundary
+    condition (the base's prescribed unknowns under uniaxial load too)."""
+    from freecad.mesopack.fe.static import constraints, corner_prolongation
+    if "petsc-pmg" not in fe.available():
+        pytest.skip("petsc4py is not installed")
+    arrays, o, L = box(4, quadratic=True)
+    nodes, tets = arrays["nodes"], arrays["tets"]
+    con = constraints(nodes, tets, o, L, "kubc", 1e-4)  # kept: the interior nodes, no ties
+    P = corner_prolongation(tets, len(nodes), con["T"], con["kept"])
+    kept = con["kept"]
+    corner = np.zeros(len(nodes), bool)
+    corner[np.unique(tets[:, :4])] = True
+    kc = kept[corner[kept]]
+    f = nodes @ np.array([[1.0, 2.0, -1.0], [0.5, -0.3, 0.2], [0.1, 0.4, 0.7]])  # a linear field (n, 3)
+    fine = P @ f[kc].ravel()
+    inner = np.isin(np.arange(len(nodes)), tets[np.all(np.isin(tets[:, :4], kept), axis=1)].ravel())[kept]
+    np.testing.assert_allclose(fine.reshape(-1, 3)[inner], f[kept][inner], atol=1e-12)  # midsides between kept corners
+    assert corner_prolongation(tets[:, :4], len(nodes), con["T"], kept) is None
+    ref = fe.solve(arrays, TWO, o, L, bc=bc, engine="scipy-direct", phase_averages=False)
+    r = fe.solve(arrays, TWO, o, L, bc=bc, engine="petsc-pmg", phase_averages=False)
+    assert r["engine"] == "petsc-pmg" and r["solver_info"]["coarse_unknowns"] > 0 and r["solver_info"]["iterations"]
+    assert r["E"] == pytest.approx(ref["E"], rel=1e-8) and r["nu"] == pytest.approx(ref["nu"], rel=1e-7)
+    if bc != "uniaxial":
+        np.testing.assert_allclose(np.array(r["C"]), np.array(ref["C"]), atol=1e-8 * np.abs(ref["C"]).max())
+    lin = dict(arrays, tets=tets[:, :4])
+    assert fe.solve(lin, TWO, o, L, bc=bc, engine="petsc-pmg", phase_averages=False)["solver"] == "petsc-gamg (CG)"

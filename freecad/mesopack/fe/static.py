@@ -38,8 +38,9 @@ class FEError(ElasticError):
 MEMORY_SHARE = 0.9
 #: elements per assembly chunk are chosen so that a chunk's element matrices and indices take about this
 CHUNK_BYTES = 96 * 2 ** 20
-#: "auto" uses PETSc's direct engine (MUMPS) up to this many unknowns, the multigrid above (MUMPS was 2 to 3 times
-#: faster than GAMG for six load cases at 59,000 and 111,000 unknowns, bench/bench_fe.py; its memory grows faster)
+#: "auto" uses PETSc's direct engine (MUMPS) up to this many unknowns, the multigrid above (the two-grid engine on
+#: second-order meshes, GAMG on linear ones; MUMPS was 2 to 3 times faster than GAMG for six load cases at 59,000
+#: and 111,000 unknowns, bench/bench_fe.py; its memory grows faster: 8.8 GB for the 30 mm RVE's 389,181)
 DIRECT_UP_TO = 300_000
 #: scipy's direct engine (SuperLU) up to this many unknowns, its conjugate gradients above (SuperLU took 8 s for
 #: 26,868 unknowns where CG took 4 s for six load cases, and it grows faster)
@@ -203,17 +204,48 @@ def _near_null(nodes, kept, dead):
     return R
 
 
+#: C3D10's edges in Gmsh's 10-node order (nodes 4..9: the midpoints of these corner pairs)
+_GMSH_EDGES10 = ((0, 1), (1, 2), (0, 2), (0, 3), (2, 3), (1, 3))
+
+
+def corner_prolongation(tets, n, T, kept):
+    """The prolongation (3 k, 3 k_c) CSR of the two-grid engine on a C3D10 mesh (``tets`` in Gmsh's order, ``n``
+    nodes): from the reduced unknowns (``u = T r``, ``kept`` nodes) of the corner nodes to all reduced unknowns;
+    a corner node keeps its value, a midside node gets the mean of its edge's two corners (the linear element's
+    field), the constraints as ``T`` says (a tied corner is its master). None for linear meshes."""
+    from scipy.sparse import coo_matrix, identity, kron
+    if tets.shape[1] != 10:
+        return None
+    corner = np.unique(tets[:, :4])
+    ends = np.stack([tets[:, list(e)] for e in _GMSH_EDGES10], axis=1).reshape(-1, 2)
+    mid, first = np.unique(tets[:, 4:].ravel(), return_index=True)
+    ends = ends[first]
+    rows = np.concatenate([corner, mid, mid])
+    cols = np.concatenate([corner, ends[:, 0], ends[:, 1]])
+    vals = np.concatenate([np.ones(len(corner)), np.full(2 * len(mid), 0.5)])
+    Pn = kron(coo_matrix((vals, (rows, cols)), shape=(n, n)), identity(3), format="csr")
+    is_corner = np.zeros(n, bool)
+    is_corner[corner] = True
+    pos = np.full(n, -1, dtype=np.int64)
+    pos[kept] = np.arange(len(kept))
+    coarse = (3 * pos[kept[is_corner[kept]]][:, None] + np.arange(3)).ravel()
+    kept_dofs = (3 * kept[:, None] + np.arange(3)).ravel()
+    P = (Pn @ T.tocsc()[:, coarse]).tocsr()[kept_dofs]
+    P.eliminate_zeros()
+    return P.tocsr()
+
+
 def _mb(x):
     return f"{x:,.0f}" if x >= 10 else f"{x:.2g}"
 
 
-def _choose(engine, n, nnz, limit, warnings, cases=6):
+def _choose(engine, n, nnz, limit, warnings, cases=6, quadratic=True):
     """The engine to use and its memory estimate (MB); raises FEError when it would exceed ``limit``."""
     have = en.available()
     scipy_pick = "scipy-direct" if n <= SCIPY_DIRECT_UP_TO else "scipy-cg"
     if engine == "auto":
         if "petsc-mumps" in have:
-            direct, iterative = "petsc-mumps", "petsc-gamg"
+            direct, iterative = "petsc-mumps", "petsc-pmg" if quadratic else "petsc-gamg"
             pick = direct if n <= (DIRECT_UP_TO if cases > 1 else DIRECT_UP_TO_ONE_CASE) else iterative
         else:
             direct, iterative = "scipy-direct", "petsc-gamg" if "petsc-gamg" in have else "scipy-cg"
@@ -233,7 +265,7 @@ def _choose(engine, n, nnz, limit, warnings, cases=6):
             raise FEError(f"the engine {pick} is not available here (petsc4py with MUMPS: Debian's python3-petsc4py)")
         need = en.estimate_mb(pick, n, nnz)
     if limit and need > limit:
-        hint = "a coarser mesh" if pick in ("scipy-cg", "petsc-gamg") else \
+        hint = "a coarser mesh" if pick in ("scipy-cg", "petsc-gamg", "petsc-pmg") else \
             "a coarser mesh or an iterative engine (engine='petsc-gamg' or 'scipy-cg')"
         raise FEError(f"the {pick} solve of {n:,} unknowns would need about {_mb(need)} MB, more than the memory "
                       f"limit of {_mb(limit)} MB: use {hint}")
@@ -251,7 +283,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
     "total"), "warnings" if any; also "engine", "unknowns", "memory_estimate_mb", "memory_limit_mb" and the
     engine's "solver_info" (iterations, factor size); with ``displacements`` "displacements" (cases, n, 3), the
     nodal displacements of every load case.
-    ``engine``: "auto" (the fastest that fits in memory: MUMPS, else GAMG; without petsc4py SuperLU for small
+    ``engine``: "auto" (the fastest that fits in memory: MUMPS, else the two-grid engine on second-order meshes and
+    GAMG on linear ones; without petsc4py SuperLU for small
     systems, else scipy's CG), "scipy" (SuperLU or CG by size), "petsc" (MUMPS), or one of
     :data:`.engines.ENGINES`. ``progress(done 0..1, message)``, ``cancel() -> bool`` (raises FEError
     "cancelled"). ``memory_limit``: MB (default :data:`MEMORY_SHARE` of the memory available; 0 = none)."""
@@ -306,12 +339,13 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
     times["assembly"] = time.perf_counter() - t
 
     limit = memory_limit_mb(memory_limit)
-    pick, need = _choose(engine, A.shape[0], A.nnz, limit, warnings, B.shape[1])
+    pick, need = _choose(engine, A.shape[0], A.nnz, limit, warnings, B.shape[1], quadratic=tets.shape[1] == 10)
     check(0.2, f"setting up {pick} for {A.shape[0]:,} unknowns")
     t = time.perf_counter()
-    null = _near_null(nodes, con["kept"], dead) if pick == "petsc-gamg" else None
+    null = _near_null(nodes, con["kept"], dead) if pick in ("petsc-gamg", "petsc-pmg") else None
+    prolongation = corner_prolongation(tets, len(nodes), T, con["kept"]) if pick == "petsc-pmg" else None
     try:
-        solver = en.make(pick, A, bs=3, null=null)
+        solver = en.make(pick, A, bs=3, null=null, prolongation=prolongation)
     except MemoryError:
         raise FEError(f"out of memory setting up {pick} for {A.shape[0]:,} unknowns: use a coarser mesh or an "
                       "iterative engine (engine='petsc-gamg' or 'scipy-cg')") from None
