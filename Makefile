@@ -2,7 +2,7 @@
 PYTHON ?= /usr/bin/python3
 FREECADCMD ?= freecadcmd
 OUT ?= out
-DEBS = freecad python3-numpy python3-scipy python3-matplotlib python3-pytest python3-distributed python3-pip python3-petsc4py gmsh calculix-ccx \
+DEBS = freecad python3-numpy python3-scipy python3-matplotlib python3-pytest python3-distributed python3-pip python3-petsc4py openmpi-bin gmsh calculix-ccx \
        xvfb xauth
 MODDIR ?= $(HOME)/.local/share/FreeCAD/Mod
 export PYTHONDONTWRITEBYTECODE = 1

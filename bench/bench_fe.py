@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """MesoPack's own elastic solver (freecad.mesopack.fe) against CalculiX on the same meshes, with times and memory:
 
-    python3 bench/bench_fe.py [--lengths 15,8] [--bc kubc] [--engines all] [--no-ccx] [--order 2nd]
+    python3 bench/bench_fe.py [--lengths 15,8] [--bc kubc] [--engines all] [--no-ccx] [--order 2nd] [--processes 1,2]
     python3 bench/bench_fe.py --rve [--bc pbc] [--lengths auto] [--ccx-solver SPOOLES]   # the 30 mm periodic RVE
 
 A lattice specimen (2 x 2 x 2 ellipsoids in a 100 mm cube, tests/app/lattice.py; periodic for ``--bc pbc``) or,
@@ -42,7 +42,7 @@ def _materials(names):
     return {v: MATERIALS["aggregates" if "ggregate" in v else "matrix"] for v in names.values()}
 
 
-def child(path, engine, bc, ccx_solver="auto"):
+def child(path, engine, bc, ccx_solver="auto", processes="1"):
     """Solve one mesh with one engine ("ccx" = CalculiX) and print the result as one JSON line."""
     sys.path.insert(0, os.path.dirname(HERE))
     a, o, L = _load(path)
@@ -51,12 +51,17 @@ def child(path, engine, bc, ccx_solver="auto"):
         from freecad.mesopack.fem.elastic import solve
         r = solve(a, _materials(a["names"]), o, L, bc=bc, phase_averages=True, solver=ccx_solver)
         extra = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    elif int(processes) > 1:  # under MPI: the child's processes (their peak memory each, the largest)
+        from freecad.mesopack.fe import worker
+        r = worker.solve(a, _materials(a["names"]), o, L, bc=bc, engine=engine, processes=int(processes))
+        extra = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     else:
         from freecad.mesopack import fe
         r = fe.solve(a, _materials(a["names"]), o, L, bc=bc, engine=engine)
         extra = 0.0
     wall = time.perf_counter() - t
     out = {"engine": r.get("engine", "ccx"), "solver": r["solver"], "unknowns": r.get("unknowns"), "wall": wall,
+           "processes": int(r.get("processes", 1)),
            "times": r["times"], "E": r["E"], "nu": r["nu"], "C": r["C"], "info": r.get("solver_info", {}),
            "estimate_mb": r.get("memory_estimate_mb"),
            "peak_mb": max(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, extra),
@@ -121,8 +126,9 @@ def mesh_child(length, bc, order, folder, specimen="lattice"):
         FreeCAD.closeDocument(doc.Name)
 
 
-def run(path, engine, bc, timeout, ccx_solver="auto"):
-    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", path, engine, bc, ccx_solver],
+def run(path, engine, bc, timeout, ccx_solver="auto", processes=1):
+    p = subprocess.run([sys.executable, os.path.abspath(__file__), "--child", path, engine, bc, ccx_solver,
+                        str(processes)],
                        capture_output=True,
                        text=True, timeout=timeout)
     for ln in p.stdout.splitlines():
@@ -145,7 +151,9 @@ def main(argv=None):
     ap.add_argument("--ccx-solver", default="auto", choices=("auto", "SPOOLES", "ITERATIVE CHOLESKY"),
                     help="CalculiX's solver (auto: SPOOLES up to 200,000 unknowns, its iterative solver above, which "
                          "stops at about 1e-4 of C: SPOOLES for the 1e-6 comparison)")
-    ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--processes", default="1", help="MPI processes of the PETSc engines, comma-separated "
+                    "(each engine with each count: '1,2')")
+    ap.add_argument("--child", nargs=5, help=argparse.SUPPRESS)
     ap.add_argument("--rve", action="store_true", help="the 30 mm periodic RVE of spheres at 0.30 (else the lattice)")
     ap.add_argument("--mesh-child", nargs=5, help=argparse.SUPPRESS)
     a = ap.parse_args(argv)
@@ -171,12 +179,14 @@ def main(argv=None):
             line(f"  {'engine':<28} {'unknowns':>9} {'assembly':>9} {'setup':>8} {'solve':>8} {'results':>8} "
                  f"{'total':>8} {'peak MB':>8} {'est MB':>7} {'':>8} {'load':>5}")
             rows = []
-            todo = list(engines) + ([] if a.no_ccx else ["ccx"])
-            for eng in todo:
+            counts = [int(v) for v in a.processes.split(",")]
+            todo = [(e, c) for e in engines for c in (counts if e.startswith("petsc") else [1])] + \
+                ([] if a.no_ccx else [("ccx", 1)])
+            for eng, procs in todo:
                 if eng == "scipy-direct" and 3 * nn > a.skip_direct_above:
                     line(f"  {eng:<28} skipped (more than {a.skip_direct_above:,} unknowns)")
                     continue
-                r = run(path, eng, a.bc, a.timeout, a.ccx_solver)
+                r = run(path, eng, a.bc, a.timeout, a.ccx_solver, procs)
                 rows.append(r)
                 if "error" in r:
                     line(f"  {eng:<28} failed: {r['error']}  (load {r['load']:.2f})")
@@ -188,10 +198,15 @@ def main(argv=None):
                          f"{'':>8} {t['ccx']:>8.2f} {r['wall'] - t['ccx'] - t.get('write_input', 0):>8.2f} "
                          f"{r['wall']:>8.2f} {r['peak_mb']:>8.0f} {'':>7} {'':>8} {r['load']:>5.2f}")
                     continue
-                line(f"  {r['solver']:<28} {r['unknowns']:>9,} {t['assembly']:>9.2f} {t['setup']:>8.2f} "
+                name = r["solver"] + (f" x{procs}" if procs > 1 else "")
+                line(f"  {name:<28} {r['unknowns']:>9,} {t['assembly']:>9.2f} {t['setup']:>8.2f} "
                      f"{t['solve']:>8.2f} {t['results']:>8.2f} {r['wall']:>8.2f} {r['peak_mb']:>8.0f} "
                      f"{r['estimate_mb']:>7.0f} {'':>8} {r['load']:>5.2f}")
             ref = next((r for r in rows if r.get("engine") == "ccx" and "error" not in r), None)
+            what = "CalculiX"
+            if ref is None:  # no CalculiX: against the first engine that solved
+                ref = next((r for r in rows if "error" not in r), None)
+                what = ref["solver"] if ref is not None else ""
             if ref is not None:
                 for r in rows:
                     if "error" in r or r is ref:
@@ -201,7 +216,8 @@ def main(argv=None):
                         d = float(np.abs(C - C0).max() / np.abs(C0).max())
                     else:
                         d = abs(r["E"] / ref["E"] - 1)
-                    line(f"  {r['solver']:<28} differs from CalculiX by {d:.1e} "
+                    line(f"  {r['solver'] + (' x%d' % r['processes'] if r.get('processes', 1) > 1 else ''):<28} "
+                         f"differs from {what} by {d:.1e} "
                          f"({'C, relative to its largest entry' if ref['C'] else 'E'}); "
                          f"{ref['wall'] / r['wall']:.1f} x faster; iterations {r['info'].get('iterations', '-')}")
 

@@ -225,7 +225,7 @@ def estimate_mesh(target, size=None, **kw):
 
 def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characteristic_length=None, strain=1e-4,
                   size=None, progress=None, cancel=None, work_dir=None, solver="auto", memory_limit=None,
-                  results=None, json_path=None, engine="calculix", process=None):
+                  results=None, json_path=None, engine="calculix", process=None, processes=1):
     """Elastic analysis with CalculiX (or MesoPack's own solver: ``engine``); meshes first when needed. Returns a
     dict with at least ``E`` (MPa),
     ``nu``, ``C`` (6x6 list for ``bc="kubc"`` and ``"pbc"``, else None), ``fraction`` (aggregate volume
@@ -255,7 +255,8 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     made as CalculiX makes those of its .frd, :func:`freecad.mesopack.fe.static.result_fields`). ``process``:
     MesoPack's solver runs in a child process (True; the default when FreeCAD's GUI is up: PETSc and scipy hold
     Python's lock while they work, which would stop the window, :mod:`freecad.mesopack.fe.worker`) or in this
-    one (False; the default headless).
+    one (False; the default headless). ``processes`` > 1: MesoPack's solver under MPI, that many processes
+    (``mpirun -n``; the PETSc engines, see :func:`freecad.mesopack.fe.worker.solve`).
 
     ``results`` (default: True): put the fields of every load case into FEM result objects of the
     analysis (one per case, on a result mesh; von Mises, principal stresses, FEM's colour maps; MesoPack's
@@ -339,8 +340,11 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
 
         from .fe import ENGINES
         from .fe import solve as fe_solve
-        if process or (process is None and FreeCAD.GuiUp):
-            from .fe.worker import solve as fe_solve
+        if process or (process is None and FreeCAD.GuiUp) or int(processes or 1) > 1:
+            from functools import partial
+
+            from .fe.worker import solve as in_child
+            fe_solve = partial(in_child, processes=int(processes or 1))
         if engine not in ("auto", "scipy", "petsc") and engine not in ENGINES:
             raise ElasticError(f"unknown engine {engine!r}: use 'calculix', 'auto', 'scipy', 'petsc' or one of "
                                + ", ".join(repr(k) for k in ENGINES))

@@ -334,3 +334,18 @@ def test_two_grid_engine(bc):
         np.testing.assert_allclose(np.array(r["C"]), np.array(ref["C"]), atol=1e-8 * np.abs(ref["C"]).max())
     lin = dict(arrays, tets=tets[:, :4])
     assert fe.solve(lin, TWO, o, L, bc=bc, engine="petsc-pmg", phase_averages=False)["solver"] == "petsc-gamg (CG)"
+
+
+def test_mpi_two_processes():
+    """``fe.worker.solve(processes=2)``: the PETSc engines under ``mpirun -n 2`` (each process its block of rows)
+    give the direct solve's stiffness, and the result says two processes solved it."""
+    from freecad.mesopack.fe import worker
+    have = [e for e in ("petsc-mumps", "petsc-gamg", "petsc-pmg") if e in fe.available()]
+    if not have or worker.mpirun() is None:
+        pytest.skip("petsc4py or an MPI launcher is not installed")
+    arrays, o, L = box(4, quadratic=True)
+    ref = np.array(fe.solve(arrays, TWO, o, L, bc="pbc", engine="scipy-direct", phase_averages=False)["C"])
+    for eng in have:
+        r = worker.solve(arrays, TWO, o, L, bc="pbc", engine=eng, processes=2, phase_averages=False)
+        assert r["processes"] == 2 and r["engine"] == eng
+        np.testing.assert_allclose(np.array(r["C"]), ref, atol=1e-8 * np.abs(ref).max(), err_msg=eng)

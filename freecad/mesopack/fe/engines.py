@@ -162,12 +162,40 @@ class ScipyCG:
         return X
 
 
-def _petsc_mat(P, A, bs):
+def comm():
+    """PETSc's communicator of a solve: all processes when this one runs under MPI with others (``mpirun -n N``:
+    every process assembles the whole system, each gives PETSc its block of rows, and every process gets the whole
+    solution back), else this process alone."""
+    P = petsc()
+    return P.COMM_WORLD if P.COMM_WORLD.getSize() > 1 else P.COMM_SELF
+
+
+def _rows(n, bs, c):
+    """This process' rows [r0, r1) of an n-row matrix split in blocks of ``bs`` rows over the communicator ``c``."""
+    size, rank = c.getSize(), c.getRank()
+    nb = n // bs
+    per = [nb // size + (1 if r < nb % size else 0) for r in range(size)]
+    r0 = bs * sum(per[:rank])
+    return r0, r0 + bs * per[rank]
+
+
+def _petsc_mat(P, A, bs, c=None, cols=None, spd=True):
+    """``A`` (scipy) as a PETSc matrix on communicator ``c`` (default: this process): this process' rows; ``cols``:
+    the local column count (default: the local row count, a square matrix's layout)."""
+    c = c or P.COMM_SELF
     A = A.tocsr()
     A.sort_indices()
-    M = P.Mat().createAIJ(size=A.shape, bsize=bs, csr=(A.indptr.astype(P.IntType), A.indices.astype(P.IntType),
-                                                        A.data))
-    M.setOption(P.Mat.Option.SPD, True)
+    r0, r1 = _rows(A.shape[0], bs, c)
+    if c.getSize() > 1:
+        ip = A.indptr[r0:r1 + 1]
+        local = (ip - ip[0], A.indices[ip[0]:ip[-1]], A.data[ip[0]:ip[-1]])
+    else:
+        local = (A.indptr, A.indices, A.data)
+    lc = (r1 - r0) if cols is None else cols
+    M = P.Mat().createAIJ(size=((r1 - r0, A.shape[0]), (lc, A.shape[1])), bsize=bs if cols is None else 1,
+                          csr=(local[0].astype(P.IntType), local[1].astype(P.IntType), local[2]), comm=c)
+    if spd:
+        M.setOption(P.Mat.Option.SPD, True)
     M.assemble()
     return M
 
@@ -179,8 +207,11 @@ class _Petsc:
             raise RuntimeError("petsc4py is not installed (Debian: apt-get install python3-petsc4py)")
         self.P = P
         self._A = A
-        self.M = _petsc_mat(P, A, bs if A.shape[0] % bs == 0 else 1)
-        self.ksp = P.KSP().create(comm=P.COMM_SELF)
+        self.comm = comm()
+        self.bs = bs if A.shape[0] % bs == 0 else 1
+        self.rows = _rows(A.shape[0], self.bs, self.comm)
+        self.M = _petsc_mat(P, A, self.bs, self.comm)
+        self.ksp = P.KSP().create(comm=self.comm)
         self.ksp.setOperators(self.M)
         self.info = {}
         self.prolongation = prolongation
@@ -192,16 +223,24 @@ class _Petsc:
         B = np.asarray(B, float)
         X = np.zeros_like(B)
         x, b = self.M.createVecs()
+        r0, r1 = self.rows
+        gather = None
+        if self.comm.getSize() > 1:
+            gather, whole = self.P.Scatter.toAll(x)
         for k in range(B.shape[1]):
             if not np.any(B[:, k]):
                 continue
-            b.setArray(B[:, k])
+            b.setArray(B[r0:r1, k])
             x.set(0.0)
             self.ksp.solve(b, x)
             if self.ksp.getConvergedReason() <= 0:
                 raise RuntimeError(f"PETSc's {self.name} did not converge (reason {self.ksp.getConvergedReason()})")
             self.info.setdefault("iterations", []).append(int(self.ksp.getIterationNumber()))
-            X[:, k] = x.getArray()
+            if gather is None:
+                X[:, k] = x.getArray()
+            else:
+                gather.scatter(x, whole, addv=self.P.InsertMode.INSERT, mode=self.P.ScatterMode.FORWARD)
+                X[:, k] = whole.getArray()
         return X
 
 
@@ -242,9 +281,10 @@ class PetscGamg(_Petsc):
             del opts[prefix + k]
         if null is not None:  # PETSc wants an orthonormal basis
             vecs = []
+            r0, r1 = self.rows
             for col in np.linalg.qr(null)[0].T:
                 v = self.M.createVecLeft()
-                v.setArray(col)
+                v.setArray(col[r0:r1])
                 vecs.append(v)
             self.M.setNearNullSpace(P.NullSpace().create(vectors=vecs))
 
@@ -266,12 +306,10 @@ class PetscPmg(PetscGamg):
         if np.any(d == 0):  # unknowns the constraints took (their rows of the prolongation are zero)
             Ac = (Ac + diags(np.where(d == 0, np.abs(d).mean() or 1.0, 0.0))).tocsr()
         self.info["coarse_unknowns"] = int(Ac.shape[0])
-        self._Mc = _petsc_mat(P, Ac, 3 if Ac.shape[0] % 3 == 0 else 1)
-        Pm = Pm.tocsr()
-        Pm.sort_indices()
-        self._Pp = P.Mat().createAIJ(size=Pm.shape, csr=(Pm.indptr.astype(P.IntType), Pm.indices.astype(P.IntType),
-                                                         Pm.data))
-        self._Pp.assemble()
+        cbs = 3 if Ac.shape[0] % 3 == 0 else 1
+        self._Mc = _petsc_mat(P, Ac, cbs, self.comm)
+        c0, c1 = _rows(Ac.shape[0], cbs, self.comm)
+        self._Pp = _petsc_mat(P, Pm, self.bs, self.comm, cols=c1 - c0, spd=False)
         self.ksp.setType("cg")
         self.ksp.setTolerances(rtol=RTOL, atol=0.0, max_it=2000)
         pc = self.ksp.getPC()

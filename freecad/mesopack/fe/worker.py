@@ -61,11 +61,22 @@ def python():
     return found
 
 
-def solve(arrays, materials, origin, size, progress=None, cancel=None, **kw):
+def mpirun():
+    """The MPI launcher (``mpirun``, else ``mpiexec``) on PATH, or None."""
+    import shutil
+    return shutil.which("mpirun") or shutil.which("mpiexec")
+
+
+def solve(arrays, materials, origin, size, progress=None, cancel=None, processes=1, **kw):
     """:func:`.static.solve` (same arguments, same result) in a child process; raises :class:`.static.FEError`
     as it does ("cancelled" on cancel, the child's last error line when it fails, a clear line when it was
     killed, e.g. by the system running out of memory). Without a plain Python to run the child: in this
-    process."""
+    process.
+
+    ``processes`` > 1: the child runs under MPI (``mpirun -n processes``): every process assembles the system, the
+    PETSc engines solve it together (each process its block of rows; :func:`.engines.comm`), the first process
+    writes the result. Needs petsc4py and an MPI launcher; on a cluster, run the same child with the cluster's
+    launcher (``mpirun -n 64 --hostfile hosts python3 .../fe/worker.py JOB RESULT``)."""
     import pickle
     import queue
     import subprocess
@@ -75,8 +86,21 @@ def solve(arrays, materials, origin, size, progress=None, cancel=None, **kw):
     from .static import FEError
     from .static import solve as solve_here
     exe = python()
+    processes = int(processes or 1)
     if exe is None:
+        if processes > 1:
+            raise FEError("no plain Python found to run the MPI processes in")
         return solve_here(arrays, materials, origin, size, progress=progress, cancel=cancel, **kw)
+    cmd = [exe, os.path.abspath(__file__)]
+    env = None
+    if processes > 1:
+        launcher = mpirun()
+        if launcher is None:
+            raise FEError("MPI: no mpirun or mpiexec on PATH (Debian: openmpi-bin)")
+        cmd = [launcher, "-n", str(processes)] + cmd
+        env = dict(os.environ, OMPI_MCA_rmaps_base_oversubscribe="1")
+        if hasattr(os, "geteuid") and os.geteuid() == 0:  # Open MPI refuses root without these
+            env.update(OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
     keep = ("tags", "nodes", "tets", "phys", "names")
     with tempfile.TemporaryDirectory(prefix="mesopack_fe_") as folder:
         job, out, err = (os.path.join(folder, n) for n in ("job.pkl", "result.pkl", "stderr.txt"))
@@ -84,8 +108,8 @@ def solve(arrays, materials, origin, size, progress=None, cancel=None, **kw):
             pickle.dump({"arrays": {k: arrays[k] for k in keep}, "materials": materials, "origin": origin,
                          "size": size, "kw": kw}, f, protocol=pickle.HIGHEST_PROTOCOL)
         with open(err, "w") as ferr:
-            p = subprocess.Popen([exe, os.path.abspath(__file__), job, out], stdout=subprocess.PIPE, stderr=ferr,
-                                 stdin=subprocess.DEVNULL, text=True, bufsize=1)
+            p = subprocess.Popen(cmd + [job, out], stdout=subprocess.PIPE, stderr=ferr, stdin=subprocess.DEVNULL,
+                                 text=True, bufsize=1, env=env)
         lines = queue.Queue()
 
         def read():
@@ -135,14 +159,26 @@ def _child(job, out):
         d = pickle.load(f)
     from freecad.mesopack.fe.static import FEError
     from freecad.mesopack.fe.static import solve as solve_here
+    rank = 0
+    for key in ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK"):  # under MPI: only the first process speaks
+        if os.environ.get(key, "").isdigit():
+            rank = int(os.environ[key])
+            break
 
     def progress(done, message):
-        print(f"{PROGRESS}{float(done):.6f} {message}", flush=True)
+        if rank == 0:
+            print(f"{PROGRESS}{float(done):.6f} {message}", flush=True)
     try:
-        payload = {"result": solve_here(d["arrays"], d["materials"], d["origin"], d["size"], progress=progress,
-                                        **d["kw"])}
+        res = solve_here(d["arrays"], d["materials"], d["origin"], d["size"], progress=progress, **d["kw"])
+        if rank == 0:
+            from freecad.mesopack.fe import engines
+            P = engines.petsc() if res["engine"].startswith("petsc") else None
+            res["processes"] = int(P.COMM_WORLD.getSize()) if P is not None else 1
+        payload = {"result": res}
     except FEError as e:
         payload = {"error": str(e)}
+    if rank != 0:
+        return
     with open(out + ".part", "wb") as f:
         pickle.dump(payload, f, protocol=pickle.HIGHEST_PROTOCOL)
     os.replace(out + ".part", out)
