@@ -536,10 +536,10 @@ def elastic_with_progress(target, bc=None):
             bc = ELASTIC_BCS[default][0]
         else:
             items = [tr(t) for _k, t in ELASTIC_BCS]
+            solver = dict(ELASTIC_ENGINES)[engine]
             text, ok = QtWidgets.QInputDialog.getItem(Gui.getMainWindow(), tr("MesoPack: Elastic analysis"),
                                                       tr("Boundary conditions (solver: {solver}):").format(
-                                                          solver=tr(dict(ELASTIC_ENGINES)[engine])),
-                                                      items, default, False)
+                                                          solver=tr(solver)), items, default, False)
             if not ok:
                 return None
             bc = ELASTIC_BCS[items.index(text)][0]
