@@ -329,7 +329,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/preferences.py"/>
-        <source>MesoPack's solver (PETSc MUMPS or GAMG, else scipy)</source>
+        <source>MesoPack's solver (PETSc MUMPS or multigrid, else scipy)</source>
         <translation type="unfinished"></translation>
     </message>
     <message>

@@ -11,7 +11,7 @@ invalid; the GUI code takes its defaults from it:
 * ``auto_repack`` (``AutoRepackMaxInclusions``, read by :func:`.runner.auto_repack_limit`);
 * ``min_gap`` (mm): the minimum gap offered for a new mix;
 * ``elastic_engine`` (``ElasticEngine``): the solver of the *Elastic analysis* command, "auto" (MesoPack's own:
-  PETSc's MUMPS or GAMG, else scipy; the same system and numbers as CalculiX, several times faster) or
+  PETSc's MUMPS or multigrid, else scipy; the same system and numbers as CalculiX, several times faster) or
   "calculix" (FEM's own solver, the reference); recorded in the macro line;
 * ``wrap_fem`` (``WrapFemTools``, read by :mod:`freecad.mesopack.fem.patches`): MesoPack's wrappers of FEM's Gmsh
   tools for MesoPack mesh objects (fast references, the repair and the report); off: FreeCAD's own Gmsh tools,
@@ -35,7 +35,7 @@ MESH_SIZES = (QT_TRANSLATE_NOOP("MesoPack", "coarse"), QT_TRANSLATE_NOOP("MesoPa
               QT_TRANSLATE_NOOP("MesoPack", "fine"))
 GROUP = QT_TRANSLATE_NOOP("QObject", "MesoPack")
 #: the Elastic analysis command's solvers: (``api.solve_elastic``'s engine, text)
-ELASTIC_ENGINES = (("auto", QT_TRANSLATE_NOOP("MesoPack", "MesoPack's solver (PETSc MUMPS or GAMG, else scipy)")),
+ELASTIC_ENGINES = (("auto", QT_TRANSLATE_NOOP("MesoPack", "MesoPack's solver (PETSc MUMPS or multigrid, else scipy)")),
                    ("calculix", QT_TRANSLATE_NOOP("MesoPack", "CalculiX (FEM's own solver, the reference)")))
 
 
