@@ -204,20 +204,18 @@ def _near_null(nodes, kept, dead):
     return R
 
 
-#: C3D10's edges in Gmsh's 10-node order (nodes 4..9: the midpoints of these corner pairs)
-_GMSH_EDGES10 = ((0, 1), (1, 2), (0, 2), (0, 3), (2, 3), (1, 3))
-
-
 def corner_prolongation(tets, n, T, kept):
     """The prolongation (3 k, 3 k_c) CSR of the two-grid engine on a C3D10 mesh (``tets`` in Gmsh's order, ``n``
     nodes): from the reduced unknowns (``u = T r``, ``kept`` nodes) of the corner nodes to all reduced unknowns;
     a corner node keeps its value, a midside node gets the mean of its edge's two corners (the linear element's
     field), the constraints as ``T`` says (a tied corner is its master). None for linear meshes."""
     from scipy.sparse import coo_matrix, identity, kron
+
+    from ..core.tetmesh import EDGES10
     if tets.shape[1] != 10:
         return None
     corner = np.unique(tets[:, :4])
-    ends = np.stack([tets[:, list(e)] for e in _GMSH_EDGES10], axis=1).reshape(-1, 2)
+    ends = np.stack([tets[:, list(e)] for e in EDGES10], axis=1).reshape(-1, 2)
     mid, first = np.unique(tets[:, 4:].ravel(), return_index=True)
     ends = ends[first]
     rows = np.concatenate([corner, mid, mid])
@@ -439,8 +437,15 @@ def _a4():
 
 
 _A4 = _a4()
-#: C3D10's midside nodes (CalculiX order 5..10) and their corners
-_MID10 = ((4, 0, 1), (5, 1, 2), (6, 2, 0), (7, 0, 3), (8, 1, 3), (9, 2, 3))
+
+
+def _mid10():
+    from ..core.tetmesh import EDGES10  # Gmsh's midside nodes' corners; CalculiX's order permutes nodes 8 and 9
+    return tuple(EDGES10[el.GMSH_TO_CCX10[k] - 4] for k in range(4, 10))
+
+
+#: the corners of C3D10's midside nodes 4..9 in CalculiX's order
+_MID10 = _mid10()
 
 
 def element_fields(nodes, tets, lam, mu, U, set_of, set_names):
@@ -472,6 +477,7 @@ def result_fields(nodes, tets, lam, mu, U, set_of, set_names, tags=None):
         acc = np.zeros((cases, 2, 6, n))  # stress, strain sums at the nodes
     I, J = (np.array(p) for p in zip(*_CCX_PAIRS))
     for a, b in _chunks(m, nn):
+        idx = conn[a:b].ravel()
         G, w = el.gradients(nodes, conn[a:b])
         v = w.sum(axis=1)
         vol[a:b] = v
@@ -490,11 +496,10 @@ def result_fields(nodes, tets, lam, mu, U, set_of, set_names, tags=None):
             for q, vals in enumerate((sig6, eps6)):
                 if nn == 10:
                     corner = np.einsum("jl,mlk->mjk", _A4, vals)  # (m, 4, 6)
-                    mid = np.stack([0.5 * (corner[:, i] + corner[:, j]) for _, i, j in _MID10], axis=1)
+                    mid = np.stack([0.5 * (corner[:, i] + corner[:, j]) for i, j in _MID10], axis=1)
                     at = np.concatenate([corner, mid], axis=1)  # (m, 10, 6) in CalculiX's node order
                 else:
                     at = np.repeat(vals, 4, axis=1)  # one integration point: constant
-                idx = conn[a:b].ravel()
                 for k in range(6):
                     acc[c, q, k] += np.bincount(idx, weights=at[:, :, k].ravel(), minlength=n)
     ids = np.arange(1, m + 1)
