@@ -1686,26 +1686,9 @@ def test_elastic_command():
     pump()
     check(Gui.isCommandActive("MesoPack_Elastic"), "Elastic not active with a Mesostructure selected")
     console_before = console_text()
-    marks = []
-    dones = []
-
-    def hook(done, msg, state):
-        marks.append((time.monotonic(), msg))
-        dones.append((done, msg))
-    commands.elastic_with_progress.hook = hook
-    commands.ElasticAnalysis.last_result = None
     from freecad.mesopack.gui import preferences
     check(preferences.defaults()["elastic_engine"] == "auto", "MesoPack's solver is not the default")
-    preferences.save({"elastic_engine": "calculix"})
-    gaps = EventGaps(50).start()
-    try:
-        Gui.runCommand("MesoPack_Elastic")
-    finally:
-        gaps.stop()
-        commands.elastic_with_progress.hook = None
-        FreeCAD.ParamGet(preferences.PARAMS).RemString("ElasticEngine")
-    pump(5)
-    res = commands.ElasticAnalysis.last_result
+    res, marks, dones, gaps = run_elastic_command("calculix")
     check(res is not None, f"the Elastic command failed: {report_text()[-400:]!r}")
     back = [(a, b) for a, b in zip(dones, dones[1:]) if b[0] < a[0] - 1e-9]
     check(not back, f"the progress bar went back: {back[:3]}")
@@ -1767,31 +1750,44 @@ def test_elastic_command():
     check_result_objects(doc, res)
 
 
-def elastic_own_solver(doc, meso, ccx):
-    """The Elastic command again with the default preference, MesoPack's own solver, on the mesh CalculiX solved:
-    the same C to 1e-6 and the same E; FEM result objects of the same names (CalculiX's replaced); the event loop
-    running (the result mesh's copy, FreeCAD's, allowed for); the engine named in the Report view and the macro
-    line. Returns the result."""
-    import numpy as np
-    from freecad.mesopack.gui import commands
-    Gui.Selection.clearSelection()
-    Gui.Selection.addSelection(meso)
-    pump()
-    console_before = console_text()
+def run_elastic_command(engine=None):
+    """Run the Elastic command from the toolbar (with ``engine`` as the preference for this run, else the
+    preference as it is) while a heartbeat runs; returns (its result or None, [(time, message)] and [(done,
+    message)] of its progress, the EventGaps)."""
+    from freecad.mesopack.gui import commands, preferences
     marks = []
+    dones = []
 
     def hook(done, msg, state):
         marks.append((time.monotonic(), msg))
+        dones.append((done, msg))
     commands.elastic_with_progress.hook = hook
     commands.ElasticAnalysis.last_result = None
+    if engine is not None:
+        preferences.save({"elastic_engine": engine})
     gaps = EventGaps(50).start()
     try:
         Gui.runCommand("MesoPack_Elastic")
     finally:
         gaps.stop()
         commands.elastic_with_progress.hook = None
+        if engine is not None:
+            FreeCAD.ParamGet(preferences.PARAMS).RemString("ElasticEngine")
     pump(5)
-    res = commands.ElasticAnalysis.last_result
+    return commands.ElasticAnalysis.last_result, marks, dones, gaps
+
+
+def elastic_own_solver(doc, meso, ccx):
+    """The Elastic command again with the default preference, MesoPack's own solver, on the mesh CalculiX solved:
+    the same C to 1e-6 and the same E; FEM result objects of the same names (CalculiX's replaced); the event loop
+    running (the result mesh's copy, FreeCAD's, allowed for); the engine named in the Report view and the macro
+    line. Returns the result."""
+    import numpy as np
+    Gui.Selection.clearSelection()
+    Gui.Selection.addSelection(meso)
+    pump()
+    console_before = console_text()
+    res, marks, _dones, gaps = run_elastic_command()
     check(res is not None, f"the Elastic command with MesoPack's solver failed: {report_text()[-400:]!r}")
     check(res.get("engine") not in (None, "calculix") and "ccx" not in res["times"], f"engine {res.get('engine')}")
     C, C0 = np.array(res["C"]), np.array(ccx["C"])
