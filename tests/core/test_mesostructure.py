@@ -41,7 +41,8 @@ def broken(path, value):
 
 @pytest.mark.parametrize("path, value, msg", [
     (("format",), "other", "not a mesostructure file"),
-    (("version",), 2, "unsupported mesostructure version"),
+    (("version",), 3, "unsupported mesostructure version"),
+    (("version",), 2, "domain.shape must be .cylinder. in a version 2 file"),
     (("units",), "in", "units must be 'mm'"),
     (("domain", "boundary"), "open", "'inside' or 'periodic'"),
     (("domain", "size"), [20, 20], "three numbers"),

@@ -42,7 +42,9 @@ class FinalCheck:
             if len(pairs) == 0 and len(walls) == 0:
                 self.checked_clean = k == 0
                 return np.zeros(0, np.int64)
-            if len(walls):
+            if len(walls) and self.cyl is not None:
+                self.C[walls] = self.cyl.clamp(self.C[walls], self.Q[walls], self.wall, self.eps_len)[0]
+            elif len(walls):
                 # clamp into the box
                 q = self.Q[walls]
                 ext = box_extents(q) + self.eps_len

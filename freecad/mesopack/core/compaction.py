@@ -256,23 +256,37 @@ class _Grow:
         l = self.sig[k, None] * self.L0[k]
         lo, hi = self._bounds(k)
         Q = shape_matrices(self.R[k], l)
-        for ax in range(3):
+        cyl = self.pk.cyl
+        for ax in range(3) if cyl is None else (2,):   # a cylinder: its ends here, its mantle below
             for sign, over in ((1.0, c[:, ax] - hi[:, ax]), (-1.0, lo[:, ax] - c[:, ax])):
                 sel = np.flatnonzero(over > 0)
                 if len(sel) == 0:
                     continue
-                o = np.zeros(3)
-                o[ax] = sign
-                qo = sign * Q[sel, :, ax]
-                arm = qo / np.sqrt(np.maximum(Q[sel, ax, ax], 1e-300))[:, None]
-                t = np.cross(arm, -o)
-                st = np.einsum("ij,ij->i", t, t)
-                f = self.WALL_BETA * st / np.maximum(np.einsum("ij,ij->i", arm, arm), 1e-300)
-                w[sel] += ((f * over[sel]) / np.maximum(st, 1e-300))[:, None] * t
+                o = np.zeros((len(sel), 3))
+                o[:, ax] = sign
+                self._wall_turn(w, sel, Q[sel], o, over[sel])
+        if cyl is not None:
+            _c, sel, o, over = cyl.clamp(c, Q, self.pk.wall, self.pk.eps_len)
+            if len(sel):
+                self._wall_turn(w, sel, Q[sel], o, over)
         return w
+
+    def _wall_turn(self, w, sel, Q, o, over):
+        """Add to ``w[sel]`` the turns of the wall contacts of shapes ``Q`` with outward normals ``o``, pushed in
+        by ``over`` (see :meth:`_wall_turns`)."""
+        qo = np.einsum("nij,nj->ni", Q, o)
+        arm = qo / np.sqrt(np.maximum(np.einsum("ni,ni->n", o, qo), 1e-300))[:, None]
+        t = np.cross(arm, -o)
+        st = np.einsum("ij,ij->i", t, t)
+        f = self.WALL_BETA * st / np.maximum(np.einsum("ij,ij->i", arm, arm), 1e-300)
+        w[sel] += ((f * over) / np.maximum(st, 1e-300))[:, None] * t
 
     def _clamp(self, k):
         if self.periodic or len(k) == 0:
+            return
+        if self.pk.cyl is not None:
+            Q = shape_matrices(self.R[k], self.sig[k, None] * self.L0[k])
+            self.C[k] = self.pk.cyl.clamp(self.C[k], Q, self.pk.wall, self.pk.eps_len)[0]
             return
         lo, hi = self._bounds(k)
         self.C[k] = np.minimum(np.maximum(self.C[k], lo), hi)
@@ -614,7 +628,7 @@ def grow_compaction(pk, waiting):
     still waiting (taken out when jammed and not put back by the final free-space insertion)."""
     t_budget = pk.max_time if pk.max_time > 0 else math.inf
     waiting = np.asarray(waiting, np.int64)
-    box = float(np.prod(pk.size))
+    box = float(pk.cyl.volume if pk.cyl is not None else np.prod(pk.size))
     phi_now = pk._placed_volume() / box
     phi_t = pk.vtarget / box
     # one common scale at which the placed and the waiting together are about as dense as take-and-place got

@@ -16,11 +16,15 @@ from typing import Optional, Union
 import numpy as np
 
 from .overlap import half_extents, shape_matrices
+from .specimen import SHAPES, make_specimen
 
 __all__ = ["Mesostructure", "MesostructureError", "load_mesostructure", "FORMAT", "VERSION"]
 
 FORMAT = "mesopack.mesostructure"
 VERSION = 1
+#: the version of files whose specimen is not a box (``domain.shape``): a reader of version 1 refuses them
+#: instead of taking a cylinder for its bounding box
+VERSION_SHAPES = 2
 _ORTHO_TOL = 1e-6
 
 
@@ -75,6 +79,10 @@ class Mesostructure:
         Row k is the unit direction of semi-axis k; orthonormal and right-handed.
     extra : dict
         Further top-level keys of the file (``mix``, ``stats``), written back unchanged.
+    specimen : dict
+        The specimen's shape: ``{"shape": "box"}`` (``origin``, ``size`` are the box), or ``{"shape":
+        "cylinder", "diameter": D, "height": H}`` (a cast cylinder on its axis along z, ``origin`` and ``size`` =
+        (D, D, H) its bounding box; :mod:`.specimen`).
 
     Examples
     --------
@@ -96,6 +104,7 @@ class Mesostructure:
     semi_axes: np.ndarray
     axes: np.ndarray
     extra: dict = field(default_factory=dict)
+    specimen: dict = field(default_factory=lambda: {"shape": "box"})
 
     def __post_init__(self):
         self.origin = np.asarray(self.origin, dtype=float).reshape(3)
@@ -116,12 +125,24 @@ class Mesostructure:
         """Each inclusion's volume (4/3) pi a b c, (n,) mm^3."""
         return 4.0 / 3.0 * math.pi * np.prod(self.semi_axes, axis=1)
 
+    @property
+    def shape(self) -> str:
+        """The specimen's shape, "box" or "cylinder"."""
+        return str(self.specimen.get("shape", "box"))
+
+    def region(self):
+        """The specimen as a :class:`.specimen.Box` or :class:`.specimen.Cylinder` (containment, volume)."""
+        sp = self.specimen
+        return make_specimen(self.shape, self.origin, self.size, sp.get("diameter"), sp.get("height"))
+
     def box_volume(self) -> float:
-        """mm^3."""
-        return float(np.prod(self.size))
+        """The specimen's volume (the box's or the cylinder's), mm^3: the fractions refer to it."""
+        if self.shape == "box":
+            return float(np.prod(self.size))
+        return float(self.region().volume)
 
     def volume_fraction(self) -> float:
-        """Inclusion volume over box volume (periodic images are not counted twice)."""
+        """Inclusion volume over the specimen's volume (periodic images are not counted twice)."""
         return float(self.volumes().sum() / self.box_volume())
 
     def classes(self) -> list:
@@ -173,7 +194,25 @@ class Mesostructure:
             det = np.linalg.det(self.axes)
             if np.any(det < 0):
                 raise MesostructureError(f"inclusion {int(np.argmax(det < 0))}: axes are not right-handed")
-        if self.boundary == "inside" and n:
+        sp = self.specimen
+        if not isinstance(sp, dict) or sp.get("shape", "box") not in SHAPES:
+            raise MesostructureError(f"domain.shape must be one of {', '.join(SHAPES)}, got "
+                                     f"{_short(sp.get('shape') if isinstance(sp, dict) else sp)}")
+        if self.shape == "cylinder":
+            d, h = sp.get("diameter"), sp.get("height")
+            if not (_is_num(d) and _is_num(h) and d > 0 and h > 0 and math.isfinite(d) and math.isfinite(h)):
+                raise MesostructureError("domain.diameter and domain.height must be positive numbers (mm)")
+            if self.boundary != "inside":
+                raise MesostructureError("a cylinder specimen has boundary 'inside'")
+            if not np.allclose(self.size, [d, d, h], rtol=1e-12, atol=0.0):
+                raise MesostructureError("domain.size of a cylinder must be [diameter, diameter, height]")
+            if n:
+                gaps = self.region().wall_gaps(self.centers, self.shape_matrices())
+                out = gaps < -1e-9 * float(self.size.max())
+                if np.any(out):
+                    raise MesostructureError(f"inclusion {int(np.argmax(out))} sticks out of the cylinder "
+                                             "(boundary 'inside')")
+        elif self.boundary == "inside" and n:
             ext = self.half_extents()
             lo = self.centers - ext - self.origin
             hi = self.origin + self.size - (self.centers + ext)
@@ -199,6 +238,9 @@ class Mesostructure:
                 for s, c, l, e in zip(self.sieve, self.centers, self.semi_axes, self.axes)
             ],
         }
+        if self.shape != "box":
+            d["version"] = VERSION_SHAPES
+            d["domain"].update(self.specimen)
         for k, v in self.extra.items():
             if k not in d:
                 d[k] = v
@@ -230,8 +272,9 @@ class Mesostructure:
             raise MesostructureError("a mesostructure must be a JSON object")
         if d.get("format") != FORMAT:
             raise MesostructureError(f"not a mesostructure file: format is {d.get('format')!r}, expected {FORMAT!r}")
-        if d.get("version") != VERSION or isinstance(d.get("version"), bool):  # (true == 1 in Python)
-            raise MesostructureError(f"unsupported mesostructure version {d.get('version')!r} (this reads {VERSION})")
+        if d.get("version") not in (VERSION, VERSION_SHAPES) or isinstance(d.get("version"), bool):  # (true == 1)
+            raise MesostructureError(f"unsupported mesostructure version {d.get('version')!r} (this reads "
+                                     f"{VERSION} and {VERSION_SHAPES})")
         if d.get("units") != "mm":
             raise MesostructureError(f"units must be 'mm', got {d.get('units')!r}")
         for k in ("domain", "min_gap", "wall_gap", "target", "inclusions"):
@@ -271,7 +314,18 @@ class Mesostructure:
         _check_target(target)
         std = {"format", "version", "units", "domain", "min_gap", "wall_gap", "target", "inclusions"}
         extra = {k: v for k, v in d.items() if k not in std}
-        m = cls(origin, size, dom["boundary"], min_gap, wall_gap, target, sieve, centers, semi, axes, extra)
+        specimen = {"shape": "box"}
+        if d["version"] == VERSION_SHAPES:
+            shape = dom.get("shape")
+            if shape == "cylinder":
+                specimen = {"shape": shape, "diameter": dom.get("diameter"), "height": dom.get("height")}
+            else:
+                raise MesostructureError(f"domain.shape must be 'cylinder' in a version {VERSION_SHAPES} file, "
+                                         f"got {_short(shape)}")
+        elif "shape" in dom:
+            raise MesostructureError(f"domain.shape needs version {VERSION_SHAPES}")
+        m = cls(origin, size, dom["boundary"], min_gap, wall_gap, target, sieve, centers, semi, axes, extra,
+                specimen)
         return m.validate()
 
     @classmethod

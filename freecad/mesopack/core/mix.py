@@ -19,6 +19,7 @@ from typing import Sequence
 import numpy as np
 
 from .grading import Bolomey, Fuller, GradingError, SieveTable
+from .specimen import SHAPES, Box, Cylinder
 
 __all__ = ["MixError", "Mix", "Prototype", "load_mix", "mix_from_dict", "mix_to_toml", "save_mix_toml", "MAX_FRACTION",
            "ShapeWarning"]
@@ -102,7 +103,7 @@ class Prototype:
 # schema helpers
 
 _SCHEMA = {
-    "specimen": {"size", "origin", "boundary"},
+    "specimen": {"shape", "size", "origin", "boundary", "diameter", "height"},
     "packing": {"volume_fraction", "min_gap", "wall_gap", "n_max", "dislocation", "densify", "seed",
                 "max_time"},
     "grading": {"type", "dmax", "a", "sieves", "interpolation", "size_range", "classes", "class_step", "tail"},
@@ -247,14 +248,36 @@ class Mix:
         self._parse_shapes(d.get("shapes"))
 
     def _parse_specimen(self, sp):
-        """[specimen]: size, origin, boundary."""
+        """[specimen]: shape, size (a box) or diameter and height (a cylinder), origin, boundary."""
         _unknown("specimen", sp, _SCHEMA["specimen"])
-        self.size = _vec(sp, "specimen", "size", 3, positive=True)
+        self.shape = sp.get("shape", "box")
+        if self.shape not in SHAPES:
+            raise MixError(f"'specimen.shape' must be one of {', '.join(repr(s) for s in SHAPES)}, got "
+                           f"{self.shape!r}", key="specimen.shape")
         self.origin = _vec(sp, "specimen", "origin", 3, default=[0.0, 0.0, 0.0])
         self.boundary = sp.get("boundary", "inside")
         if self.boundary not in ("inside", "periodic"):
             raise MixError(f"'specimen.boundary' must be 'inside' or 'periodic', got {self.boundary!r}",
                            key="specimen.boundary")
+        if self.shape == "box":
+            for key in ("diameter", "height"):
+                if key in sp:
+                    raise MixError(f"'specimen.{key}' is for shape = 'cylinder'; a box has 'specimen.size'",
+                                   key=f"specimen.{key}")
+            self.size = _vec(sp, "specimen", "size", 3, positive=True)
+            self.specimen = Box(self.origin, self.size)
+            return
+        # a cast cylinder on its axis along z: the bounding box is (D, D, H) from the origin
+        if "size" in sp:
+            raise MixError("a cylinder has 'specimen.diameter' and 'specimen.height', not 'specimen.size'",
+                           key="specimen.size")
+        if self.boundary != "inside":
+            raise MixError("a cylinder specimen is cast ('specimen.boundary' = 'inside'): periodic boundaries "
+                           "are for boxes", key="specimen.boundary")
+        self.diameter = _num(sp, "specimen", "diameter", positive=True)
+        self.height = _num(sp, "specimen", "height", positive=True)
+        self.size = np.array([self.diameter, self.diameter, self.height])
+        self.specimen = Cylinder(self.origin, self.diameter, self.height)
 
     def _parse_packing(self, pk):
         """[packing]: volume fraction, gaps, trials, seed, time limit, switches."""
@@ -470,7 +493,8 @@ class Mix:
 
     @property
     def box_volume(self):
-        return math.prod(float(x) for x in self.size)  # (1e308 mm: inf, without numpy's overflow warning)
+        """The specimen's volume (the box's, or the cylinder's), mm^3: the grading's volumes refer to it."""
+        return self.specimen.volume  # (1e308 mm: inf, without numpy's overflow warning)
 
     def class_bounds(self):
         """[(D_i, upper_i)] with upper_i the next larger class sieve (dmax for the largest class)."""
@@ -542,7 +566,8 @@ class Mix:
 
     def check_population(self, fraction=None):
         """Raise MixError (naming the key) when the population cannot be allocated or holds no inclusion."""
-        size_txt = " x ".join(f"{x:g}" for x in self.size)
+        size_txt = (" x ".join(f"{x:g}" for x in self.size) if self.shape == "box" else
+                    f"diameter {self.diameter:g} x height {self.height:g}")
         if not math.isfinite(self.box_volume):
             raise MixError(f"'specimen.size' = {size_txt} mm: the box volume is not a finite number",
                            key="specimen.size")
@@ -580,8 +605,9 @@ class Mix:
                 shapes.append(seen[key])
             seen[key]["classes"].append(c)
         out = {
-            "specimen": {"size": [float(x) for x in self.size], "origin": [float(x) for x in self.origin],
-                         "boundary": self.boundary},
+            "specimen": ({"size": [float(x) for x in self.size]} if self.shape == "box" else
+                         {"shape": self.shape, "diameter": self.diameter, "height": self.height})
+            | {"origin": [float(x) for x in self.origin], "boundary": self.boundary},
             "packing": {"volume_fraction": self.volume_fraction, "min_gap": self.min_gap, "wall_gap": self.wall_gap,
                         "n_max": self.n_max, "dislocation": self.dislocation, "densify": self.densify,
                         "seed": self.seed, "max_time": self.max_time},

@@ -242,6 +242,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
         target={"volume_fraction": mix.volume_fraction, "size_range": [mix.dmin, mix.dmax],
                 "grading": mix.target_grading_points(), "interpolation": mix.interpolation},
         sieve=sieve[ids], centers=pk._wrap(pk.C[ids]), semi_axes=semi[ids], axes=pk.R[ids],
+        specimen=mix.specimen.to_dict(),
     )
     achieved = meso.volume_fraction()
     ge = grading_errors(meso)

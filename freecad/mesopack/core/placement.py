@@ -85,6 +85,9 @@ class Placement:
         self.size = np.asarray(mix.size, float)
         self.gap = float(mix.min_gap)
         self.wall = float(mix.wall_gap) if not self.periodic else 0.0
+        # a cylinder specimen (issue 23): its exact containment, sampling and clamps; None for the box
+        spec = getattr(mix, "specimen", None)
+        self.cyl = spec if getattr(spec, "shape", "box") == "cylinder" else None
         n = len(sieve)
         self.N = n
         self.eps_len = 1e-9 * float(self.size.max())  # clamps land this far inside, clear of rounding
@@ -153,6 +156,8 @@ class Placement:
     def _wall_ok(self, c, q):
         if self.periodic:
             return np.ones(len(c), bool)
+        if self.cyl is not None:
+            return self.cyl.contains(c, q, self.wall)
         ext = box_extents(q)
         lo = c - ext - self.origin
         hi = self.origin + self.size - c - ext
@@ -278,6 +283,14 @@ class Placement:
         vox = max(c_new, float(self.size.max()) / 100.0)
         nv = np.maximum(1, np.floor(self.size / vox)).astype(np.int64)
         fm = {"nv": nv, "hv": self.size / nv, "grow": c_new + self.gap, "blocked": np.zeros(tuple(nv), bool)}
+        if self.cyl is not None:
+            # columns wholly farther from the axis than any feasible centre (an inclusion's shadow holds the disc
+            # of its smallest semi-axis about its centre) are blocked
+            hv = fm["hv"]
+            gx = (np.arange(nv[0]) + 0.5) * hv[0] + self.origin[0] - self.cyl.axis[0]
+            gy = (np.arange(nv[1]) + 0.5) * hv[1] + self.origin[1] - self.cyl.axis[1]
+            rho = np.hypot(gx[:, None], gy[None, :]) - 0.5 * float(np.hypot(hv[0], hv[1]))
+            fm["blocked"][rho > self.cyl.radius - self.wall - c_new] = True
         self._mark(fm, np.flatnonzero(self.placed))
         fm["free"] = np.flatnonzero(~fm["blocked"].reshape(-1))
         fm["nb0"] = int(fm["blocked"].size - len(fm["free"]))  # blocked voxels when the free list was made
@@ -357,6 +370,8 @@ class Placement:
 
     def _sample_centers(self, m, fm):
         if fm is None:
+            if self.cyl is not None:
+                return self.cyl.random_points(self.rng, m, self.wall + float(self.L[:, 2].min()))
             return self.origin + self.rng.random((m, 3)) * self.size
         free, blocked = fm["free"], fm["blocked"].reshape(-1)
         pick = free[self.rng.integers(0, len(free), m)]
@@ -454,6 +469,10 @@ class Placement:
         if np.any(hi < lo):
             return False
         c = lo + self.rng.random(3) * (hi - lo)
+        if self.cyl is not None:
+            c[:2] = self.cyl.random_points(self.rng, 1, self.wall + float(lc[0, 2]))[0, :2]
+            if not self._wall_ok(c[None], qc)[0]:
+                return False
         k, j = self.grid.candidates(c[None], self._box(qc))
         if len(j) == 0:
             self._accept(np.array([i]), c[None], rc, qc)

@@ -63,7 +63,11 @@ def summary(meso, stats=None):
     lines = []
     phi_t = float(meso.target.get("volume_fraction", float("nan")))
     phi = meso.volume_fraction()
-    lines.append(f"inclusions: {len(meso)}   box: {' x '.join(f'{x:g}' for x in meso.size)} mm "
+    if meso.shape == "cylinder":
+        spec = f"cylinder: diameter {meso.specimen['diameter']:g} x height {meso.specimen['height']:g} mm"
+    else:
+        spec = f"box: {' x '.join(f'{x:g}' for x in meso.size)} mm"
+    lines.append(f"inclusions: {len(meso)}   {spec} "
                  f"({meso.boundary})   min gap {meso.min_gap:g} mm, wall gap {meso.wall_gap:g} mm")
     ok, missing = reached(meso, stats)
     status = "reached" if ok else f"NOT reached: short by {max(0.0, phi_t - phi):.4f}"
@@ -201,7 +205,8 @@ def _inside_cells(meso, n, jitter, chunk=200_000):
 
 
 def wall_profile(meso, points=PROFILE_POINTS):
-    """The fraction of the box that is inclusion, by distance to the nearest wall, measured on a grid.
+    """The fraction of the specimen that is inclusion, by distance to the nearest wall (a box's faces, a cylinder's
+    mantle and ends), measured on a grid.
 
     A box wall packs less densely than the bulk (the wall effect: the zone within about Dmax/2 of a wall of a hard
     box holds less than the interior), so the fraction of a specimen is not its bulk's. Measured on a regular grid
@@ -211,7 +216,7 @@ def wall_profile(meso, points=PROFILE_POINTS):
     Returns a dict: ``dmax`` (mm), ``spacing`` (grid step, mm), ``points``, ``box_exact`` (the fraction from the
     inclusions' volumes), ``box_sampled`` (the grid's: their difference is the sampling error),
     ``bulk_fraction`` (at least one Dmax from every wall; None when the box has no such core), ``bulk_share``
-    (of the box volume), ``profile`` (bands of Dmax/4 by distance to the nearest wall: ``from``, ``to`` mm,
+    (of the specimen's volume), ``profile`` (bands of Dmax/4 by distance to the nearest wall: ``from``, ``to`` mm,
     ``fraction``, ``share``). A periodic box has no walls: ``bulk_fraction`` is the box fraction, no profile.
     """
     size = meso.size
@@ -237,6 +242,13 @@ def wall_profile(meso, points=PROFILE_POINTS):
         dk = np.minimum(pos, size[k] - pos)
         d = dk if d is None else np.minimum(d, dk)
     d = d.reshape(-1)
+    if meso.shape != "box":
+        # a cylinder: the cells' points inside it, by their distance to its nearest face (ends or mantle)
+        idx = np.stack(np.meshgrid(*(np.arange(int(k)) for k in n), indexing="ij"), -1).reshape(-1, 3)
+        pts = meso.origin + (idx + jitter.reshape(-1, 3)) * (size / n)
+        d = meso.region().point_gaps(pts)
+        keep = d >= 0.0
+        inside, d = inside[keep], d[keep]
     out.update(spacing=float(np.max(size / n)), points=int(inside.size), box_sampled=float(inside.mean()))
     core = d >= dmax
     out["bulk_share"] = float(core.mean())
@@ -260,14 +272,14 @@ def profile_lines(bulk):
     dmax = bulk.get("dmax", 0.0)
     bf = bulk.get("bulk_fraction")
     head = (f"bulk fraction (at least Dmax = {dmax:g} mm from every wall, {100 * bulk.get('bulk_share', 0):.0f} % "
-            f"of the box): {bf:.4f}" if bf is not None else
-            f"bulk fraction: none (no point of the box is Dmax = {dmax:g} mm from every wall)")
+            f"of the specimen): {bf:.4f}" if bf is not None else
+            f"bulk fraction: none (no point of the specimen is Dmax = {dmax:g} mm from every wall)")
     lines = [head]
     if bulk.get("profile"):
         bands = ", ".join(f"{p['from']:g}-{p['to']:g} mm {p['fraction']:.3f}" for p in bulk["profile"])
         lines.append(f"by distance to the nearest wall: {bands}")
     if "box_sampled" in bulk:
-        lines.append(f"(sampled in {bulk['points']} cells of {bulk['spacing']:.3g} mm: the box fraction "
+        lines.append(f"(sampled in {bulk['points']} cells of {bulk['spacing']:.3g} mm: the specimen's fraction "
                      f"{bulk['box_sampled']:.4f} on it against {bulk['box_exact']:.4f} exact)")
     return lines
 
@@ -289,7 +301,7 @@ def wall_orientation(meso, cone_deg=26.0, touch=0.05, elongation=1.5):
     """
     out = {"uniform": 1.0 - math.cos(math.radians(cone_deg)), "needles_touching": 0, "needles_standing": None,
            "plates_touching": 0, "plates_flat": None, "band_count": 0, "band_mean_cos": None}
-    if meso.boundary != "inside" or not len(meso):
+    if meso.boundary != "inside" or not len(meso) or meso.shape != "box":  # (a cylinder's: tests/core/test_specimen)
         return out
     A, R, C = meso.semi_axes, meso.axes, meso.centers
     ext = meso.half_extents()

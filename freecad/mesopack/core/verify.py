@@ -2,7 +2,8 @@
 
 It shares nothing with the packer's search: neighbours come from one k-d tree per size class (scipy's cKDTree,
 periodic images through ``boxsize``), every pair within reach of its bounding spheres is tested with the public
-:func:`ellipsoids_overlap`, and the walls with the exact extents sqrt(Q_kk).
+:func:`ellipsoids_overlap`, and the walls with the exact extents sqrt(Q_kk) (a cylinder's mantle with the exact
+reach of :func:`.specimen.mantle_reach`).
 """
 
 from __future__ import annotations
@@ -51,7 +52,10 @@ def check_mesostructure(meso, gap=None):
             cj = c[i] + (r - meso.size * np.round(r / meso.size))
         bad = ellipsoids_overlap(c[i], meso.axes[i], meso.semi_axes[i], cj, meso.axes[j], meso.semi_axes[j], gap=gap)
     walls = np.zeros(0, np.int64)
-    if not periodic and n:
+    if not periodic and n and meso.shape != "box":
+        gaps = meso.region().wall_gaps(meso.centers, meso.shape_matrices())
+        walls = np.flatnonzero(gaps < meso.wall_gap - 1e-9 * float(meso.size.max()))
+    elif not periodic and n:
         ext = meso.half_extents()
         lo = c - ext - meso.origin
         hi = meso.origin + meso.size - c - ext
