@@ -42,7 +42,7 @@ def broken(path, value):
 @pytest.mark.parametrize("path, value, msg", [
     (("format",), "other", "not a mesostructure file"),
     (("version",), 3, "unsupported mesostructure version"),
-    (("version",), 2, "domain.shape must be .cylinder. in a version 2 file"),
+    (("domain", "shape"), "cylinder", "domain.shape needs version 2"),
     (("units",), "in", "units must be 'mm'"),
     (("domain", "boundary"), "open", "'inside' or 'periodic'"),
     (("domain", "size"), [20, 20], "three numbers"),

@@ -206,3 +206,81 @@ def test_box_keys_refused_and_mix_round_trip():
     again = mix_from_dict(mix.to_dict())
     assert again.to_dict() == mix.to_dict() and again.shape == "cylinder"
     assert_allclose(again.box_volume, math.pi * 15.0 ** 2 * 60.0, rtol=1e-14)
+
+
+# ------------------------------------------------------------------------------------------------ air voids
+def _void_mix(**voids):
+    v = {"fraction": 0.02, "size_range": [1.0, 4.0]}
+    v.update(voids)
+    d = _cylinder_mix(phi=0.40)
+    d["specimen"] = {"shape": "cylinder", "diameter": 30.0, "height": 40.0}
+    d["voids"] = {k: x for k, x in v.items() if x is not None}
+    return d
+
+
+def test_void_population_follows_the_mix():
+    mix = mix_from_dict(_void_mix())
+    assert mix.void_classes == [4.0, 2.0, 1.0]
+    assert_allclose(mix.void_shares, [4 / 7, 2 / 7, 1 / 7])     # in proportion to the diameter by default
+    t = mix.void_targets()
+    got = sum(v["count"] * v["volume"] for v in t)
+    assert abs(got - 0.02 * mix.box_volume) <= 0.5 * t[-1]["volume"] + 1e-9
+    mix = mix_from_dict(_void_mix(classes=[3.0, 1.5], shares=[0.5, 0.5], ratios=[1.25, 1.25, 1.0]))
+    t = mix.void_targets()
+    assert [v["sieve"] for v in t] == [3.0, 1.5] and mix.void_ratios == (1.25, 1.25, 1.0)
+    assert_allclose(t[0]["semi_axes"], [1.5, 1.5, 1.2])
+    again = mix_from_dict(mix.to_dict())
+    assert again.to_dict() == mix.to_dict()
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"fraction": 0.3}, "'voids.fraction' = 0.3 is above"),
+    ({"ratios": [3.0, 1.0, 1.0]}, "'voids.ratios'"),
+    ({"shares": [0.5, 0.4, 0.2]}, "'voids.shares' must be 3"),
+    ({"classes": [8.0, 1.0]}, "within 'voids.size_range'"),
+    ({"size_range": [4.0, 1.0]}, "dmin < dmax"),
+    ({"radius": 1.0}, "voids.radius"),
+])
+def test_void_mix_errors(change, match):
+    with pytest.raises(MixError, match=match):
+        mix_from_dict(_void_mix(**change))
+
+
+@pytest.fixture(scope="module")
+def with_voids():
+    return pack(mix_from_dict(_void_mix()))
+
+
+def test_voids_are_packed_exactly_with_the_aggregates(with_voids):
+    r = with_voids
+    m = r.meso
+    assert r.ok and m.is_void.sum() == sum(v["target_count"] for v in r.stats["voids"]) > 100
+    V = math.pi * 15.0 ** 2 * 40.0
+    assert_allclose(m.void_fraction(), m.volumes()[m.is_void].sum() / V, rtol=1e-12)
+    assert abs(m.void_fraction() - 0.02) < 0.5 * (4.0 / 3.0 * math.pi * 0.5 ** 3) / V + 1e-12
+    # the aggregates' fraction and grading are the aggregates' alone
+    assert_allclose(m.volume_fraction(), m.volumes()[~m.is_void].sum() / V, rtol=1e-12)
+    assert abs(r.stats["achieved_fraction"] - 0.40) < 2e-3 and r.stats["grading"]["max_error"] < 1.0
+    assert m.classes() == [6.0, 4.0] and len(m.aggregates()) == int((~m.is_void).sum())
+    # voids keep the gap from the aggregates, from each other and from the walls (the independent check)
+    chk = check_mesostructure(m)
+    assert len(chk["pairs"]) == 0 and len(chk["walls"]) == 0
+    v, a = np.flatnonzero(m.is_void), np.flatnonzero(~m.is_void)
+    d = np.linalg.norm(m.centers[v][:, None] - m.centers[a][None], axis=2)
+    assert d.min() > 0.0 and np.any(d - m.semi_axes[v, 0][:, None] - m.semi_axes[a, 0][None] < 0.5)
+
+
+def test_voids_in_the_file_and_the_report(with_voids):
+    from freecad.mesopack.core.report import summary
+    m = with_voids.meso
+    d = json.loads(m.to_json())
+    assert d["version"] == 2
+    assert sum(1 for e in d["inclusions"] if e.get("phase") == "void") == int(m.is_void.sum())
+    m2 = Mesostructure.from_json(m.to_json())
+    assert np.array_equal(m2.phase, m.phase) and m2.void_fraction() == m.void_fraction()
+    d["version"] = 1
+    d["domain"] = {k: d["domain"][k] for k in ("origin", "size", "boundary")}
+    with pytest.raises(MesostructureError, match="'phase' must be"):
+        Mesostructure.from_dict(d)
+    text = "\n".join(summary(m, with_voids.stats))
+    assert f"air voids: {int(m.is_void.sum())} (4, 2, 1 mm), fraction 0.0200 of target 0.0200" in text

@@ -18,13 +18,15 @@ import numpy as np
 from .overlap import half_extents, shape_matrices
 from .specimen import SHAPES, make_specimen
 
-__all__ = ["Mesostructure", "MesostructureError", "load_mesostructure", "FORMAT", "VERSION"]
+__all__ = ["Mesostructure", "MesostructureError", "load_mesostructure", "FORMAT", "VERSION", "AGGREGATE", "VOID"]
 
 FORMAT = "mesopack.mesostructure"
 VERSION = 1
 #: the version of files whose specimen is not a box (``domain.shape``): a reader of version 1 refuses them
 #: instead of taking a cylinder for its bounding box
 VERSION_SHAPES = 2
+#: :attr:`Mesostructure.phase` values
+AGGREGATE, VOID = 0, 1
 _ORTHO_TOL = 1e-6
 
 
@@ -79,6 +81,9 @@ class Mesostructure:
         Row k is the unit direction of semi-axis k; orthonormal and right-handed.
     extra : dict
         Further top-level keys of the file (``mix``, ``stats``), written back unchanged.
+    phase : (n,) int
+        0 for an aggregate, 1 (:data:`VOID`) for an air void (an empty cavity of the matrix). The fractions,
+        classes and grading are the aggregates'; :meth:`void_fraction` is the voids'.
     specimen : dict
         The specimen's shape: ``{"shape": "box"}`` (``origin``, ``size`` are the box), or ``{"shape":
         "cylinder", "diameter": D, "height": H}`` (a cast cylinder on its axis along z, ``origin`` and ``size`` =
@@ -105,6 +110,7 @@ class Mesostructure:
     axes: np.ndarray
     extra: dict = field(default_factory=dict)
     specimen: dict = field(default_factory=lambda: {"shape": "box"})
+    phase: Optional[np.ndarray] = None
 
     def __post_init__(self):
         self.origin = np.asarray(self.origin, dtype=float).reshape(3)
@@ -116,6 +122,8 @@ class Mesostructure:
         self.axes = np.asarray(self.axes, dtype=float).reshape(n, 3, 3)
         self.min_gap = float(self.min_gap)
         self.wall_gap = float(self.wall_gap)
+        self.phase = (np.zeros(n, np.int8) if self.phase is None else
+                      np.asarray(self.phase).astype(np.int8).reshape(n))
 
     # ---------------------------------------------------------------- derived
     def __len__(self) -> int:
@@ -142,12 +150,30 @@ class Mesostructure:
         return float(self.region().volume)
 
     def volume_fraction(self) -> float:
-        """Inclusion volume over the specimen's volume (periodic images are not counted twice)."""
-        return float(self.volumes().sum() / self.box_volume())
+        """Aggregate volume over the specimen's volume (periodic images are not counted twice; voids apart)."""
+        return float(self.volumes()[self.phase == AGGREGATE].sum() / self.box_volume())
+
+    def void_fraction(self) -> float:
+        """Air-void volume over the specimen's volume."""
+        return float(self.volumes()[self.phase == VOID].sum() / self.box_volume())
+
+    @property
+    def is_void(self) -> np.ndarray:
+        """(n,) bool: the air voids."""
+        return self.phase == VOID
+
+    def aggregates(self) -> "Mesostructure":
+        """The mesostructure of the aggregates alone (``self`` when it has no voids; ``extra`` shared)."""
+        if not np.any(self.phase == VOID):
+            return self
+        k = self.phase == AGGREGATE
+        return Mesostructure(self.origin, self.size, self.boundary, self.min_gap, self.wall_gap, self.target,
+                             self.sieve[k], self.centers[k], self.semi_axes[k], self.axes[k], self.extra,
+                             self.specimen, self.phase[k])
 
     def classes(self) -> list:
-        """The class sieves present, largest first, mm."""
-        return sorted({float(s) for s in self.sieve}, reverse=True)
+        """The aggregate class sieves present, largest first, mm."""
+        return sorted({float(s) for s in self.sieve[self.phase == AGGREGATE]}, reverse=True)
 
     def shape_matrices(self) -> np.ndarray:
         """Q_i = R_i^T diag(l_i^2) R_i, (n, 3, 3) (:func:`.overlap.shape_matrices`)."""
@@ -241,6 +267,10 @@ class Mesostructure:
         if self.shape != "box":
             d["version"] = VERSION_SHAPES
             d["domain"].update(self.specimen)
+        if np.any(self.phase == VOID):
+            d["version"] = VERSION_SHAPES
+            for e in np.flatnonzero(self.phase == VOID):
+                d["inclusions"][e]["phase"] = "void"
         for k, v in self.extra.items():
             if k not in d:
                 d[k] = v
@@ -296,9 +326,15 @@ class Mesostructure:
         centers = np.empty((n, 3))
         semi = np.empty((n, 3))
         axes = np.empty((n, 3, 3))
+        phase = np.zeros(n, np.int8)
         for i, e in enumerate(inc):
             if not isinstance(e, dict):
                 raise MesostructureError(f"inclusion {i} must be an object")
+            if "phase" in e:
+                if d["version"] != VERSION_SHAPES or e["phase"] not in ("void", "aggregate"):
+                    raise MesostructureError(f"inclusion {i}: 'phase' must be 'void' or 'aggregate' (version "
+                                             f"{VERSION_SHAPES}), got {_short(e['phase'])}")
+                phase[i] = VOID if e["phase"] == "void" else AGGREGATE
             for k in ("sieve", "center", "semi_axes", "axes"):
                 if k not in e:
                     raise MesostructureError(f"inclusion {i}: missing key '{k}'")
@@ -316,16 +352,15 @@ class Mesostructure:
         extra = {k: v for k, v in d.items() if k not in std}
         specimen = {"shape": "box"}
         if d["version"] == VERSION_SHAPES:
-            shape = dom.get("shape")
+            shape = dom.get("shape", "box")
             if shape == "cylinder":
                 specimen = {"shape": shape, "diameter": dom.get("diameter"), "height": dom.get("height")}
-            else:
-                raise MesostructureError(f"domain.shape must be 'cylinder' in a version {VERSION_SHAPES} file, "
-                                         f"got {_short(shape)}")
+            elif shape != "box":
+                raise MesostructureError(f"domain.shape must be 'box' or 'cylinder', got {_short(shape)}")
         elif "shape" in dom:
             raise MesostructureError(f"domain.shape needs version {VERSION_SHAPES}")
         m = cls(origin, size, dom["boundary"], min_gap, wall_gap, target, sieve, centers, semi, axes, extra,
-                specimen)
+                specimen, phase)
         return m.validate()
 
     @classmethod

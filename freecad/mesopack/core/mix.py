@@ -33,6 +33,15 @@ NON_CUBIC_LE = 3.0
 
 _TOL_SHARE = 1e-6
 
+#: ``[voids]``: at most this fraction of the specimen (entrapped air is 1-4 %; 10 % is a foamed or porous
+#: concrete already), and shapes from spheres to slightly flattened ellipsoids (L/E at most this)
+MAX_VOID_FRACTION = 0.15
+MAX_VOID_LE = 2.0
+
+
+def _is_number(x):
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
 #: Refused before anything is allocated: more inclusions than this (the estimate from the grading, the box and
 #: the shapes), more size classes than this (``class_step``), more trials per inclusion than this (``n_max``).
 MAX_INCLUSIONS = 1_000_000
@@ -108,6 +117,7 @@ _SCHEMA = {
                 "max_time"},
     "grading": {"type", "dmax", "a", "sieves", "interpolation", "size_range", "classes", "class_step", "tail"},
     "shapes": None,  # array of tables, checked separately
+    "voids": {"fraction", "size_range", "classes", "shares", "ratios"},
     "name": None,
     "description": None,
 }
@@ -246,6 +256,7 @@ class Mix:
         self._parse_packing(_table(d, "packing"))
         self._parse_grading(_table(d, "grading"))
         self._parse_shapes(d.get("shapes"))
+        self._parse_voids(_table(d, "voids", required=False) if "voids" in d else None)
 
     def _parse_specimen(self, sp):
         """[specimen]: shape, size (a box) or diameter and height (a cylinder), origin, boundary."""
@@ -573,7 +584,7 @@ class Mix:
                            key="specimen.size")
         phi = self.volume_fraction if fraction is None else float(fraction)
         est = self.estimated_counts(fraction)
-        total = sum(n for n, _c, _p in est)
+        total = sum(n for n, _c, _p in est) + sum(v["count"] for v in self.void_targets())
         if not total <= MAX_INCLUSIONS:
             n, c, p = max(est, key=lambda t: (t[0], t[1]))
             key = getattr(p, "where", "shapes")
@@ -586,6 +597,75 @@ class Mix:
             raise MixError(f"'packing.volume_fraction' = {phi:g} gives no inclusion in a {size_txt} mm specimen "
                            f"(the smallest holds {min(p.volume(c) for _n, c, p in est):.3g} mm3)",
                            key="packing.volume_fraction")
+
+    def _parse_voids(self, v):
+        """[voids] (optional): entrapped air as a phase of empty inclusions packed with the aggregates."""
+        self.void_fraction, self.void_classes, self.void_shares, self.void_ratios = 0.0, [], [], (1.0, 1.0, 1.0)
+        self.void_size_range = None
+        if v is None:
+            return
+        _unknown("voids", v, _SCHEMA["voids"])
+        self.void_fraction = _num(v, "voids", "fraction", nonneg=True)
+        if self.void_fraction > MAX_VOID_FRACTION:
+            raise MixError(f"'voids.fraction' = {self.void_fraction:g} is above {MAX_VOID_FRACTION} (entrapped air is "
+                           "1-4 % of a concrete)", key="voids.fraction")
+        if self.volume_fraction + self.void_fraction > MAX_FRACTION:
+            raise MixError(f"'packing.volume_fraction' + 'voids.fraction' = "
+                           f"{self.volume_fraction + self.void_fraction:g} is above what any packing of "
+                           f"ellipsoids can hold (at most {MAX_FRACTION})", key="voids.fraction")
+        rng = _vec(v, "voids", "size_range", 2, positive=True)
+        lo, hi = float(rng[0]), float(rng[1])
+        if not lo < hi:
+            raise MixError(f"'voids.size_range' must be [dmin, dmax] with dmin < dmax, got {[lo, hi]}",
+                           key="voids.size_range")
+        self.void_size_range = (lo, hi)
+        if "classes" in v:
+            cls = v["classes"]
+            if not (isinstance(cls, list) and cls and all(_is_number(x) and x > 0 for x in cls)):
+                raise MixError("'voids.classes' must be a non-empty list of diameters (mm)", key="voids.classes")
+            cls = sorted({float(x) for x in cls}, reverse=True)
+            if cls[0] > hi * (1 + 1e-12) or cls[-1] < lo * (1 - 1e-12):
+                raise MixError(f"'voids.classes' must lie within 'voids.size_range' {[lo, hi]}", key="voids.classes")
+        else:
+            # diameters halving from dmax, the last one dmin
+            n = max(2, int(math.ceil(math.log2(hi / lo) - 1e-9)) + 1)
+            cls = [float(x) for x in np.geomspace(hi, lo, n)]
+        self.void_classes = cls
+        # each class's share of the void volume: given, or in proportion to its diameter (the large voids hold
+        # most of the air, the small ones are the most numerous: counts go as 1 / D^2)
+        sh = v.get("shares")
+        if sh is None:
+            sh = [c / sum(cls) for c in cls]
+        elif not (isinstance(sh, list) and len(sh) == len(cls) and all(_is_number(x) and x >= 0 for x in sh)
+                  and abs(sum(sh) - 1.0) <= _TOL_SHARE):
+            raise MixError(f"'voids.shares' must be {len(cls)} non-negative numbers (one per class of 'voids.classes', "
+                           f"largest first) that sum to 1, got {sh!r}", key="voids.shares")
+        self.void_shares = [float(x) for x in sh]
+        r = v.get("ratios", [1.0, 1.0, 1.0])
+        if not (isinstance(r, list) and len(r) == 3 and all(_is_number(x) for x in r)):
+            raise MixError(f"'voids.ratios' must be three numbers L:I:E, got {r!r}", key="voids.ratios")
+        if min(r) < 1.0 or max(r) / min(r) > MAX_VOID_LE:
+            raise MixError(f"'voids.ratios' = {r!r}: each >= 1 and L/E at most {MAX_VOID_LE} (air voids are "
+                           "spheres or slightly flattened)", key="voids.ratios")
+        self.void_ratios = tuple(float(x) for x in sorted(r, reverse=True))
+
+    def void_targets(self):
+        """Per void class (descending): ``sieve``, ``semi_axes``, ``volume`` (one void), ``target_volume`` and
+        ``count``: the class's share of ``void_fraction`` of the specimen (counts rounded with the remainder
+        carried to the next class, as :meth:`class_targets` does)."""
+        if not self.void_fraction > 0:
+            return []
+        proto = Prototype(self.void_ratios, 1.0)
+        out, carry = [], 0.0
+        for c, share in zip(self.void_classes, self.void_shares):
+            vc = self.void_fraction * self.box_volume * share
+            v1 = proto.volume(c)
+            want = vc + carry
+            n = max(0, int(math.floor(want / v1 + 0.5)))
+            carry = want - n * v1
+            out.append({"sieve": c, "semi_axes": list(proto.semi_axes(c)), "volume": v1, "target_volume": vc,
+                        "count": n})
+        return out
 
     def target_grading_points(self):
         return self.grading.sample_points(self.dmin, self.dmax, self.classes)
@@ -614,6 +694,10 @@ class Mix:
             "grading": g,
             "shapes": shapes,
         }
+        if self.void_size_range is not None:
+            out["voids"] = {"fraction": self.void_fraction, "size_range": list(self.void_size_range),
+                            "classes": list(self.void_classes), "shares": list(self.void_shares),
+                            "ratios": list(self.void_ratios)}
         if self.name:
             out["name"] = self.name
         if self.description:

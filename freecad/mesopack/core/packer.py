@@ -52,7 +52,7 @@ from .check import FinalCheck
 from .compaction import grow_compaction
 from .grid import Grid
 from .legacy_compaction import LegacyCompaction
-from .mesostructure import Mesostructure
+from .mesostructure import AGGREGATE, VOID, Mesostructure
 from .mix import MAX_FRACTION, Mix, MixError
 from .placement import RSA_MIN_RATE, PackCancelled, Placement
 
@@ -172,6 +172,18 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
     t0 = time.perf_counter()
     rng = np.random.default_rng(mix.seed)
     sieve, semi, targets = population(mix)
+    voids = mix.void_targets()
+    phase = np.zeros(len(sieve), np.int8)
+    if voids:
+        # air voids (issue 23): empty inclusions packed with the aggregates under the same rules
+        vs = [v["sieve"] for v in voids for _ in range(v["count"])]
+        va = [v["semi_axes"] for v in voids for _ in range(v["count"])]
+        phase = np.r_[phase, np.full(len(vs), VOID, np.int8)]
+        sieve = np.r_[sieve, np.array(vs, float)]
+        semi = np.r_[semi, np.array(va, float).reshape(-1, 3)]
+    # the classes in packing order, largest first: (diameter, phase), aggregates before voids of the same size
+    order = sorted([(c, AGGREGATE) for c in mix.classes] + [(v["sieve"], VOID) for v in voids],
+                   key=lambda t: (-t[0], t[1]))
     pk = _Packer(mix, sieve, semi, rng, progress, cancel, mix.n_max, mix.max_time)
     pk._poll(0.0, f"packing {len(sieve)} inclusions")
     timings = {}
@@ -180,8 +192,8 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
     dislocation_off = False
     few = max(10, len(sieve) // 50)  # this many left after take-and-place get free-space trials before compaction
     t = time.perf_counter()
-    for c in mix.classes:
-        ids = np.flatnonzero(sieve == c)
+    for c, ph in order:
+        ids = np.flatnonzero((sieve == c) & (phase == ph))
         # once the compaction is sure to follow (more than a few waiting), a class stops when its trials hardly
         # ever succeed (placement.RSA_MIN_RATE): the compaction puts the rest in for less
         left = pk.take_and_place(ids, mix.n_max, min_rate=RSA_MIN_RATE if mix.densify else 0.0,
@@ -190,7 +202,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
             # the paper's step comes after N_max failed trials: not for those a stopped class left waiting
             for i in left[pk.attempts[left] >= mix.n_max]:
                 pk.dislocate(int(i))
-                pk._poll_placed(f"dislocation: class {c:g} mm")
+                pk._poll_placed(f"dislocation: {'class' if ph == AGGREGATE else 'voids'} {c:g} mm")
                 tries, good = pk.counters["dislocation_tries"], pk.counters["dislocation_ok"]
                 if mix.densify and tries >= 50 and good < 0.05 * tries:
                     # the paper's step hardly ever succeeds here (a dense packing); compaction does the rest
@@ -200,7 +212,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
             left = left[~pk.placed[left]]
         waiting.extend(left.tolist())
     timings["take_and_place"] = time.perf_counter() - t
-    rsa_fraction = pk._placed_volume() / mix.box_volume
+    rsa_fraction = float(pk.vol[pk.placed & (phase == AGGREGATE)].sum()) / mix.box_volume
     waiting = np.array(waiting, np.int64)
     pk._say(f"take-and-place{' + dislocation' if mix.dislocation else ''}: fraction {rsa_fraction:.4f}, "
             f"{len(waiting)} inclusions waiting")
@@ -242,16 +254,22 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
         target={"volume_fraction": mix.volume_fraction, "size_range": [mix.dmin, mix.dmax],
                 "grading": mix.target_grading_points(), "interpolation": mix.interpolation},
         sieve=sieve[ids], centers=pk._wrap(pk.C[ids]), semi_axes=semi[ids], axes=pk.R[ids],
-        specimen=mix.specimen.to_dict(),
+        specimen=mix.specimen.to_dict(), phase=phase[ids],
     )
     achieved = meso.volume_fraction()
     ge = grading_errors(meso)
     per_class = []
+    agg = meso.phase == AGGREGATE
     for c in targets:
-        sel = meso.sieve == c["sieve"]
+        sel = (meso.sieve == c["sieve"]) & agg
         per_class.append({"sieve": c["sieve"], "target_count": int(sum(p["count"] for p in c["prototypes"])),
                           "count": int(sel.sum()), "target_volume": c["target_volume"],
                           "volume": float(meso.volumes()[sel].sum())})
+    per_void = []
+    for v in voids:
+        sel = (meso.sieve == v["sieve"]) & ~agg
+        per_void.append({"sieve": v["sieve"], "target_count": v["count"], "count": int(sel.sum()),
+                         "target_volume": v["target_volume"], "volume": float(meso.volumes()[sel].sum())})
     shortfall = max(0.0, mix.volume_fraction - achieved)
     missing = int(len(sieve)) - int(len(ids))
     ok = missing == 0
@@ -262,6 +280,7 @@ def pack(mix: Union[Mix, dict, str], seed: Optional[int] = None, fraction: Optio
         "target_fraction": mix.volume_fraction, "achieved_fraction": achieved, "shortfall": shortfall,
         "reached": ok, "missing": missing, "take_and_place_fraction": rsa_fraction, "n_target": int(len(sieve)),
         "n_placed": int(len(ids)), "seed": int(mix.seed), "classes": per_class, "grading": ge, "bulk": bulk,
+        "void_target": mix.void_fraction, "void_fraction": meso.void_fraction(), "voids": per_void,
         "counters": pk.counters, "timings": timings, "log": pk.log,
     }
     meso.extra["mix"] = mix.to_dict()

@@ -34,6 +34,7 @@ def grading_errors(meso):
     below s, in % of the packed volume; target = the curve renormalised to the simulated range. (At the smallest
     class sieve both are 0 and at dmax both are 100 by construction, so they are not counted.)
     """
+    meso = meso.aggregates()
     s_t, p_t = target_curve(meso.target)
     vol = meso.volumes()
     classes = np.array(sorted({float(x) for x in meso.sieve}))
@@ -74,6 +75,14 @@ def summary(meso, stats=None):
     if missing:
         status += f", {missing} inclusion{'s' if missing != 1 else ''} not placed"
     lines.append(f"volume fraction: {phi:.4f} of target {phi_t:.4f} ({status})")
+    nv = int(np.count_nonzero(meso.is_void))
+    vt = stats.get("void_target") if isinstance(stats, dict) else None
+    if nv or vt:
+        vt_txt = f" of target {vt:.4f}" if isinstance(vt, float) else ""
+        sizes = sorted({float(x) for x in meso.sieve[meso.is_void]}, reverse=True)
+        lines.append(f"air voids: {nv} ({', '.join(f'{x:g}' for x in sizes)} mm), fraction "
+                     f"{meso.void_fraction():.4f}{vt_txt}")
+    meso = meso.aggregates()
     bulk = stats.get("bulk") if isinstance(stats, dict) else None
     if not (isinstance(bulk, dict) and "profile" in bulk):
         bulk = wall_profile(meso)
@@ -114,6 +123,7 @@ def _per_class(stats):
 
 def plot_grading(meso, path, title=None):
     """The achieved grading against the target (as the paper's Figure 9), written to ``path`` (PNG, SVG, PDF)."""
+    meso = meso.aggregates()
     import matplotlib
 
     matplotlib.use("Agg")
@@ -158,7 +168,7 @@ def reached(meso, stats=None):
     if all(isinstance(x, int) and not isinstance(x, bool) and 0 <= x < 2 ** 62 for x in (nt, npl)):
         return nt <= npl, max(0, nt - npl)
     phi_t = float(meso.target.get("volume_fraction", float("nan")))
-    vols = meso.volumes()
+    vols = meso.aggregates().volumes()
     if not len(vols):
         return not (phi_t > 0), 0
     v_min = float(vols.min())
@@ -219,6 +229,7 @@ def wall_profile(meso, points=PROFILE_POINTS):
     (of the specimen's volume), ``profile`` (bands of Dmax/4 by distance to the nearest wall: ``from``, ``to`` mm,
     ``fraction``, ``share``). A periodic box has no walls: ``bulk_fraction`` is the box fraction, no profile.
     """
+    meso = meso.aggregates()
     size = meso.size
     exact = meso.volume_fraction()
     dmax = float(meso.target.get("size_range", [0.0, 0.0])[1]) if isinstance(meso.target, dict) else 0.0
@@ -299,6 +310,7 @@ def wall_orientation(meso, cone_deg=26.0, touch=0.05, elongation=1.5):
     within their long semi-axis of a wall: the mean |e1 . n| of their long axis with that wall's normal; 0.5
     for uniform directions).
     """
+    meso = meso.aggregates()
     out = {"uniform": 1.0 - math.cos(math.radians(cone_deg)), "needles_touching": 0, "needles_standing": None,
            "plates_touching": 0, "plates_flat": None, "band_count": 0, "band_mean_cos": None}
     if meso.boundary != "inside" or not len(meso) or meso.shape != "box":  # (a cylinder's: tests/core/test_specimen)
