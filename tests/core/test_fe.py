@@ -349,3 +349,61 @@ def test_mpi_two_processes():
         r = worker.solve(arrays, TWO, o, L, bc="pbc", engine=eng, processes=2, phase_averages=False)
         assert r["processes"] == 2 and r["engine"] == eng
         np.testing.assert_allclose(np.array(r["C"]), ref, atol=1e-8 * np.abs(ref).max(), err_msg=eng)
+
+
+# ------------------------------------------------------------------------------------------------ cylinders
+def cylinder(n=4, radius=5.0, height=12.0, origin=(2.0, -3.0, 1.0), quadratic=False):
+    """Mesh arrays of a cylinder (axis z through origin + R): the box mesh of [-1, 1]^2 x [0, H] mapped onto the
+    disc by the elliptical grid map (u, v) -> (u sqrt(1 - v^2 / 2), v sqrt(1 - u^2 / 2)), which puts the square's
+    boundary on the circle (mid-side nodes too: the quadratic elements' mantle edges are curved), and its
+    specimen dict."""
+    arrays, _o, _L = box(n, size=(2.0, 2.0, height), origin=(-1.0, -1.0, 0.0), quadratic=quadratic)
+    u, v, z = arrays["nodes"].T
+    o = np.asarray(origin, float)
+    x = u * np.sqrt(1.0 - 0.5 * v * v)
+    y = v * np.sqrt(1.0 - 0.5 * u * u)
+    arrays["nodes"] = np.column_stack([o[0] + radius * (1.0 + x), o[1] + radius * (1.0 + y), o[2] + z])
+    spec = {"shape": "cylinder", "diameter": 2.0 * radius, "height": height}
+    return arrays, o, np.array([2.0 * radius, 2.0 * radius, height]), spec
+
+
+def test_cylinder_uniaxial_homogeneous_is_exact():
+    """One material, linear elements: the uniform strain (eps_zz = eps, eps_rr = -nu eps) is the exact answer of
+    the polygonal cylinder the mesh is, so E comes out as E0 times the mesh's top area over pi R^2 (the nominal
+    area the test divides by) and nu exactly."""
+    from freecad.mesopack.fem.elastic import _face_triangles, specimen_faces
+    arrays, o, L, spec = cylinder(4)
+    r = fe.solve(arrays, SAME, o, L, bc="uniaxial", engine="scipy-direct", specimen=spec)
+    nodes = arrays["nodes"]
+    faces = specimen_faces(nodes, o, L, spec)
+    assert len(faces["mantle"]) == 16 * 5 and len(faces["z1"]) == 25   # the ring of 4 x 4 cells, 5 levels
+    on = np.zeros(len(nodes), bool)
+    on[faces["z1"]] = True
+    tri, _ = _face_triangles(arrays["tets"], on)
+    area = 0.5 * np.linalg.norm(np.cross(nodes[tri[:, 1]] - nodes[tri[:, 0]], nodes[tri[:, 2]] - nodes[tri[:, 0]]),
+                                axis=1).sum()
+    assert area < np.pi * 25.0
+    assert r["E"] == pytest.approx(E0 * area / (np.pi * 25.0), rel=1e-9)
+    assert r["nu"] == pytest.approx(NU0, rel=1e-9)
+    assert r["stresses"][0][2] == pytest.approx(r["E"] * 1e-4, rel=1e-12)
+
+
+def test_cylinder_only_uniaxial():
+    arrays, o, L, spec = cylinder(2)
+    for bc in ("kubc", "pbc"):
+        with pytest.raises(fe.FEError, match="a cylinder is tested in uniaxial compression"):
+            fe.solve(arrays, SAME, o, L, bc=bc, engine="scipy-direct", specimen=spec)
+
+
+@pytest.mark.skipif(not __import__("shutil").which("ccx"), reason="CalculiX (ccx) not installed")
+@pytest.mark.parametrize("quadratic", [False, True], ids=["tet4", "tet10"])
+def test_cylinder_uniaxial_against_calculix(quadratic, tmp_path):
+    """Two phases, curved quadratic elements: MesoPack's engine and CalculiX (SPOOLES) on the same mesh and the same
+    supports give the same E and nu."""
+    from freecad.mesopack.fem import elastic
+    arrays, o, L, spec = cylinder(3, quadratic=quadratic)
+    mine = fe.solve(arrays, TWO, o, L, bc="uniaxial", engine="scipy-direct", specimen=spec)
+    ccx = elastic.solve(arrays, TWO, o, L, bc="uniaxial", work_dir=str(tmp_path), solver="SPOOLES",
+                        specimen=spec)
+    assert mine["E"] == pytest.approx(ccx["E"], rel=1e-6) and mine["nu"] == pytest.approx(ccx["nu"], rel=1e-6)
+    assert 25000.0 < mine["E"] < 70000.0 and 0.19 < mine["nu"] < 0.21

@@ -22,7 +22,8 @@ import time
 
 import numpy as np
 
-from ..fem.elastic import VOIGT, ElasticError, _face_mean, _face_triangles, _phase_averages, _set_name, box_faces
+from ..fem.elastic import (VOIGT, ElasticError, _phase_averages, _set_name, check_specimen_bc, specimen_faces,
+                           uniaxial_moduli, uniaxial_supports)
 from . import element as el
 from . import engines as en
 
@@ -99,18 +100,18 @@ def _eps(i, j, strain):
     return e
 
 
-def constraints(nodes, tets, origin, size, bc, strain):
+def constraints(nodes, tets, origin, size, bc, strain, specimen=None):
     """The constraints of boundary condition ``bc`` as the transformation ``u = T r + g``.
 
     Returns {"T": (3 n, 3 k) CSR, "g": (3 n, cases), "kept": the k nodes whose displacements are the unknowns
     ``r`` (node-major), "dead": bool (3 k,) the unknowns that are prescribed (their columns of T are zero),
-    "faces": :func:`..fem.elastic.box_faces`, "boundary": the nodes of all faces, and for "pbc" "ties",
+    "faces": :func:`..fem.elastic.specimen_faces`, "boundary": the nodes of all faces, and for "pbc" "ties",
     "interpolated" (see :func:`..core.pbc.periodic_ties`)}. The prescribed values are those of
     :func:`..fem.elastic.write_inp`."""
     from scipy.sparse import coo_matrix
     o, L = np.asarray(origin, float), np.asarray(size, float)
     n = len(nodes)
-    faces = box_faces(nodes, o, L)
+    faces = specimen_faces(nodes, o, L, specimen)
     boundary = np.unique(np.concatenate(list(faces.values())))
     out = {"faces": faces, "boundary": boundary}
     if bc == "uniaxial":
@@ -118,9 +119,7 @@ def constraints(nodes, tets, origin, size, bc, strain):
         g = np.zeros((3 * n, 1))
         dead = np.zeros(3 * n, bool)
         z0 = faces["z0"]
-        base = nodes[z0]
-        a = z0[np.argmin(np.abs(base[:, 0] - o[0]) + np.abs(base[:, 1] - o[1]))]
-        b = z0[np.argmin(np.abs(base[:, 0] - o[0] - L[0]) + np.abs(base[:, 1] - o[1]))]
+        a, b = uniaxial_supports(nodes, faces, o, L, specimen)
         dead[3 * z0 + 2] = True
         dead[[3 * a, 3 * a + 1, 3 * b + 1]] = True
         dead[3 * faces["z1"] + 2] = True
@@ -271,7 +270,7 @@ def _choose(engine, n, nnz, limit, warnings, cases=6, quadratic=True):
 
 
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto", progress=None, cancel=None,
-          memory_limit=None, phase_averages=True, displacements=False, fields=False):
+          memory_limit=None, phase_averages=True, displacements=False, fields=False, specimen=None):
     """Solve the elastic analysis ``bc`` ("uniaxial", "kubc" or "pbc") of the mesh arrays (see
     :func:`..fem.gmshpatch.mesh_arrays`) with the phase ``materials`` {group name: (E MPa, nu)}.
 
@@ -280,7 +279,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
     (with ``phase_averages``), "solver", "bc", "strain", "times" ("assembly", "setup", "solve", "results",
     "total"), "warnings" if any; also "engine", "unknowns", "memory_estimate_mb", "memory_limit_mb" and the
     engine's "solver_info" (iterations, factor size); with ``displacements`` "displacements" (cases, n, 3), the
-    nodal displacements of every load case.
+    nodal displacements of every load case. ``specimen``: the mesostructure's specimen dict; a cylinder
+    (``{"shape": "cylinder", "diameter", "height"}``) is tested with ``bc="uniaxial"`` only (:func:`constraints`).
     ``engine``: "auto" (the fastest that fits in memory: MUMPS, else the two-grid engine on second-order meshes and
     GAMG on linear ones; without petsc4py SuperLU for small
     systems, else scipy's CG), "scipy" (SuperLU or CG by size), "petsc" (MUMPS), or one of
@@ -293,6 +293,10 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
     phys = np.asarray(phys)
     if bc not in ("uniaxial", "kubc", "pbc"):
         raise FEError(f"unknown boundary condition {bc!r}: use 'uniaxial', 'kubc' or 'pbc'")
+    try:
+        check_specimen_bc(specimen, bc)
+    except ElasticError as e:
+        raise FEError(str(e)) from None
     if tets.ndim != 2 or tets.shape[1] not in (4, 10) or not len(tets):
         raise FEError(f"tetrahedra of 4 or 10 nodes expected, got an array of shape {tets.shape}")
     labels = np.unique(phys)
@@ -324,7 +328,7 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
         K = assemble(nodes, tets, lam, mu, check=lambda: check(0.0, "assembling the stiffness matrix"))
     except ValueError as e:
         raise FEError(f"the mesh: {e}") from None
-    con = constraints(nodes, tets, origin, size, bc, strain)
+    con = constraints(nodes, tets, origin, size, bc, strain, specimen)
     T, g, dead = con["T"], con["g"], con["dead"]
     KT = K @ T
     A = (T.T @ KT).tocsr()
@@ -379,17 +383,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, engine="auto"
     if bc == "uniaxial":
         fz = float(F[3 * faces["z1"] + 2, 0].sum())
         u = U[:, 0].reshape(-1, 3)
-        lat = []
-        for k, ax in ((0, "x"), (1, "y")):
-            means = []
-            for side in "01":
-                on = np.zeros(len(nodes), bool)
-                on[faces[ax + side]] = True
-                tri, tmid = _face_triangles(tets, on)
-                means.append(_face_mean(u[:, k], nodes, tri, tmid))
-            lat.append((means[1] - means[0]) / L[k])
-        res.update(E=float(fz / (L[0] * L[1]) / strain), nu=float(-0.5 * (lat[0] + lat[1]) / strain), C=None,
-                   stresses=[[0.0, 0.0, float(fz / (L[0] * L[1])), 0.0, 0.0, 0.0]])
+        e_app, nu, sig = uniaxial_moduli(nodes, tets, u, fz, faces, o, L, strain, specimen)
+        res.update(E=e_app, nu=nu, C=None, stresses=[[0.0, 0.0, sig, 0.0, 0.0, 0.0]])
     else:
         bnd = con["boundary"]
         x = nodes[bnd] - o - 0.5 * L

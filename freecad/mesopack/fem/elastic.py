@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-__all__ = ["ElasticError", "solve", "write_inp", "VOIGT", "box_faces", "ccx_binary"]
+__all__ = ["ElasticError", "solve", "write_inp", "VOIGT", "box_faces", "specimen_faces", "ccx_binary"]
 
 #: Voigt order with engineering shear strains
 VOIGT = ((0, 0), (1, 1), (2, 2), (1, 2), (0, 2), (0, 1))
@@ -61,6 +61,77 @@ def box_faces(nodes, origin, size, tol=None):
         out[ax + "0"] = np.flatnonzero(np.abs(nodes[:, k] - origin[k]) <= tol)
         out[ax + "1"] = np.flatnonzero(np.abs(nodes[:, k] - origin[k] - size[k]) <= tol)
     return out
+
+
+def _is_cylinder(specimen):
+    return isinstance(specimen, dict) and specimen.get("shape", "box") == "cylinder"
+
+
+def specimen_faces(nodes, origin, size, specimen=None, tol=None):
+    """Node indices on the specimen's faces: a box's :func:`box_faces`; a cylinder's (``specimen`` the
+    mesostructure's dict, axis along z through ``origin + D/2``) ``{"z0", "z1", "mantle"}``."""
+    if not _is_cylinder(specimen):
+        return box_faces(nodes, origin, size, tol)
+    origin, size = np.asarray(origin, float), np.asarray(size, float)
+    tol = 1e-6 * float(size.max()) if tol is None else tol
+    r = 0.5 * float(specimen["diameter"])
+    rho = np.hypot(nodes[:, 0] - origin[0] - r, nodes[:, 1] - origin[1] - r)
+    return {"z0": np.flatnonzero(np.abs(nodes[:, 2] - origin[2]) <= tol),
+            "z1": np.flatnonzero(np.abs(nodes[:, 2] - origin[2] - size[2]) <= tol),
+            "mantle": np.flatnonzero(np.abs(rho - r) <= tol)}
+
+
+def uniaxial_supports(nodes, faces, origin, size, specimen=None):
+    """The two base nodes of the uniaxial test: ``a`` held in x and y, ``b`` in y (no rigid motion, free
+    contraction). A box: its base corners (x0, y0) and (x1, y0); a cylinder: the base node nearest the axis and the
+    one nearest the mantle's point (axis + R, axis) (b - a along x: its y holds the turn about z)."""
+    z0 = faces["z0"]
+    base = nodes[z0]
+    o, L = np.asarray(origin, float), np.asarray(size, float)
+    if _is_cylinder(specimen):
+        r = 0.5 * float(specimen["diameter"])
+        pa, pb = o[:2] + r, o[:2] + [2.0 * r, r]
+    else:
+        pa, pb = o[:2], o[:2] + [L[0], 0.0]
+    a = z0[np.argmin(np.abs(base[:, 0] - pa[0]) + np.abs(base[:, 1] - pa[1]))]
+    b = z0[np.argmin(np.abs(base[:, 0] - pb[0]) + np.abs(base[:, 1] - pb[1]))]
+    return a, b
+
+
+def uniaxial_moduli(nodes, tets, u, fz, faces, origin, size, strain, specimen=None):
+    """(E, nu, sigma_zz) of the uniaxial test from the top's total reaction ``fz`` and the displacements ``u``
+    (n, 3) of (at least) the boundary nodes. A box: the stress over the top's area, nu from the lateral faces'
+    mean displacements (exact face integrals); a cylinder: over its nominal area pi R^2 (the laboratory's), nu
+    from the mantle's mean radial displacement over R."""
+    o, L = np.asarray(origin, float), np.asarray(size, float)
+    if _is_cylinder(specimen):
+        r = 0.5 * float(specimen["diameter"])
+        sig = fz / (np.pi * r * r)
+        on = np.zeros(len(nodes), bool)
+        on[faces["mantle"]] = True
+        d = nodes[:, :2] - (o[:2] + r)
+        ur = np.einsum("ij,ij->i", u[:, :2], d) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
+        tri, tmid = _face_triangles(tets, on)
+        # on a curved face a tet face with three corners on it can lie inside (a chord): boundary faces are those
+        # of one tet only (an inner face is listed by both of its tets, both with their corners on the mantle)
+        key = np.sort(tri, axis=1)
+        _u, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
+        once = cnt[inv.ravel()] == 1
+        tri, tmid = tri[once], (tmid[once] if tmid is not None else None)
+        if not len(tri):
+            raise ElasticError("the mesh has no faces on the cylinder's mantle")
+        return float(sig / strain), float(-_face_mean(ur, nodes, tri, tmid) / r / strain), float(sig)
+    lat = []
+    for k, ax in ((0, "x"), (1, "y")):
+        means = []
+        for side in "01":
+            on = np.zeros(len(nodes), bool)
+            on[faces[ax + side]] = True
+            tri, tmid = _face_triangles(tets, on)
+            means.append(_face_mean(u[:, k], nodes, tri, tmid))
+        lat.append((means[1] - means[0]) / L[k])
+    sig = fz / (L[0] * L[1])
+    return float(sig / strain), float(-0.5 * (lat[0] + lat[1]) / strain), float(sig)
 
 
 def _face_triangles(tets, on_face):
@@ -102,14 +173,17 @@ def solver_for(n_nodes, solver="auto"):
     return "ITERATIVE CHOLESKY" if 3 * n_nodes > ITERATIVE_ABOVE else "SPOOLES"
 
 
-def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", phase_averages=False, fields=False):
+def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", phase_averages=False, fields=False,
+              specimen=None):
     """Write the CalculiX input. ``materials``: {group name: (E MPa, nu)}; ``solver``: "auto" (see
     :func:`solver_for`), "SPOOLES" or "ITERATIVE CHOLESKY"; ``phase_averages``: also print every element's
     integration-point stresses and strains and its volume, per phase; ``fields``: also write the nodal
-    displacement, stress and strain fields of every step to the ``.frd`` file. Returns the node sets used."""
+    displacement, stress and strain fields of every step to the ``.frd`` file; ``specimen``: the mesostructure's
+    specimen dict (a cylinder: uniaxial only). Returns the node sets used."""
     tags, nodes, tets, phys, names = (arrays[k] for k in ("tags", "nodes", "tets", "phys", "names"))
     quad = tets.shape[1] == 10
-    faces = box_faces(nodes, origin, size)
+    check_specimen_bc(specimen, bc)
+    faces = specimen_faces(nodes, origin, size, specimen)
     boundary = np.unique(np.concatenate(list(faces.values())))
     lines = ["*HEADING", f"MesoPack elastic analysis, bc = {bc}", "*NODE, NSET=NALL"]
     lines += [f"{t}, {x:.12g}, {y:.12g}, {z:.12g}" for t, (x, y, z) in zip(tags, nodes)]
@@ -143,10 +217,7 @@ def write_inp(path, arrays, materials, origin, size, bc, strain, solver="auto", 
     if fields:
         el_print += ["*NODE FILE", "U", "*EL FILE", "S, E"]
     if bc == "uniaxial":
-        z0 = faces["z0"]
-        base = nodes[z0]
-        a = z0[np.argmin(np.abs(base[:, 0] - o[0]) + np.abs(base[:, 1] - o[1]))]
-        b = z0[np.argmin(np.abs(base[:, 0] - o[0] - L[0]) + np.abs(base[:, 1] - o[1]))]
+        a, b = uniaxial_supports(nodes, faces, o, L, specimen)
         lines += ["*STEP", static, "*BOUNDARY", "NZ0, 3, 3, 0.0", f"{tags[a]}, 1, 2, 0.0", f"{tags[b]}, 2, 2, 0.0",
                   f"NZ1, 3, 3, {strain * L[2]:.12g}", "*NODE PRINT, NSET=NZ1, TOTALS=ONLY", "RF",
                   "*NODE PRINT, NSET=NBOUND", "U"] + el_print + ["*END STEP"]
@@ -428,8 +499,15 @@ def _polled(fn, progress, message, done=_READ, cancel=None, poll=0.1):
     return box["value"]
 
 
+def check_specimen_bc(specimen, bc):
+    """Raise ElasticError when ``bc`` is not available for the specimen's shape (a cylinder: uniaxial only)."""
+    if _is_cylinder(specimen) and bc != "uniaxial":
+        raise ElasticError(f"bc={bc!r} needs a box specimen (u = eps . x on box faces, or periodic ties between "
+                           "them): a cylinder is tested in uniaxial compression, bc='uniaxial'")
+
+
 def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None, threads=None, progress=None,
-          cancel=None, solver="auto", phase_averages=None, memory_limit=None, fields=False):
+          cancel=None, solver="auto", phase_averages=None, memory_limit=None, fields=False, specimen=None):
     """Run CalculiX on the mesh arrays; returns {"E", "nu", "C" (6x6 list or None), "times", "work_dir", ...}.
     ``phase_averages``: the element fields (``"element_fields"``, per step) and per-phase averages
     (``"phases"``), default up to :data:`PHASE_AVERAGES_UP_TO` elements; ``fields``: the nodal fields of every
@@ -449,7 +527,8 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
         phase_averages = len(arrays["tets"]) <= min(PHASE_AVERAGES_UP_TO, PHASE_AVERAGES_CASES // cases)
 
     def write():
-        return write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages, fields)
+        return write_inp(stem + ".inp", arrays, materials, origin, size, bc, strain, solver, phase_averages, fields,
+                         specimen)
     sets = write() if progress is None else _polled(write, progress, "writing the CalculiX input", 0.0, cancel)
     steps = 1 if bc == "uniaxial" else 6
     times["write_input"] = time.perf_counter() - t
@@ -509,21 +588,12 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
             if not total:
                 raise ElasticError(f"no reaction force in {stem}.dat")
             fz = total[0][2]
-            e_app = fz / (L[0] * L[1]) / strain
             dtags, dvals = _read_dat_blocks(stem + ".dat", "U")[0]
             u = np.zeros((len(nodes), 3))
             u[index(dtags)] = dvals
-            lat = []
-            for k, ax in ((0, "x"), (1, "y")):
-                means = []
-                for side in "01":
-                    ids = np.zeros(len(nodes), bool)
-                    ids[sets[f"N{ax.upper()}{side}"]] = True
-                    tri, tmid = _face_triangles(tets, ids)
-                    means.append(_face_mean(u[:, k], nodes, tri, tmid))
-                lat.append((means[1] - means[0]) / L[k])
-            res.update(E=float(e_app), nu=float(-0.5 * (lat[0] + lat[1]) / strain), C=None,
-                       stresses=[[0.0, 0.0, float(fz / (L[0] * L[1])), 0.0, 0.0, 0.0]])
+            faces = {k[1:].lower(): v for k, v in sets.items() if k != "NBOUND" and isinstance(v, np.ndarray)}
+            e_app, nu, sig = uniaxial_moduli(nodes, tets, u, fz, faces, origin, L, strain, specimen)
+            res.update(E=e_app, nu=nu, C=None, stresses=[[0.0, 0.0, sig, 0.0, 0.0, 0.0]])
         else:
             blocks = _read_dat_blocks(stem + ".dat", "RF")
             if len(blocks) != 6:
