@@ -139,7 +139,13 @@ def _mix_from_meso(meso):
         sieves = [[float(a), float(b)] for a, b in t.get("grading", [])]
         if len(sieves) < 2 or min(a for a, _ in sieves) > dmin or max(a for a, _ in sieves) < dmax:
             sieves = [[dmin, 0.0], [dmax, 100.0]]
-        d = {"specimen": {"size": meso.size.tolist(), "origin": meso.origin.tolist(), "boundary": meso.boundary},
+        if meso.shape == "cylinder":
+            specimen = {"shape": "cylinder", "diameter": float(meso.specimen["diameter"]),
+                        "height": float(meso.specimen["height"])}
+        else:
+            specimen = {"size": meso.size.tolist()}
+        specimen.update({"origin": meso.origin.tolist(), "boundary": meso.boundary})
+        d = {"specimen": specimen,
              "packing": {"volume_fraction": float(t.get("volume_fraction", max(meso.volume_fraction(), 1e-3))),
                          "min_gap": meso.min_gap, "wall_gap": meso.wall_gap},
              "grading": {"type": "sieve", "sieves": sieves, "interpolation": t.get("interpolation", "linear"),
@@ -188,6 +194,9 @@ def _analysis_for(target, create=True):
             return found[-1]
         if not create:
             return None
+        m = target.Proxy.mesostructure(target)
+        if m is not None and m.shape != "box":  # (the uniaxial constraints are on box faces and corners)
+            return make_fem_analysis(target, load=None)
         return make_fem_analysis(target)
     return target
 
@@ -236,7 +245,11 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     restraints: apparent modulus), "kubc" (u = eps . x on the whole boundary, six load cases: apparent
     stiffness tensor and its isotropic fit) or "pbc" (periodic boundary conditions, six load cases: the
     effective stiffness of a periodic structure, ``specimen.boundary = "periodic"``; on any other structure
-    an apparent one). ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
+    an apparent one). A cylinder specimen (``[specimen] shape = "cylinder"``) is tested in uniaxial compression
+    between frictionless platens: the base (z = z0) held in z, its node on the axis in x and y and its node at
+    (axis + R) in y, the top displaced by ``strain * H``; E is the top's reaction over pi R^2 over the strain, nu
+    the mantle's mean radial displacement over R over the strain; "kubc" and "pbc" raise ``ElasticError`` there.
+    ``mortar``/``aggregate``: {"E": MPa, "nu": x} overriding the
     analysis' material cards; ``aggregate`` may also give materials per size class, ``{16: {"E": .., "nu": ..},
     8: {...}}`` keyed by the class's nominal diameter in mm (the classes not given keep the aggregate
     material): each aggregate element is then assigned to the inclusion it lies in
@@ -272,6 +285,15 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     from .fem.elastic import ElasticError, solve
     from .fem.gmshpatch import mesh_arrays, report
     obj = _meso_obj(meso)
+    m = obj.Proxy.mesostructure(obj)
+    specimen = None
+    if m is not None and m.shape != "box":
+        from .fem.elastic import check_specimen_bc
+        try:
+            check_specimen_bc(m.specimen, bc)
+        except ElasticError as e:
+            raise ElasticError(f"{obj.Label}: {e}") from None
+        specimen = dict(m.specimen)
     times = {}
     t = time.perf_counter()
     an = _analysis_for(obj)
@@ -295,7 +317,6 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
     roles = {g.Name: getattr(g, "MesoPackRole", "") for g in mesh_obj.MeshGroupList}
     cards = {getattr(o, "MesoPackRole", ""): o.Material for o in an.Group if hasattr(o, "MesoPackRole")
              and hasattr(o, "Material")}
-    m = obj.Proxy.mesostructure(obj)
     mortar = _material(mortar, "mortar")
     per_class = _class_materials(aggregate, m)
     aggregate = None if per_class is not None else _material(aggregate, "aggregate")
@@ -332,7 +353,8 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
         warm_up()
     if calculix:
         res = solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, work_dir=work_dir,
-                    progress=solve_progress, cancel=cancel, solver=solver, memory_limit=memory_limit, fields=results)
+                    progress=solve_progress, cancel=cancel, solver=solver, memory_limit=memory_limit, fields=results,
+                    specimen=specimen)
     else:
         import tempfile
 
@@ -349,12 +371,13 @@ def solve_elastic(meso, bc="uniaxial", mortar=None, aggregate=None, characterist
             raise ElasticError(f"unknown engine {engine!r}: use 'calculix', 'auto', 'scipy', 'petsc' or one of "
                                + ", ".join(repr(k) for k in ENGINES))
         res = fe_solve(arrays, materials, m.origin, m.size, bc=bc, strain=strain, engine=engine,
-                       progress=solve_progress, cancel=cancel, memory_limit=memory_limit, fields=bool(results))
+                       progress=solve_progress, cancel=cancel, memory_limit=memory_limit, fields=bool(results),
+                       specimen=specimen)
         res["work_dir"] = work_dir or tempfile.mkdtemp(prefix="mesopack_fe_")
         os.makedirs(res["work_dir"], exist_ok=True)
     rep = report(mesh_obj)
     agg = sum(v["volume"] for k, v in rep.get("phases", {}).items() if roles.get(k) == "aggregates")
-    res["fraction"] = float(agg / float(m.size.prod()))
+    res["fraction"] = float(agg / m.box_volume())
     res["elements"] = int(len(arrays["tets"]))
     res["materials"] = {labels[k]: {"E": v[0], "nu": v[1]} for k, v in materials.items()}
     if "phases" in res:  # per phase (and class) and load case: volume, averaged stress and strain (tensor components)

@@ -580,7 +580,7 @@ class Mix:
         size_txt = (" x ".join(f"{x:g}" for x in self.size) if self.shape == "box" else
                     f"diameter {self.diameter:g} x height {self.height:g}")
         if not math.isfinite(self.box_volume):
-            raise MixError(f"'specimen.size' = {size_txt} mm: the box volume is not a finite number",
+            raise MixError(f"'specimen.size' = {size_txt} mm: the specimen's volume is not a finite number",
                            key="specimen.size")
         phi = self.volume_fraction if fraction is None else float(fraction)
         est = self.estimated_counts(fraction)
@@ -685,9 +685,9 @@ class Mix:
                 shapes.append(seen[key])
             seen[key]["classes"].append(c)
         out = {
-            "specimen": ({"size": [float(x) for x in self.size]} if self.shape == "box" else
-                         {"shape": self.shape, "diameter": self.diameter, "height": self.height})
-            | {"origin": [float(x) for x in self.origin], "boundary": self.boundary},
+            "specimen": dict(({"size": [float(x) for x in self.size]} if self.shape == "box" else
+                              {"shape": self.shape, "diameter": self.diameter, "height": self.height}),
+                             origin=[float(x) for x in self.origin], boundary=self.boundary),
             "packing": {"volume_fraction": self.volume_fraction, "min_gap": self.min_gap, "wall_gap": self.wall_gap,
                         "n_max": self.n_max, "dislocation": self.dislocation, "densify": self.densify,
                         "seed": self.seed, "max_time": self.max_time},

@@ -93,6 +93,9 @@ def _uniaxial_supports(meso_obj, fem, strain):
     ``fem``; raises ValueError when its ``Boundaries`` lack a face side or no corner vertex can be found."""
     from ..objects.mesostructure import LOAD_ROLES, load_ref_names
     m = meso_obj.Proxy.mesostructure(meso_obj)
+    if m is not None and m.shape != "box":
+        raise ValueError(f"{meso_obj.Label}: the uniaxial test (load='uniaxial': box faces z0, z1 and corners c000, "
+                         f"c100) is not available for {m.shape} specimens yet: use load=None")
     box = ([float(v) for v in m.origin], [float(v) for v in m.size])
     out = []
     for role, suffix, label, values in _UNIAXIAL:
@@ -184,7 +187,8 @@ def make_fem_analysis(meso_obj, name=None, size=None, characteristic_length=None
         :data:`DEFAULT_AGGREGATE` (``YoungsModulus``, ``PoissonRatio``, ...)
     solver : bool; add a CalculiX solver object (default True)
     activate_it : bool; make the analysis the active one (GUI)
-    load : "uniaxial" | None; "uniaxial" (default) adds FEM displacement constraints with MesoPack's uniaxial
+    load : "uniaxial" | None; "uniaxial" (default; boxes only: a cylinder specimen raises ValueError, use None)
+        adds FEM displacement constraints with MesoPack's uniaxial
         boundary conditions (those of ``api.solve_elastic(bc="uniaxial")``): the base (z = z0) held in z, the
         base corner (x0, y0, z0) in x and y, the base corner (x1, y0, z0) in y, the top (z = z1) displaced in z
         by ``strain * Lz``, the sides free; FEM's own CalculiX run then solves the test, and its ``.dat`` holds

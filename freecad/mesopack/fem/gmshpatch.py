@@ -206,10 +206,15 @@ def _meso_of(mesh_obj):
     return None
 
 
-def _box_of(mesh_obj):
-    """(origin, size) of the Mesostructure whose FEM compound the mesh object meshes, or None."""
+def _specimen_volume(mesh_obj):
+    """The specimen volume (mm^3: the box's, or the cylinder's) of the Mesostructure whose FEM compound the mesh
+    object meshes, or None."""
     m = _meso_of(mesh_obj)
-    return None if m is None else (m.origin, m.size)
+    if m is None:
+        return None
+    if m.shape != "box":
+        return float(m.box_volume())
+    return float(m.size[0] * m.size[1] * m.size[2])
 
 
 def rewrite_geo(tools):
@@ -223,7 +228,8 @@ def rewrite_geo(tools):
     if not re.search(r"Mesh\.LcIntegrationPrecision\s*=", text):
         text = text.replace("General.NumThreads = 1;", "General.NumThreads = 1;\n" + LC_INTEGRATION_LINE, 1)
     meso = _meso_of(tools.mesh_obj)
-    box = None if meso is None else (meso.origin, meso.size)
+    # the periodic pairs and the cut faces are of box faces: a cylinder specimen has neither (it is cast)
+    box = None if meso is None or meso.shape != "box" else (meso.origin, meso.size)
     m = re.search(r"^Mesh\s+\d;", text, re.M)  # the meshing command ("Mesh  3;" in 0.20 and 1.x)
     if box is not None and m is not None:
         extra = ""
@@ -408,8 +414,8 @@ def _meshed_object(mesh_obj):
 
 def cad_inputs(tools):
     """What :func:`cad_volumes` needs, read from the document (call it in the GUI thread): the meshed shape's
-    solids, the mesh groups' solid indices, and the specimen box volume when the shape is a Mesostructure's FEM
-    compound (which partitions the box); None when there is nothing to measure."""
+    solids, the mesh groups' solid indices, and the specimen volume (box or cylinder) when the shape is a
+    Mesostructure's FEM compound (which partitions the specimen); None when there is nothing to measure."""
     part = _meshed_object(tools.mesh_obj)
     groups = getattr(tools, "group_elements", None) or {}
     # the mesh group objects' groups only (FreeCAD 1.1 also makes a group of every solid, face and edge)
@@ -424,9 +430,7 @@ def cad_inputs(tools):
         ks = [int(e[5:]) - 1 for e in elems if str(e).startswith("Solid") and str(e)[5:].isdigit()]
         if ks and all(0 <= k < len(solids) for k in ks):
             idx[name] = ks
-    box = _box_of(tools.mesh_obj)
-    return {"solids": solids, "groups": idx,
-            "box_volume": float(box[1][0] * box[1][1] * box[1][2]) if box is not None else None}
+    return {"solids": solids, "groups": idx, "box_volume": _specimen_volume(tools.mesh_obj)}
 
 
 def cad_volumes(inputs):

@@ -167,7 +167,7 @@ def estimate_setting(meso_obj, setting):
     m = meso_obj.Proxy.mesostructure(meso_obj)
     if m is None:
         raise ValueError(f"{meso_obj.Label} has not been built yet")
-    e = estimate_elements(m.semi_axes, float(m.size.prod()), setting["curvature"], setting["min_size"],
+    e = estimate_elements(m.semi_axes, m.box_volume(), setting["curvature"], setting["min_size"],
                           setting["max_size"])
     e["setting"] = setting
     return e

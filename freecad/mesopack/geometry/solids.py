@@ -13,6 +13,10 @@ FreeCAD + Part only (no GUI). The construction avoids Booleans wherever it can:
   each one on its own against the box (``common``), then one planar General Fuse of the six box faces with their
   cut faces splits the box faces; the split faces take over the pieces' own edges, so that the matrix and the
   trimmed aggregates share their faces, edges and vertices (:func:`_trim`).
+* A cylinder specimen (``meso.shape == "cylinder"``, issue 23) is cast: every inclusion lies wholly inside it, so
+  the matrix is the cylinder's shell plus the reversed aggregate shells (no trim), and
+  :func:`specimen_boundary_names` names its ``bottom``, ``top`` and ``mantle`` faces instead of the box faces
+  and corners.
 
 Public entry point: :func:`build_geometry` (returns a :class:`MesoGeometry`).
 """
@@ -52,7 +56,8 @@ import Part  # noqa: E402 - after Mod/Part is on sys.path
 
 __all__ = [
     "GeometryError", "MesoGeometry", "build_geometry", "unit_sphere", "inclusion_matrix", "make_inclusion",
-    "make_box", "periodic_copies", "shared_face_count", "boundary_names", "sub_shapes",
+    "make_box", "make_cylinder", "make_specimen_solid", "periodic_copies", "shared_face_count", "boundary_names",
+    "cylinder_boundary_names", "specimen_boundary_names", "CYLINDER_BOUNDARIES", "sub_shapes",
 ]
 
 #: absolute length tolerance (mm) below which an inclusion is taken as not crossing a box face
@@ -174,6 +179,23 @@ def make_box(origin, size):
     return Part.makeBox(s[0], s[1], s[2], FreeCAD.Vector(*o))
 
 
+def make_cylinder(origin, diameter, height):
+    """The cylinder specimen as a Part solid: axis along z through ``origin[:2] + D/2``, bottom face at
+    ``z = origin_z``, top at ``origin_z + H`` (its bounding box is ``origin``, ``(D, D, H)``). Three faces: the
+    mantle (one cylindrical face with a seam edge), the top and the bottom disc."""
+    o, d, h = [float(x) for x in origin], float(diameter), float(height)
+    r = 0.5 * d
+    return Part.makeCylinder(r, h, FreeCAD.Vector(o[0] + r, o[1] + r, o[2]), FreeCAD.Vector(0.0, 0.0, 1.0))
+
+
+def make_specimen_solid(meso):
+    """The specimen of a Mesostructure as a Part solid: :func:`make_box` or, for ``meso.shape == "cylinder"``,
+    :func:`make_cylinder`."""
+    if meso.shape == "cylinder":
+        return make_cylinder(meso.origin, meso.specimen["diameter"], meso.specimen["height"])
+    return make_box(meso.origin, meso.size)
+
+
 # ------------------------------------------------------------------------------------------------ periodic images
 def periodic_copies(meso):
     """(index, shift (3,)) of every copy of an inclusion whose bounding box meets the box.
@@ -205,7 +227,8 @@ class MesoGeometry:
 
     ``aggregates`` (list of Part solids, the FEM compound's solids 2..n+1 in the same order), ``source`` (index
     of the inclusion each comes from), ``sieve`` (its class), ``trimmed`` (bool, cut by the box), ``matrix``
-    (one solid: box minus the aggregates), ``box``, ``fem`` (compound: matrix first, then the aggregates),
+    (one solid: the specimen minus the aggregates), ``box`` (the specimen solid: the box, or for a cylinder
+    specimen the cylinder; ``shape`` says which), ``fem`` (compound: matrix first, then the aggregates),
     ``timings`` (s per stage: ``inclusions``, ``trim``, ``matrix`` (the matrix and the FEM compound, one pass),
     ``total``; ``distinct_shapes`` the number of scaled sphere shapes made)."""
 
@@ -221,6 +244,10 @@ class MesoGeometry:
     #: corners of the matrix that a trimmed inclusion cut off, merged into it: dicts ``source`` (the inclusion),
     #: ``volume`` (mm^3), ``center``, ``neighbours`` (other inclusions it touched)
     pockets: list = field(default_factory=list)
+    #: the specimen's shape, "box" or "cylinder" (``box`` is then the cylinder solid)
+    shape: str = "box"
+    #: air voids built as cavities of the matrix (no solid; the mesh has holes there)
+    n_voids: int = 0
 
     def classes(self):
         return sorted({float(s) for s in self.sieve}, reverse=True)
@@ -544,8 +571,11 @@ def build_geometry(meso, progress=None, cancel=None):
     Raises
     ------
     GeometryError
-        A stage failed (e.g. the trim of the crossing inclusions).
+        A stage failed (e.g. the trim of the crossing inclusions), or an inclusion sticks out of a cylinder
+        specimen (a cast cylinder holds every inclusion inside; nothing is trimmed).
     """
+    if meso.shape == "cylinder":
+        return _build_cylinder(meso, progress, cancel)
     t0 = time.perf_counter()
     timings = {}
     box = make_box(meso.origin, meso.size)
@@ -554,15 +584,22 @@ def build_geometry(meso, progress=None, cancel=None):
     ext = meso.half_extents()
     factory = _InclusionFactory()
     order = sorted(range(len(copies)), key=lambda k: (-float(meso.sieve[copies[k][0]]), k))
-    inner, inner_src, crossing, crossing_src = [], [], [], []
+    inner, inner_src, crossing, crossing_src, cavities = [], [], [], [], []
+    is_void = meso.is_void
     n = max(1, len(order))
     for j, k in enumerate(order):
         i, shift = copies[k]
         c = meso.centers[i] + shift
         lo, hi = c - ext[i], c + ext[i]
         if np.all(lo >= lo_box - _CROSS_TOL) and np.all(hi <= hi_box + _CROSS_TOL):
+            if is_void[i]:  # an air void: a cavity of the matrix, no solid
+                cavities.append(factory(c, meso.semi_axes[i], meso.axes[i]))
+                continue
             inner.append(factory(c, meso.semi_axes[i], meso.axes[i]))
             inner_src.append(i)
+        elif is_void[i]:
+            raise GeometryError(f"air void {i} crosses a face of the periodic box: voids that cross the faces are "
+                                "not built yet (pack the voids with a box boundary 'inside', or without voids)")
         else:
             crossing.append(factory(c, meso.semi_axes[i], meso.axes[i], fine=True))
             crossing_src.append(i)
@@ -602,7 +639,7 @@ def build_geometry(meso, progress=None, cancel=None):
     aggregates = [aggregates[k] for k in perm]
     source, flags = source[perm], flags[perm]
     void_shells = []  # the trimmed ones are holes of the outer shell already
-    for a in inner:
+    for a in inner + cavities:  # (the air voids: holes with no solid in them)
         for sh in a.Shells:
             void_shells.append(sh.reversed())
     shells = list(outer) + void_shells
@@ -621,7 +658,8 @@ def build_geometry(meso, progress=None, cancel=None):
         matrix, aggregates = solids[0], solids[1:]
     timings["matrix"] = time.perf_counter() - t2  # the matrix and the FEM compound come out of one pass
     timings["total"] = time.perf_counter() - t0
-    _report(progress, 1.0, f"{len(aggregates)} aggregates ({len(kept_trim)} trimmed), matrix and FEM compound")
+    _report(progress, 1.0, f"{len(aggregates)} aggregates ({len(kept_trim)} trimmed)"
+            + (f", {len(cavities)} air voids" if cavities else "") + ", matrix and FEM compound")
     sieve = meso.sieve[source] if len(source) else np.zeros(0)
     for p in pockets:
         p["source"] = int(crossing_src[p.pop("piece")])
@@ -633,7 +671,64 @@ def build_geometry(meso, progress=None, cancel=None):
                 "it is made part of that aggregate".format(p["source"], p["volume"], *p["center"]) for p in pockets)
             + "\n")
     return MesoGeometry(box, matrix, aggregates, source, np.asarray(sieve, dtype=float), flags, fem, timings,
-                        method, pockets)
+                        method, pockets, "box", len(cavities))
+
+
+def _build_cylinder(meso, progress=None, cancel=None):
+    """:func:`build_geometry` of a cylinder specimen: every inclusion is an inner one (a void of the matrix whose
+    faces it shares), the matrix's outer shell is the cylinder's; nothing is trimmed (the specimen is cast)."""
+    t0 = time.perf_counter()
+    timings = {}
+    cyl = make_specimen_solid(meso)
+    n_inc = len(meso)
+    if n_inc:
+        gaps = meso.region().wall_gaps(meso.centers, meso.shape_matrices())
+        out = np.flatnonzero(gaps < -1e-9 * float(np.max(meso.size)))
+        if len(out):
+            raise GeometryError(f"inclusion {int(out[0])} sticks out of the cylinder specimen ({len(out)} do): a "
+                                "cylinder is cast, its inclusions are not trimmed")
+    factory = _InclusionFactory()
+    is_void = meso.is_void
+    order = sorted(range(n_inc), key=lambda k: (-float(meso.sieve[k]), k))
+    inner, cavities = [], []
+    n = max(1, len(order))
+    for j, i in enumerate(order):
+        # an air void is a cavity of the matrix with no solid
+        (cavities if is_void[i] else inner).append(factory(meso.centers[i], meso.semi_axes[i], meso.axes[i]))
+        if j % 200 == 0:
+            _check_cancel(cancel)
+            _report(progress, 0.8 * j / n, f"inclusion solids {j}/{len(order)}")
+    timings["inclusions"] = time.perf_counter() - t0
+    timings["distinct_shapes"] = factory.n_scaled
+    timings["trim"] = 0.0
+
+    t2 = time.perf_counter()
+    _check_cancel(cancel)
+    _report(progress, 0.8, "matrix solid and FEM compound")
+    source = np.array([i for i in order if not is_void[i]], dtype=int)
+    flags = np.zeros(len(inner), dtype=bool)
+    shells = list(cyl.Shells) + [sh.reversed() for a in inner + cavities for sh in a.Shells]
+    fem = _assemble_brep(shells, inner)
+    method = "brep"
+    if fem is None:
+        method = "makeSolid"
+        matrix = Part.makeSolid(_compound(shells))
+        if matrix.ShapeType != "Solid":
+            raise GeometryError(f"the matrix came out as a {matrix.ShapeType}, not a Solid")
+        if matrix.countElement("Shell") != len(shells):
+            raise GeometryError(f"the matrix has {matrix.countElement('Shell')} shells, expected {len(shells)}")
+        aggregates = inner
+        fem = _compound([matrix] + aggregates)
+    else:
+        solids = fem.Solids
+        matrix, aggregates = solids[0], solids[1:]
+    timings["matrix"] = time.perf_counter() - t2
+    timings["total"] = time.perf_counter() - t0
+    _report(progress, 1.0, f"{len(aggregates)} aggregates" + (f", {len(cavities)} air voids" if cavities else "")
+            + ", matrix and FEM compound (cylinder)")
+    sieve = meso.sieve[source] if len(source) else np.zeros(0)
+    return MesoGeometry(cyl, matrix, aggregates, source, np.asarray(sieve, dtype=float), flags, fem, timings,
+                        method, [], "cylinder", len(cavities))
 
 
 def _assemble_brep(shells, aggregates):
@@ -739,6 +834,75 @@ def boundary_names(shape, origin, size, tol=None, fast=True):
         found = find(shape.Vertexes, {})
     out.update(found)
     return out
+
+
+#: the names :func:`cylinder_boundary_names` gives (the ``Boundaries`` keys of a cylinder's FEM compound)
+CYLINDER_BOUNDARIES = ("bottom", "top", "mantle")
+
+
+def cylinder_boundary_names(shape, origin, diameter, height, tol=None, fast=True):
+    """Names of the cylinder specimen's faces in ``shape`` (the FEM compound): {"bottom": ["Face3"], "top":
+    ["Face2"], "mantle": ["Face1"]}. The cylinder stands on its axis along z through ``origin[:2] + D/2``
+    (:func:`make_cylinder`). A face is the bottom (top) when all of it lies on the plane z = origin_z
+    (origin_z + H) within ``tol`` (default 1e-7 of max(D, H)); it is the mantle when its surface is a cylinder of
+    radius D/2 about the axis, or (any other curved surface) when a 5 x 5 grid of its points lies at D/2 from the
+    axis within ``tol``. There are no corners (a cast cylinder cuts no aggregate). ``fast``: as for
+    :func:`boundary_names`, only the faces of the matrix's outer shell are tested on MesoPack's compound."""
+    origin = np.asarray(origin, dtype=float)
+    r, h = 0.5 * float(diameter), float(height)
+    ax, ay = origin[0] + r, origin[1] + r
+    z0, z1 = origin[2], origin[2] + h
+    tol = 1e-7 * max(2.0 * r, h) if tol is None else tol
+    out = {k: [] for k in CYLINDER_BOUNDARIES}
+    n_faces = shape.countElement("Face")
+    cand = _candidates(shape, n_faces) if fast else None
+    face_idx = list(range(n_faces) if cand is None else cand[0])
+    for k, face in zip(face_idx, sub_shapes(shape, "Face", [k + 1 for k in face_idx])):
+        bb = face.BoundBox
+        if bb.ZLength <= tol:
+            for key, plane in (("bottom", z0), ("top", z1)):
+                if abs(bb.ZMin - plane) <= tol and abs(bb.ZMax - plane) <= tol:
+                    out[key].append(f"Face{k + 1}")
+            continue
+        if bb.ZMin < z0 - tol or bb.ZMax > z1 + tol:
+            continue
+        if _on_mantle(face, bb, ax, ay, r, tol):
+            out["mantle"].append(f"Face{k + 1}")
+    for key in out:
+        out[key].sort(key=lambda name: int(name[4:]))
+    return out
+
+
+def _on_mantle(face, bb, ax, ay, r, tol):
+    """``face`` lies on the cylinder of radius ``r`` about the vertical axis through (ax, ay)."""
+    # the farthest point of the face's xy bounding rectangle from the axis: nearer than r, it cannot be on it
+    far = math.hypot(max(abs(bb.XMin - ax), abs(bb.XMax - ax)), max(abs(bb.YMin - ay), abs(bb.YMax - ay)))
+    if far < r - tol:
+        return False
+    surf = face.Surface
+    if isinstance(surf, Part.Cylinder):
+        a, c = surf.Axis, surf.Center
+        parallel = math.hypot(a.x, a.y) <= 1e-9 * a.Length
+        return parallel and abs(surf.Radius - r) <= tol and math.hypot(c.x - ax, c.y - ay) <= tol
+    if isinstance(surf, Part.Plane):
+        return False
+    u0, u1, v0, v1 = face.ParameterRange
+    for u in np.linspace(u0, u1, 5):
+        for v in np.linspace(v0, v1, 5):
+            p = face.valueAt(float(u), float(v))
+            if abs(math.hypot(p.x - ax, p.y - ay) - r) > tol:
+                return False
+    return True
+
+
+def specimen_boundary_names(shape, meso, tol=None, fast=True):
+    """The named boundaries of ``shape`` (the FEM compound of the Mesostructure ``meso``) for its specimen's
+    shape: :func:`boundary_names` (x0..z1, c000..c111) for a box, :func:`cylinder_boundary_names` (bottom, top,
+    mantle) for a cylinder."""
+    if meso.shape == "cylinder":
+        return cylinder_boundary_names(shape, meso.origin, meso.specimen["diameter"], meso.specimen["height"],
+                                       tol, fast)
+    return boundary_names(shape, meso.origin, meso.size, tol, fast)
 
 
 def _candidates(shape, n_faces):

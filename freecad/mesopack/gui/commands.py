@@ -244,7 +244,11 @@ class CreateFemAnalysis(_Command):
             Gui.doCommand("from freecad.mesopack import api")
             Gui.doCommand(f"obj = FreeCAD.getDocument({obj.Document.Name!r}).getObject({obj.Name!r})")
             from .preferences import fem_analysis_kwargs  # (Edit > Preferences > MesoPack; recorded with them)
-            kw = ", ".join(f"{k}={v!r}" for k, v in fem_analysis_kwargs().items())
+            kwargs = fem_analysis_kwargs()
+            m = obj.Proxy.mesostructure(obj)
+            if m is not None and m.shape != "box":  # the uniaxial constraints are on box faces and corners
+                kwargs["load"] = None
+            kw = ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
             Gui.doCommand(f"analysis = api.make_fem_analysis(obj, {kw})")
             Gui.doCommand(f"FreeCAD.getDocument({obj.Document.Name!r}).recompute()")
         except Exception as e:  # noqa: BLE001

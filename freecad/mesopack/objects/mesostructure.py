@@ -49,6 +49,8 @@ TYPE = "Mesostructure"
 OUTPUT_TYPE = "MesostructureOutput"
 PROXY_VERSION = 1
 _BOUNDARIES = ["inside", "periodic"]
+#: the specimen shapes (property ``SpecimenShape``; the mix's ``specimen.shape``)
+_SPECIMEN_SHAPES = ["box", "cylinder"]
 
 
 def _add(obj, ptype, name, group, doc, mode=0):
@@ -116,6 +118,16 @@ class MesostructureProxy:
                                ("Height", "Specimen size along z")):
             _migrate_type(obj, name, "App::PropertyDistance")
             _add(obj, "App::PropertyDistance", name, "Specimen", doc_text)
+        # a cylinder specimen (issue 23): Diameter and Height; Length and Width then hold the diameter (its
+        # bounding box) and are not part of the mix. Documents made before get "box"
+        _add(obj, "App::PropertyEnumeration", "SpecimenShape", "Specimen",
+             "box: Length x Width x Height; cylinder: a cast cylinder on its axis along z (Diameter, Height), "
+             "every inclusion inside")
+        if list(obj.getEnumerationsOfProperty("SpecimenShape") or []) != _SPECIMEN_SHAPES:
+            current = str(obj.SpecimenShape) if obj.getEnumerationsOfProperty("SpecimenShape") else "box"
+            obj.SpecimenShape = _SPECIMEN_SHAPES
+            obj.SpecimenShape = current if current in _SPECIMEN_SHAPES else "box"
+        _add(obj, "App::PropertyDistance", "Diameter", "Specimen", "Diameter of a cylinder specimen")
         _add(obj, "App::PropertyVectorDistance", "Origin", "Specimen", "Lower corner of the specimen box")
         _add(obj, "App::PropertyEnumeration", "Boundary", "Specimen",
              "inside: inclusions wholly inside the box; periodic: inclusions wrap around (trimmed by the box)")
@@ -177,10 +189,14 @@ class MesostructureProxy:
             except RecursionError:
                 parsed[prop] = text
                 bad.append(f"'{prop}' is not valid JSON (nested too deeply)")
+        if str(getattr(obj, "SpecimenShape", "box")) == "cylinder":
+            specimen = {"shape": "cylinder", "diameter": _q(obj.Diameter), "height": _q(obj.Height)}
+        else:
+            specimen = {"size": [_q(obj.Length), _q(obj.Width), _q(obj.Height)]}
+        specimen.update({"origin": [float(obj.Origin.x), float(obj.Origin.y), float(obj.Origin.z)],
+                         "boundary": str(obj.Boundary)})
         d = {
-            "specimen": {"size": [_q(obj.Length), _q(obj.Width), _q(obj.Height)],
-                         "origin": [float(obj.Origin.x), float(obj.Origin.y), float(obj.Origin.z)],
-                         "boundary": str(obj.Boundary)},
+            "specimen": specimen,
             "packing": {"volume_fraction": float(obj.VolumeFraction), "min_gap": _q(obj.MinGap),
                         "wall_gap": _q(obj.WallGap), "n_max": int(obj.NMax), "dislocation": bool(obj.Dislocation),
                         "densify": bool(obj.Densify), "seed": int(obj.Seed), "max_time": float(obj.MaxTime)},
@@ -246,7 +262,15 @@ class MesostructureProxy:
         obj.MixName = d.get("name", "")
         obj.Description = d.get("description", "")
         sp, pk = d["specimen"], d["packing"]
-        obj.Length, obj.Width, obj.Height = [float(x) for x in sp["size"]]
+        if sp.get("shape", "box") == "cylinder":
+            obj.SpecimenShape = "cylinder"
+            obj.Diameter = float(sp["diameter"])
+            obj.Length = obj.Width = float(sp["diameter"])  # (the bounding box)
+            obj.Height = float(sp["height"])
+        else:
+            if "SpecimenShape" in obj.PropertiesList and obj.SpecimenShape != "box":
+                obj.SpecimenShape = "box"
+            obj.Length, obj.Width, obj.Height = [float(x) for x in sp["size"]]
         obj.Origin = FreeCAD.Vector(*[float(x) for x in sp["origin"]])
         obj.Boundary = sp["boundary"]
         obj.VolumeFraction = float(pk["volume_fraction"])
@@ -546,7 +570,8 @@ class MesostructureProxy:
 
 #: the properties that make up the mix (validated when set)
 MIX_PROPERTIES = ("MixName", "Description", "Length", "Width", "Height", "Origin", "Boundary", "VolumeFraction",
-                  "MinGap", "WallGap", "NMax", "Seed", "Dislocation", "Densify", "MaxTime", "Grading", "Shapes")
+                  "MinGap", "WallGap", "NMax", "Seed", "Dislocation", "Densify", "MaxTime", "Grading", "Shapes",
+                  "SpecimenShape", "Diameter")
 
 STATUS_OK = "Up to date"
 #: ``MesoPackState`` of a Gmsh mesh emptied because the compound it meshes was rebuilt (fem.sizing adds it) until
@@ -867,14 +892,16 @@ def is_mesostructure(obj):
 
 def _set_boundaries(meso_obj, fem_obj, meso=None):
     """Name the box faces and corners of the FEM compound (property ``Boundaries``: x0..z1 -> "Face3,Face8",
-    c000..c111 -> "Vertex5"), for constraints and mesh groups."""
-    from ..geometry import boundary_names
+    c000..c111 -> "Vertex5"), for constraints and mesh groups; of a cylinder specimen its faces (bottom, top,
+    mantle -> "Face1")."""
+    from ..geometry import specimen_boundary_names
     _add(fem_obj, "App::PropertyMap", "Boundaries", "Base",
-         "Box faces (x0, x1, y0, y1, z0, z1) and corners (c000..c111) of the compound: their element names", 1)
+         "Box faces (x0, x1, y0, y1, z0, z1) and corners (c000..c111) of the compound, or a cylinder's bottom, top "
+         "and mantle: their element names", 1)
     m = meso if meso is not None else meso_obj.Proxy.mesostructure(meso_obj)
     if m is None:
         return
-    names = boundary_names(fem_obj.Shape, m.origin, m.size)
+    names = specimen_boundary_names(fem_obj.Shape, m)
     fem_obj.Boundaries = {k: (",".join(v) if isinstance(v, list) else v) for k, v in names.items()}
 
 
