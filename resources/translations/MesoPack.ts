@@ -769,6 +769,11 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/task_panel.py"/>
+        <source>Cast cylinder</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/task_panel.py"/>
         <source>Boundary</source>
         <translation type="unfinished"></translation>
     </message>
@@ -1149,7 +1154,7 @@
     </message>
     <message>
         <location filename="../../freecad/mesopack/gui/task_panel.py"/>
-        <source>Inside: every aggregate lies wholly inside the box. Periodic: aggregates cut by a face come back on the opposite face</source>
+        <source>Inside: every aggregate lies wholly inside the box. Periodic: aggregates cut by a face come back on the opposite face. Cast cylinder: a cylinder of the diameter and height given above, standing on z, every aggregate inside</source>
         <translation type="unfinished"></translation>
     </message>
     <message>
@@ -1245,6 +1250,16 @@
     <message>
         <location filename="../../freecad/mesopack/gui/task_panel.py"/>
         <source>Per class: the expected and packed number of inclusions and volume</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/task_panel.py"/>
+        <source>Diameter</source>
+        <translation type="unfinished"></translation>
+    </message>
+    <message>
+        <location filename="../../freecad/mesopack/gui/task_panel.py"/>
+        <source>Height</source>
         <translation type="unfinished"></translation>
     </message>
     <message>

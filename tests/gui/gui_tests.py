@@ -350,6 +350,41 @@ def test_fuller_run():
     STATE["fuller"] = (doc.Name, obj.Name, obj.Proxy.get_mix(obj))
 
 
+def test_cylinder_run():
+    """The panel's "Cast cylinder" boundary: the length field becomes the diameter (the width follows it), the
+    run makes a cylinder specimen whose aggregates lie inside the mantle, shown in the 3D view."""
+    Gui.doCommand(MARK)
+    Gui.doCommand("FreeCAD.newDocument('GuiCylinder')")
+    doc = FreeCAD.getDocument("GuiCylinder")
+    Gui.runCommand("MesoPack_New")
+    pump()
+    panel = active_panel()
+    check(panel is not None and Gui.Control.activeDialog(), "New did not open the panel")
+    panel.set_values(**dict(SMALL_FULLER, boundary="cylinder", size_x=50.0, size_z=80.0))
+    width_on = panel.fields["size_y"].isEnabled()
+    check(panel.size_labels["size_x"].text() == "Diameter" and not width_on,
+          f"cylinder fields: {panel.size_labels['size_x'].text()!r}, width enabled {width_on}")
+    res = panel.revalidate()
+    check(res.ok, f"panel not valid: {res.message}")
+    shot_panel(panel, "cylinder_filled")
+    ok = panel.run()
+    check(ok, f"cylinder run failed: {panel.last_error}")
+    objs = [o for o in doc.Objects if hasattr(getattr(o, "Proxy", None), "get_mix")]
+    check(len(objs) == 1, f"objects {[o.Name for o in doc.Objects]}")
+    obj = objs[0]
+    m = obj.Proxy.mesostructure(obj)
+    check(m is not None and m.shape == "cylinder" and m.specimen["diameter"] == 50.0 and len(m) > 20,
+          f"not a cylinder packing: {None if m is None else m.specimen}")
+    check(obj.SpecimenShape == "cylinder", f"SpecimenShape {obj.SpecimenShape!r}")
+    gaps = m.region().wall_gaps(m.centers, m.shape_matrices())
+    check(float(gaps.min()) >= 0.1 - 1e-9, f"an aggregate within {gaps.min():.4g} mm of the cylinder's faces")
+    shot_panel(panel, "cylinder_result")
+    shot_3d("cylinder")
+    check(panel.accept(), "OK did not close the panel")
+    pump()
+    FreeCAD.closeDocument(doc.Name)
+
+
 def fuller_object():
     """(document, Mesostructure, mix) of the structure test_fuller_run made (STATE["fuller"]), its document active."""
     doc_name, obj_name, mix = STATE["fuller"]
@@ -3187,7 +3222,7 @@ def test_step_export_progress_and_cancel():
 TESTS = [test_commands_and_icons, test_workbench_toolbar, test_translation_loads, test_panel_fits_default_dock,
          test_panel_widgets_reachable, test_panel_mix_files, test_panel_small_things,
          test_run_progress_summary_and_lock, test_cancel_leaves_document_unmodified, test_fuller_run,
-         test_grading_report_dialog,
+         test_cylinder_run, test_grading_report_dialog,
          test_double_click_reopens_with_values, test_cancel_leaves_document_unchanged,
          test_edit_command_and_rerun, test_sieve_table_run, test_paper_example_in_panel,
          test_bad_values_clear_message, test_rebuild_command_and_cancel, test_fem_and_export_commands,

@@ -257,3 +257,21 @@ def test_cell_messages_are_whole_sentences():
     m.sieves = [["16", "100"], ["12", "60"], ["8", "70"], ["4", "30"]]
     r = m.validate()
     assert r.message == "sieve table, row 2: passing must not fall as the sieve grows (70 % at 8 mm, 60 % at 12 mm)"
+
+
+def test_cylinder_and_voids_round_trip():
+    """A cylinder mix with air voids through the panel's model: the cylinder is the boundary choice "cylinder"
+    with its diameter in the length field and its height in the height field, and the voids (no fields of their
+    own yet) come back unchanged; a box picked as a cylinder writes shape, diameter and height."""
+    d = load_mix(os.path.join(EXAMPLES, "cylinder_100x200.toml")).to_dict()
+    d["voids"] = {"fraction": 0.02, "size_range": [1.0, 4.0]}
+    want = mix_from_dict(d).to_dict()
+    m = PanelModel.from_mix_dict(want)
+    assert m.values["boundary"] == "cylinder" and (m.values["size_x"], m.values["size_z"]) == (100.0, 200.0)
+    r = m.validate()
+    assert r.ok, r.message
+    assert mix_from_dict(m.to_mix_dict()).to_dict() == want
+    box = small_fuller()
+    box.values.update(boundary="cylinder", size_x=50.0, size_z=90.0)
+    got = mix_from_dict(box.to_mix_dict())
+    assert got.shape == "cylinder" and (got.diameter, got.height) == (50.0, 90.0) and got.boundary == "inside"

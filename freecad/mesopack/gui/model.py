@@ -36,7 +36,8 @@ FIELD_KEYS = ("size_x", "size_y", "size_z", "boundary", "volume_fraction", "min_
 #: the panel field of a MixError's ``key`` (``err.key``, a path into the mix): the longest entry that is the key or
 #: a prefix of it (followed by "." or "[") wins; a key not listed here marks no field
 _KEY_FIELDS = {
-    "specimen.size": "size_x", "specimen.boundary": "boundary",
+    "specimen.size": "size_x", "specimen.boundary": "boundary", "specimen.shape": "boundary",
+    "specimen.diameter": "size_x", "specimen.height": "size_z",
     "packing.volume_fraction": "volume_fraction", "packing.min_gap": "min_gap", "packing.wall_gap": "wall_gap",
     "packing.n_max": "n_max", "packing.seed": "seed", "packing.dislocation": "dislocation",
     "packing.densify": "densify",
@@ -182,12 +183,18 @@ class PanelModel:
         d = copy.deepcopy(d)
         sp, pk, g = d.get("specimen", {}), d.get("packing", {}), d.get("grading", {})
         v = m.values
-        size = sp.get("size", [60.0] * 3)
+        if sp.get("shape") == "cylinder":
+            # a cast cylinder: the panel's boundary choice "cylinder", its length field the diameter
+            d0, h0 = float(sp.get("diameter", 60.0)), float(sp.get("height", 120.0))
+            size = [d0, d0, h0]
+            v["boundary"] = "cylinder"
+        else:
+            size = sp.get("size", [60.0] * 3)
+            v["boundary"] = sp.get("boundary", "inside")
         if isinstance(size, (int, float)):
             size = [size] * 3
         v["size_x"], v["size_y"], v["size_z"] = (float(x) for x in size)
-        v["boundary"] = sp.get("boundary", "inside")
-        m.extra["specimen"] = {k: sp[k] for k in sp if k not in ("size", "boundary")}
+        m.extra["specimen"] = {k: sp[k] for k in sp if k not in ("size", "boundary", "shape", "diameter", "height")}
         for k, default in (("volume_fraction", 0.3), ("min_gap", 0.0), ("wall_gap", 0.0)):
             v[k] = float(pk.get(k, default))
         v["n_max"] = int(pk.get("n_max", 100))
@@ -197,7 +204,7 @@ class PanelModel:
         m.extra["packing"] = {k: pk[k] for k in pk if k not in
                               ("volume_fraction", "min_gap", "wall_gap", "n_max", "seed", "dislocation",
                                "densify")}
-        m.extra["top"] = {k: d[k] for k in ("name", "description") if k in d}
+        m.extra["top"] = {k: d[k] for k in ("name", "description", "voids") if k in d}
 
         v["grading_type"] = g.get("type", "fuller")
         v["interpolation"] = g.get("interpolation", "linear")
@@ -355,10 +362,14 @@ class PanelModel:
         """The mix dict of the current values (cells that are not numbers become None / are left out; call
         ``validate`` for the checks)."""
         v = self.values
+        if v["boundary"] == "cylinder":  # a cast cylinder: diameter in the length field, height in the height's
+            spec = dict(self.extra.get("specimen", {}), shape="cylinder", diameter=float(v["size_x"]),
+                        height=float(v["size_z"]), boundary="inside")
+        else:
+            spec = dict(self.extra.get("specimen", {}), size=[float(v["size_x"]), float(v["size_y"]),
+                                                              float(v["size_z"])], boundary=v["boundary"])
         d = {
-            "specimen": dict(self.extra.get("specimen", {}), size=[float(v["size_x"]), float(v["size_y"]),
-                                                                   float(v["size_z"])],
-                             boundary=v["boundary"]),
+            "specimen": spec,
             "packing": dict(self.extra.get("packing", {}), volume_fraction=float(v["volume_fraction"]),
                             min_gap=float(v["min_gap"]), wall_gap=float(v["wall_gap"]), n_max=int(v["n_max"]),
                             dislocation=bool(v["dislocation"]), densify=bool(v["densify"]), seed=int(v["seed"])),

@@ -177,14 +177,18 @@ class MesostructureTaskPanel:
         self.w_specimen.setObjectName("MesoPackSpecimen")
         self.w_specimen.setWindowTitle(tr("Specimen and packing"))
         f = form_layout(self.w_specimen)
+        self.size_labels = {}
         for k, label in (("size_x", tr("Length (x)")), ("size_y", tr("Width (y)")), ("size_z", tr("Height (z)"))):
             w = quantity_box(60.0, minimum=0.0)
             w.setToolTip(tr("Edge length of the specimen box"))
             self.fields[k] = w
-            f.addRow(label, w)
+            self.size_labels[k] = QtWidgets.QLabel(label)
+            f.addRow(self.size_labels[k], w)
         self.fields["boundary"] = QtWidgets.QComboBox()
         self.fields["boundary"].addItem(tr("Inclusions inside the box"), "inside")
         self.fields["boundary"].addItem(tr("Periodic"), "periodic")
+        # a cast cylinder standing on z: the length field is its diameter, the height field its height
+        self.fields["boundary"].addItem(tr("Cast cylinder"), "cylinder")
         f.addRow(tr("Boundary"), self.fields["boundary"])
         vf = QtWidgets.QDoubleSpinBox()
         vf.setRange(0.0, 1.0)
@@ -454,7 +458,8 @@ class MesostructureTaskPanel:
     def _set_tooltips(self):
         """Tooltips of the fields and buttons that have none yet; kept to restore after an error."""
         tips = {"boundary": tr("Inside: every aggregate lies wholly inside the box. Periodic: aggregates cut by a "
-                               "face come back on the opposite face"),
+                               "face come back on the opposite face. Cast cylinder: a cylinder of the diameter "
+                               "and height given above, standing on z, every aggregate inside"),
                 "grading_type": tr("The grading curve: Fuller, Bolomey or a sieve table"),
                 "interpolation": tr("How the passing is interpolated between two sieves of the table"),
                 "tail_dmax": tr("Dmax of the curve below the smallest sieve"),
@@ -614,6 +619,10 @@ class MesostructureTaskPanel:
         self.model.shapes = self.shape_table.rows()
 
     def _update_visibility(self):
+        cyl = self.fields["boundary"].currentData() == "cylinder"
+        self.size_labels["size_x"].setText(tr("Diameter") if cyl else tr("Length (x)"))
+        self.size_labels["size_z"].setText(tr("Height") if cyl else tr("Height (z)"))
+        self.fields["size_y"].setEnabled(not cyl)  # (a cylinder's width is its diameter)
         t = self.fields["grading_type"].currentData()
         self.fields["dmax"].setVisible(t in ("fuller", "bolomey"))
         self.lbl_dmax.setVisible(t in ("fuller", "bolomey"))
