@@ -166,6 +166,9 @@ def test_cylinder_document_object_and_gmsh_mesh(cyl_obj, tmp_path):
     assert agg["cad_volume"] == pytest.approx(sum(s.Volume for s in fem.Solids[1:]), rel=1e-9)
     geo = open(res["geo"]).read()
     assert "MesoPack periodic mesh" not in geo and "MesoPack cut faces" not in geo  # box faces only
+    # the mantle's size keeps its flat triangles within half the wall gap (a Ø20 mm cylinder failed without it)
+    from freecad.mesopack.fem.gmshpatch import mantle_size
+    assert f"= {mantle_size(R, 0.2):.12g};" in geo.split("MesoPack cylinder mantle: begin")[1]
 
 
 def test_box_only_features_refused_for_a_cylinder(cyl_obj):
@@ -229,3 +232,24 @@ def test_box_with_air_voids():
     assert nv >= 5 and g.n_voids == nv and len(g.aggregates) == len(m) - nv and g.shape == "box"
     assert g.matrix.countElement("Shell") == 1 + len(m)
     assert g.matrix.Volume == pytest.approx(12.0 * 12.0 * 20.0 - float(m.volumes().sum()), rel=1e-6)
+
+
+def test_voids_through_the_document_object():
+    """A mix with [voids] through api.generate: the object keeps them (property Voids, JSON), the packing has
+    them, the FEM compound has the cavities; an empty Voids property means none."""
+    d = _mix(fraction=0.25)
+    d["voids"] = {"fraction": 0.03, "size_range": [1.0, 2.0]}
+    doc = FreeCAD.newDocument("MesoPackVoids")
+    try:
+        obj = api.generate(doc, d)
+        assert obj.Proxy.get_mix(obj)["voids"] == mix_from_dict(d).to_dict()["voids"]
+        m = obj.Proxy.mesostructure(obj)
+        assert m.is_void.sum() >= 5
+        fem = api.shapes(obj)["fem"]
+        assert len(fem.Solids) == 1 + int((~m.is_void).sum())
+        assert sum(s.Volume for s in fem.Solids) == pytest.approx(VOLUME - float(m.volumes()[m.is_void].sum()),
+                                                                 rel=1e-6)
+        obj.Voids = ""
+        assert "voids" not in obj.Proxy.get_mix(obj)
+    finally:
+        FreeCAD.closeDocument(doc.Name)

@@ -32,6 +32,7 @@ For a MesoPack mesh object:
 from __future__ import annotations
 
 import json
+import math
 import os
 import re
 import time
@@ -155,6 +156,27 @@ def cut_faces_block(origin, size, factor=None, max_extent=None):
     return "\n".join(out) + "\n"
 
 
+def mantle_size(radius, wall_gap):
+    """The largest mesh size on a cylinder's mantle whose flat triangles stay within half the wall gap of the
+    curved face (a chord of length h lies h^2 / (8 R) inside it): larger, a triangle of the mantle cuts into an
+    aggregate that keeps the wall gap from the true mantle (Gmsh: "PLC Error: A segment and a facet intersect",
+    a Ø20 mm cylinder with a 0.1 mm wall gap at the coarse setting). None without a gap (nothing to keep)."""
+    if not wall_gap > 0:
+        return None
+    return math.sqrt(4.0 * float(radius) * float(wall_gap))
+
+
+def mantle_block(surfaces, size):
+    """.geo lines that give the points of the mantle surfaces (Gmsh's surface numbers: the compound's face
+    numbers) the mesh size ``size``; Gmsh takes the smallest of the sizes it is given and extends the boundary's
+    sizes over the surface."""
+    ids = ", ".join(str(int(k)) for k in surfaces)
+    return (f"{MANTLE_BEGIN}\n// (the cylinder's mantle: its flat triangles within half the wall gap of it)\n"
+            f"MeshSize {{ PointsOf {{ Surface {{{ids}}}; }} }} = {size:.12g};\n{MANTLE_END}\n")
+
+
+MANTLE_BEGIN = "// MesoPack cylinder mantle: begin"
+MANTLE_END = "// MesoPack cylinder mantle: end"
 CUT_BEGIN = "// MesoPack cut faces: begin"
 CUT_END = "// MesoPack cut faces: end"
 PERIODIC_BEGIN = "// MesoPack periodic mesh: begin"
@@ -239,6 +261,13 @@ def rewrite_geo(tools):
             extra += periodic_block(*box)
             tools._mesopack_periodic = True
         text = text[:m.start()] + extra + text[m.start():]
+    elif meso is not None and meso.shape == "cylinder" and m is not None:
+        part = _meshed_object(tools.mesh_obj)
+        names = dict(getattr(part, "Boundaries", {}) or {}) if part is not None else {}
+        faces = [int(f[4:]) for f in str(names.get("mantle", "")).split(",") if f.startswith("Face")]
+        h = mantle_size(0.5 * float(meso.specimen["diameter"]), meso.wall_gap)
+        if faces and h is not None:
+            text = text[:m.start()] + mantle_block(faces, h) + text[m.start():]
     msh = _msh_path(tools)
     save_all = "0" if getattr(tools, "group_elements", None) else "1"
     block = ("// MesoPack: the mesh also as ASCII .msh, for the validity repair and the quality report\n"

@@ -154,6 +154,8 @@ class MesostructureProxy:
         _add(obj, "App::PropertyFloat", "MaxTime", "Packing", "Packing time limit in s (0 = none)")
         _add(obj, "App::PropertyString", "Grading", "Grading", "Grading curve and classes (JSON, the [grading] table)")
         _add(obj, "App::PropertyString", "Shapes", "Grading", "Shapes per class (JSON, the [[shapes]] tables)")
+        _add(obj, "App::PropertyString", "Voids", "Packing",
+             "Air voids (JSON, the [voids] table: fraction, size_range, ...; empty: none)")
         _add(obj, "App::PropertyString", "MixJSON", "Mix", "The canonical mix last set (exact floats)", 2)
         _add(obj, "App::PropertyString", "Packing", "Result", "The packing result: mesostructure JSON", 2)
         _add(obj, "App::PropertyString", "PackedMix", "Result", "The mix the stored packing was made with", 2)
@@ -179,8 +181,8 @@ class MesostructureProxy:
         a property that is not valid JSON is handed back as its raw text."""
         from ..core import mix_from_dict
         parsed, bad = {}, []
-        for prop, empty in (("Grading", {}), ("Shapes", [])):
-            text = getattr(obj, prop)
+        for prop, empty in (("Grading", {}), ("Shapes", []), ("Voids", None)):
+            text = getattr(obj, prop, "")
             try:
                 parsed[prop] = json.loads(text) if text else empty
             except ValueError as e:
@@ -203,6 +205,8 @@ class MesostructureProxy:
             "grading": parsed["Grading"],
             "shapes": parsed["Shapes"],
         }
+        if parsed["Voids"] is not None:
+            d["voids"] = parsed["Voids"]
         if obj.MixName:
             d["name"] = str(obj.MixName)
         if obj.Description:
@@ -283,6 +287,7 @@ class MesostructureProxy:
         obj.MaxTime = float(pk.get("max_time", 0.0))
         obj.Grading = json.dumps(d["grading"], sort_keys=True)
         obj.Shapes = json.dumps(d["shapes"], sort_keys=True)
+        obj.Voids = json.dumps(d["voids"], sort_keys=True) if "voids" in d else ""
         obj.MixJSON = json.dumps(d, sort_keys=True)
         if "Status" in obj.PropertiesList:
             obj.Status = STATUS_OK if obj.Packing and not self.is_stale(obj) else _stale_status(obj, d)
@@ -571,7 +576,7 @@ class MesostructureProxy:
 #: the properties that make up the mix (validated when set)
 MIX_PROPERTIES = ("MixName", "Description", "Length", "Width", "Height", "Origin", "Boundary", "VolumeFraction",
                   "MinGap", "WallGap", "NMax", "Seed", "Dislocation", "Densify", "MaxTime", "Grading", "Shapes",
-                  "SpecimenShape", "Diameter")
+                  "SpecimenShape", "Diameter", "Voids")
 
 STATUS_OK = "Up to date"
 #: ``MesoPackState`` of a Gmsh mesh emptied because the compound it meshes was rebuilt (fem.sizing adds it) until
