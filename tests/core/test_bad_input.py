@@ -425,7 +425,7 @@ def test_box_volume_overflow_gives_no_numpy_warning():
     d["specimen"]["size"] = [1e308, 1e308, 50.0]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        with pytest.raises(MixError, match="box volume is not a finite number"):
+        with pytest.raises(MixError, match="the specimen.s volume is not a finite number"):
             mix_from_dict(d)
 
 
