@@ -306,14 +306,20 @@ def test_translation_loads():
     check(panel_buttons() == ("Run", "Cancel run"), "the panel's buttons did not come back in English")
 
 
-def test_fuller_run():
+def new_document_panel(name):
+    """A new document ``name`` (recorded as a user makes it) and the panel of MesoPack's New command on it."""
     Gui.doCommand(MARK)
-    Gui.doCommand("FreeCAD.newDocument('GuiFuller')")
-    doc = FreeCAD.getDocument("GuiFuller")
+    Gui.doCommand(f"FreeCAD.newDocument({name!r})")
+    doc = FreeCAD.getDocument(name)
     Gui.runCommand("MesoPack_New")
     pump()
     panel = active_panel()
     check(panel is not None and Gui.Control.activeDialog(), "New did not open the panel")
+    return doc, panel
+
+
+def test_fuller_run():
+    doc, panel = new_document_panel("GuiFuller")
     widen_combo_view()
     panel.set_values(**SMALL_FULLER)
     panel.set_shapes([["12", "1", "1", "1", "0.5"], ["12", "2", "1.5", "1", "0.5"], ["all", "1.6", "1.2", "1", "1"]])
@@ -353,13 +359,7 @@ def test_fuller_run():
 def test_cylinder_run():
     """The panel's "Cast cylinder" boundary: the length field becomes the diameter (the width follows it), the
     run makes a cylinder specimen whose aggregates lie inside the mantle, shown in the 3D view."""
-    Gui.doCommand(MARK)
-    Gui.doCommand("FreeCAD.newDocument('GuiCylinder')")
-    doc = FreeCAD.getDocument("GuiCylinder")
-    Gui.runCommand("MesoPack_New")
-    pump()
-    panel = active_panel()
-    check(panel is not None and Gui.Control.activeDialog(), "New did not open the panel")
+    doc, panel = new_document_panel("GuiCylinder")
     panel.set_values(**dict(SMALL_FULLER, boundary="cylinder", size_x=50.0, size_z=80.0))
     width_on = panel.fields["size_y"].isEnabled()
     check(panel.size_labels["size_x"].text() == "Diameter" and not width_on,

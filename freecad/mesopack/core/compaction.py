@@ -265,8 +265,8 @@ class _Grow:
                 o = np.zeros((len(sel), 3))
                 o[:, ax] = sign
                 self._wall_turn(w, sel, Q[sel], o, over[sel])
-        if cyl is not None:
-            _c, sel, o, over = cyl.clamp(c, Q, self.pk.wall, self.pk.eps_len)
+        if cyl is not None:  # (how far the shadow reaches beyond the mantle's bound: no clamp needed here)
+            sel, o, over = cyl.mantle_contacts(c, Q, self.pk.wall + self.pk.eps_len)
             if len(sel):
                 self._wall_turn(w, sel, Q[sel], o, over)
         return w

@@ -207,6 +207,17 @@ class Cylinder:
         return np.stack([self.axis[0] + r * np.cos(t), self.axis[1] + r * np.sin(t), z], 1)
 
     # ------------------------------------------------------------------ clamping
+    def mantle_contacts(self, C, Q, wall):
+        """The ellipsoids closer than ``wall`` to the mantle: ``(sel, normal, over)``, their rows, the outward
+        normals (len(sel), 3) at their farthest points from the axis and how far those lie beyond ``R - wall``."""
+        C = np.asarray(C, float).reshape(-1, 3)
+        Q = np.asarray(Q, float).reshape(-1, 3, 3)
+        sel = np.flatnonzero(self.mantle_gaps(C, Q, need=wall) < wall)
+        reach, y = mantle_reach(C[sel, :2] - self.axis, Q[sel, :2, :2])
+        normal = np.zeros((len(sel), 3))
+        normal[:, :2] = y / np.where(reach > 0, reach, 1.0)[:, None]
+        return sel, normal, reach - (self.radius - wall)
+
     def clamp(self, C, Q, wall, eps):
         """Centres ``C`` of ellipsoids ``Q`` moved inside (at least ``wall + eps`` from the ends, along z, and
         from the mantle, along the radius), and the mantle contacts: ``(C_new, sel, normal, over)`` with ``sel``
@@ -218,18 +229,14 @@ class Cylinder:
         ez = np.sqrt(np.maximum(Q[:, 2, 2], 0.0)) + wall + eps
         C[:, 2] = np.minimum(np.maximum(C[:, 2], self.origin[2] + ez), self.origin[2] + self.height - ez)
         rmax = self.radius - wall - eps
-        sel = np.flatnonzero(self.mantle_gaps(C, Q, need=wall + eps) < wall + eps)
+        sel, normal, f = self.mantle_contacts(C, Q, wall + eps)
         if len(sel) == 0:
-            return C, sel, np.zeros((0, 3)), np.zeros(0)
+            return C, sel, normal, np.zeros(0)
         p = C[sel, :2] - self.axis
         Q2 = Q[sel, :2, :2]
         t0 = np.sqrt(np.einsum("ij,ij->i", p, p))
         u = p / np.where(t0 > 0, t0, 1.0)[:, None]
-        reach0, y0 = mantle_reach(p, Q2)
-        normal = np.zeros((len(sel), 3))
-        normal[:, :2] = y0 / np.where(reach0 > 0, reach0, 1.0)[:, None]
         t = t0.copy()
-        f = reach0 - rmax
         for _ in range(60):
             # Newton from outside on the convex reach(t u) - rmax: stays outside, converges to the root
             act = np.flatnonzero(f > 1e-12 * self.radius)

@@ -112,12 +112,6 @@ def uniaxial_moduli(nodes, tets, u, fz, faces, origin, size, strain, specimen=No
         d = nodes[:, :2] - (o[:2] + r)
         ur = np.einsum("ij,ij->i", u[:, :2], d) / np.maximum(np.hypot(d[:, 0], d[:, 1]), 1e-300)
         tri, tmid = _face_triangles(tets, on)
-        # on a curved face a tet face with three corners on it can lie inside (a chord): boundary faces are those
-        # of one tet only (an inner face is listed by both of its tets, both with their corners on the mantle)
-        key = np.sort(tri, axis=1)
-        _u, inv, cnt = np.unique(key, axis=0, return_inverse=True, return_counts=True)
-        once = cnt[inv.ravel()] == 1
-        tri, tmid = tri[once], (tmid[once] if tmid is not None else None)
         if not len(tri):
             raise ElasticError("the mesh has no faces on the cylinder's mantle")
         return float(sig / strain), float(-_face_mean(ur, nodes, tri, tmid) / r / strain), float(sig)
@@ -136,9 +130,14 @@ def uniaxial_moduli(nodes, tets, u, fz, faces, origin, size, strain, specimen=No
 
 def _face_triangles(tets, on_face):
     """Boundary triangles (corner indices, and for quadratic elements the 3 mid-side indices) of the tets
-    whose three corners are all on a face (``on_face``: bool per node)."""
+    whose three corners are all on a face (``on_face``: bool per node). On a curved face (a cylinder's mantle) a
+    tet face with its three corners on it can lie inside, a chord: only the faces of one tet are kept (an inner
+    face is listed by both of its tets). On a plane bounding the mesh every such face is a boundary face."""
     from ..core.pbc import face_triangles
     tri = face_triangles(tets, on_face)
+    if len(tri):
+        _u, inv, cnt = np.unique(np.sort(tri[:, :3], axis=1), axis=0, return_inverse=True, return_counts=True)
+        tri = tri[cnt[inv.ravel()] == 1]
     return tri[:, :3], (tri[:, 3:] if tri.shape[1] == 6 and len(tri) else None)
 
 
@@ -591,7 +590,7 @@ def solve(arrays, materials, origin, size, bc="kubc", strain=1e-4, work_dir=None
             dtags, dvals = _read_dat_blocks(stem + ".dat", "U")[0]
             u = np.zeros((len(nodes), 3))
             u[index(dtags)] = dvals
-            faces = {k[1:].lower(): v for k, v in sets.items() if k != "NBOUND" and isinstance(v, np.ndarray)}
+            faces = specimen_faces(nodes, origin, L, specimen)
             e_app, nu, sig = uniaxial_moduli(nodes, tets, u, fz, faces, origin, L, strain, specimen)
             res.update(E=e_app, nu=nu, C=None, stresses=[[0.0, 0.0, sig, 0.0, 0.0, 0.0]])
         else:

@@ -13,8 +13,9 @@ FreeCAD + Part only (no GUI). The construction avoids Booleans wherever it can:
   each one on its own against the box (``common``), then one planar General Fuse of the six box faces with their
   cut faces splits the box faces; the split faces take over the pieces' own edges, so that the matrix and the
   trimmed aggregates share their faces, edges and vertices (:func:`_trim`).
-* A cylinder specimen (``meso.shape == "cylinder"``, issue 23) is cast: every inclusion lies wholly inside it, so
-  the matrix is the cylinder's shell plus the reversed aggregate shells (no trim), and
+* A cylinder specimen (``meso.shape == "cylinder"``, issue 23) is cast: every inclusion lies wholly inside it (and
+  so inside its bounding box: the box's path finds none to trim), so the matrix is the cylinder's shell plus the
+  reversed aggregate shells, and
   :func:`specimen_boundary_names` names its ``bottom``, ``top`` and ``mantle`` faces instead of the box faces
   and corners.
 
@@ -574,11 +575,16 @@ def build_geometry(meso, progress=None, cancel=None):
         A stage failed (e.g. the trim of the crossing inclusions), or an inclusion sticks out of a cylinder
         specimen (a cast cylinder holds every inclusion inside; nothing is trimmed).
     """
-    if meso.shape == "cylinder":
-        return _build_cylinder(meso, progress, cancel)
     t0 = time.perf_counter()
     timings = {}
-    box = make_box(meso.origin, meso.size)
+    if meso.shape == "cylinder" and len(meso):
+        # cast: every inclusion inside the mantle and the ends (then inside the bounding box, so none is trimmed)
+        gaps = meso.region().wall_gaps(meso.centers, meso.shape_matrices())
+        out = np.flatnonzero(gaps < -1e-9 * float(np.max(meso.size)))
+        if len(out):
+            raise GeometryError(f"inclusion {int(out[0])} sticks out of the cylinder specimen ({len(out)} do): a "
+                                "cylinder is cast, its inclusions are not trimmed")
+    box = make_specimen_solid(meso)
     copies = periodic_copies(meso)
     lo_box, hi_box = meso.origin, meso.origin + meso.size
     ext = meso.half_extents()
@@ -659,7 +665,8 @@ def build_geometry(meso, progress=None, cancel=None):
     timings["matrix"] = time.perf_counter() - t2  # the matrix and the FEM compound come out of one pass
     timings["total"] = time.perf_counter() - t0
     _report(progress, 1.0, f"{len(aggregates)} aggregates ({len(kept_trim)} trimmed)"
-            + (f", {len(cavities)} air voids" if cavities else "") + ", matrix and FEM compound")
+            + (f", {len(cavities)} air voids" if cavities else "") + ", matrix and FEM compound"
+            + (" (cylinder)" if meso.shape == "cylinder" else ""))
     sieve = meso.sieve[source] if len(source) else np.zeros(0)
     for p in pockets:
         p["source"] = int(crossing_src[p.pop("piece")])
@@ -671,64 +678,7 @@ def build_geometry(meso, progress=None, cancel=None):
                 "it is made part of that aggregate".format(p["source"], p["volume"], *p["center"]) for p in pockets)
             + "\n")
     return MesoGeometry(box, matrix, aggregates, source, np.asarray(sieve, dtype=float), flags, fem, timings,
-                        method, pockets, "box", len(cavities))
-
-
-def _build_cylinder(meso, progress=None, cancel=None):
-    """:func:`build_geometry` of a cylinder specimen: every inclusion is an inner one (a void of the matrix whose
-    faces it shares), the matrix's outer shell is the cylinder's; nothing is trimmed (the specimen is cast)."""
-    t0 = time.perf_counter()
-    timings = {}
-    cyl = make_specimen_solid(meso)
-    n_inc = len(meso)
-    if n_inc:
-        gaps = meso.region().wall_gaps(meso.centers, meso.shape_matrices())
-        out = np.flatnonzero(gaps < -1e-9 * float(np.max(meso.size)))
-        if len(out):
-            raise GeometryError(f"inclusion {int(out[0])} sticks out of the cylinder specimen ({len(out)} do): a "
-                                "cylinder is cast, its inclusions are not trimmed")
-    factory = _InclusionFactory()
-    is_void = meso.is_void
-    order = sorted(range(n_inc), key=lambda k: (-float(meso.sieve[k]), k))
-    inner, cavities = [], []
-    n = max(1, len(order))
-    for j, i in enumerate(order):
-        # an air void is a cavity of the matrix with no solid
-        (cavities if is_void[i] else inner).append(factory(meso.centers[i], meso.semi_axes[i], meso.axes[i]))
-        if j % 200 == 0:
-            _check_cancel(cancel)
-            _report(progress, 0.8 * j / n, f"inclusion solids {j}/{len(order)}")
-    timings["inclusions"] = time.perf_counter() - t0
-    timings["distinct_shapes"] = factory.n_scaled
-    timings["trim"] = 0.0
-
-    t2 = time.perf_counter()
-    _check_cancel(cancel)
-    _report(progress, 0.8, "matrix solid and FEM compound")
-    source = np.array([i for i in order if not is_void[i]], dtype=int)
-    flags = np.zeros(len(inner), dtype=bool)
-    shells = list(cyl.Shells) + [sh.reversed() for a in inner + cavities for sh in a.Shells]
-    fem = _assemble_brep(shells, inner)
-    method = "brep"
-    if fem is None:
-        method = "makeSolid"
-        matrix = Part.makeSolid(_compound(shells))
-        if matrix.ShapeType != "Solid":
-            raise GeometryError(f"the matrix came out as a {matrix.ShapeType}, not a Solid")
-        if matrix.countElement("Shell") != len(shells):
-            raise GeometryError(f"the matrix has {matrix.countElement('Shell')} shells, expected {len(shells)}")
-        aggregates = inner
-        fem = _compound([matrix] + aggregates)
-    else:
-        solids = fem.Solids
-        matrix, aggregates = solids[0], solids[1:]
-    timings["matrix"] = time.perf_counter() - t2
-    timings["total"] = time.perf_counter() - t0
-    _report(progress, 1.0, f"{len(aggregates)} aggregates" + (f", {len(cavities)} air voids" if cavities else "")
-            + ", matrix and FEM compound (cylinder)")
-    sieve = meso.sieve[source] if len(source) else np.zeros(0)
-    return MesoGeometry(cyl, matrix, aggregates, source, np.asarray(sieve, dtype=float), flags, fem, timings,
-                        method, [], "cylinder", len(cavities))
+                        method, pockets, meso.shape, len(cavities))
 
 
 def _assemble_brep(shells, aggregates):
